@@ -1,0 +1,74 @@
+cmake_minimum_required(VERSION 3.20)
+project(rbcflow VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(RBCFLOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(RBCFLOW_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
+option(RBCFLOW_NATIVE "Tune for the build machine (-march=native)" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+find_package(OpenMP REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(RBCFLOW_NATIVE AND NOT RBCFLOW_SANITIZE)
+  add_compile_options(-march=native)
+endif()
+if(RBCFLOW_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# One library per concern (docs/style.md); arrows run lattice <- fluid <- app, io <- app.
+add_library(rbcflow_lattice INTERFACE)
+target_include_directories(rbcflow_lattice INTERFACE ${CMAKE_SOURCE_DIR}/src)
+
+add_library(rbcflow_fluid STATIC
+  src/fluid/grid.cpp
+  src/fluid/phase_field.cpp
+  src/fluid/two_phase.cpp
+  src/fluid/analytic.cpp)
+target_link_libraries(rbcflow_fluid PUBLIC rbcflow_lattice OpenMP::OpenMP_CXX)
+
+configure_file(src/app/version.hpp.in ${CMAKE_BINARY_DIR}/generated/app/version.hpp @ONLY)
+
+add_library(rbcflow_io STATIC
+  src/io/case.cpp
+  src/io/files.cpp
+  src/io/vtk.cpp
+  src/io/csv.cpp)
+target_link_libraries(rbcflow_io PUBLIC rbcflow_fluid tomlplusplus::tomlplusplus)
+
+add_library(rbcflow_app STATIC
+  src/app/cli.cpp
+  src/app/simulation.cpp
+  src/app/progress.cpp)
+target_include_directories(rbcflow_app PUBLIC ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(rbcflow_app PUBLIC rbcflow_io CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
+
+add_executable(rbcflow src/app/main.cpp)
+target_link_libraries(rbcflow PRIVATE rbcflow_app)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
+if(RBCFLOW_BENCHMARKS AND NOT RBCFLOW_SANITIZE)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(benches)
+  endif()
+endif()

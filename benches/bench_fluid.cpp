@@ -1,0 +1,59 @@
+// Micro-benchmarks of the fluid step and its passes (MLUPS = million lattice updates per second).
+// Run: build/benches/bench_fluid [--benchmark_filter=...]; OMP_NUM_THREADS sets the threads.
+#include <benchmark/benchmark.h>
+
+#include "fluid/two_phase.hpp"
+
+namespace {
+
+fluid::Fluid make(int n) {
+  const fluid::Box box(n, n, n, fluid::Face::wall, fluid::Face::wall);
+  fluid::FluidParams p;
+  p.pressure_drop = 1e-5;
+  p.coexistence = fluid::maxwell_construction(p.phase);
+  fluid::Fluid fl(box, p);
+  for (int i = 0; i < 5; ++i)
+    fluid::step(fl);  // non-trivial fields
+  return fl;
+}
+
+void report(benchmark::State& state, const fluid::Fluid& fl) {
+  state.counters["MLUPS"] = benchmark::Counter(
+      double(fl.box.size()) * double(state.iterations()) / 1e6, benchmark::Counter::kIsRate);
+}
+
+void BM_FluidStep(benchmark::State& state) {
+  fluid::Fluid fl = make(int(state.range(0)));
+  for (auto _ : state)
+    fluid::step(fl);
+  report(state, fl);
+}
+
+void BM_Derivatives(benchmark::State& state) {
+  fluid::Fluid fl = make(int(state.range(0)));
+  for (auto _ : state)
+    fluid::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
+  report(state, fl);
+}
+
+void BM_ViscousForce(benchmark::State& state) {
+  fluid::Fluid fl = make(int(state.range(0)));
+  for (auto _ : state)
+    fluid::compute_viscous_force(fl.box, fl.d);
+  report(state, fl);
+}
+
+void BM_CollideStream(benchmark::State& state) {
+  fluid::Fluid fl = make(int(state.range(0)));
+  for (auto _ : state)
+    fluid::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
+  report(state, fl);
+}
+
+}  // namespace
+
+BENCHMARK(BM_FluidStep)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Derivatives)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ViscousForce)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CollideStream)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_MAIN();

@@ -1,0 +1,92 @@
+#!/usr/bin/python3
+"""Von Neumann analysis of the linearised two-phase lattice kinetic scheme (model.md §2).
+
+Linearised about rest (p = p0 + p', u = u', one phase, constant viscosity mu), the
+distribution-free update is
+    p(x, t+1) = 1/3 sum_i gc_i(x - c_i),   u(x, t+1) = sum_i c_i gc_i(x - c_i),
+    gc_i = E_i [3p + 3 c_i.u + 3/4 c_i S c_i] + 3 E_i c_i.V,
+    S_ab = D_b u_a + D_a u_b,   V_a = mu D_b S_ab,
+with D the finite difference of Eq. 15. For a Fourier mode exp(i k.x) this is a 4x4 matrix
+M(k); the scheme is stable when its spectral radius is at most 1 for every k. This script
+finds the largest mu for which that holds (bisection) and prints it.
+
+Usage: /usr/bin/python3 scripts/von_neumann.py [--n 48]
+"""
+import argparse
+import numpy as np
+
+C = np.array([
+    [0, 1, 0, -1, 0, 0, 0, 1, -1, -1, 1, 1, -1, -1, 1],
+    [0, 0, 1, 0, -1, 0, 0, 1, 1, -1, -1, 1, 1, -1, -1],
+    [0, 0, 0, 0, 0, 1, -1, 1, 1, 1, 1, -1, -1, -1, -1]], dtype=float).T
+E = np.array([2 / 9] + [1 / 9] * 6 + [1 / 72] * 8)
+
+
+def radii(mu, k):
+    """Spectral radius of M(k) for each wave vector k (K, 3)."""
+    phase = k @ C.T  # (K, 15): k.c_i
+    D = 1j / 10 * (np.sin(phase) @ C)  # (K, 3): Eq. 15 symbol
+    shift = np.exp(-1j * phase)  # value at x - c_i
+    K = k.shape[0]
+    # gc_i as a linear map of (p, ux, uy, uz): coefficients (K, 15, 4)
+    coef = np.zeros((K, 15, 4), dtype=complex)
+    coef[:, :, 0] = 3 * E
+    for a in range(3):
+        coef[:, :, 1 + a] += 3 * E * C[:, a]
+    # 3/4 c S c with S_ab = D_b u_a + D_a u_b: c S c = 2 (c.D)(c.u)
+    cD = D @ C.T  # (K, 15)
+    for a in range(3):
+        coef[:, :, 1 + a] += E * 0.75 * 2 * cD * C[:, a]
+    # V_a = mu sum_b D_b (D_b u_a + D_a u_b) = mu (|D|^2 u_a + D_a (D.u)), D^2 real negative
+    DD = np.sum(D * D, axis=1)  # (K,)
+    for a in range(3):  # 3 E_i c_ia V_a
+        for b in range(3):
+            vab = mu * ((DD if a == b else 0) + D[:, a] * D[:, b])  # dV_a/du_b
+            coef[:, :, 1 + b] += 3 * E * C[:, a] * vab[:, None]
+    coef *= shift[:, :, None]
+    M = np.zeros((K, 4, 4), dtype=complex)
+    M[:, 0, :] = coef.sum(axis=1) / 3
+    for a in range(3):
+        M[:, 1 + a, :] = np.einsum("ki,i->k", coef.transpose(0, 2, 1).reshape(-1, 15),
+                                   C[:, a]).reshape(K, 4)
+    return np.abs(np.linalg.eigvals(M)).max(axis=1)
+
+
+def spectral_radius(mu, n):
+    """Largest spectral radius over an n^3 grid of wave vectors, refined around its maximum."""
+    ks = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n * 0.5
+    kx, ky, kz = np.meshgrid(ks, ks, ks, indexing="ij")
+    k = np.stack([kx.ravel(), ky.ravel(), kz.ravel()], axis=1)
+    r = radii(mu, k)
+    best = k[np.argmax(r)]
+    rmax = r.max()
+    h = 2 * np.pi / n
+    offsets = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij")).reshape(3, -1).T
+    while h > 1e-7:  # pattern search around the best grid point
+        cand = best + h * offsets
+        rc = radii(mu, cand)
+        if rc.max() > rmax:
+            rmax, best = rc.max(), cand[np.argmax(rc)]
+        else:
+            h /= 2
+    return rmax
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=24, help="wave numbers per axis")
+    args = ap.parse_args()
+    for mu in (0.01, 0.1, 0.5, 1.0):
+        print(f"mu = {mu:5.2f}: spectral radius {spectral_radius(mu, args.n):.12f}")
+    lo, hi = 0.01, 5.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if spectral_radius(mid, args.n) <= 1 + 1e-12:
+            lo = mid
+        else:
+            hi = mid
+    print(f"largest stable viscosity: {lo:.6f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,165 @@
+#include "app/cli.hpp"
+
+#include <omp.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <ostream>
+
+#include "app/progress.hpp"
+#include "app/simulation.hpp"
+#include "app/version.hpp"
+#include "fluid/stability.hpp"
+#include "io/csv.hpp"
+#include "io/files.hpp"
+
+namespace app {
+
+namespace {
+
+struct Options {
+  std::string case_file;
+  std::string out;
+  std::vector<std::string> sets;
+  long steps = -1;
+  int threads = -1;
+  bool quiet = false;
+};
+
+// The case from the file (or the built-in default), with --set, --steps, --threads, --out.
+io::Case load(const Options& o) {
+  std::vector<std::string> overrides = o.sets;
+  if (o.steps >= 0) overrides.push_back("run.steps=" + std::to_string(o.steps));
+  if (o.threads >= 0) overrides.push_back("run.threads=" + std::to_string(o.threads));
+  io::Case c = o.case_file.empty() ? io::default_case_with(overrides)
+                                   : io::load_case(o.case_file, overrides);
+  if (!o.out.empty()) c.output.directory = o.out;
+  return c;
+}
+
+void apply_threads(const io::Case& c) {
+  if (c.run.threads > 0) omp_set_num_threads(c.run.threads);
+}
+
+std::string fmt(double v, int digits = 6) {
+  if (!std::isfinite(v)) return "none";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+// MLUPS of the fluid step on a small box, for the time estimate of `check`.
+double calibrate_mlups(const io::Case& c) {
+  io::Case small = c;
+  small.lattice = {24, 24, 24};
+  fluid::Fluid fl = make_fluid(small);
+  fluid::step(fl);
+  const auto t0 = std::chrono::steady_clock::now();
+  const int steps = 4;
+  for (int i = 0; i < steps; ++i)
+    fluid::step(fl);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return double(fl.box.size()) * steps / s / 1e6;
+}
+
+int check(const io::Case& c, const std::string& label, std::ostream& out) {
+  apply_threads(c);
+  const Derived d = derive(c);
+  const double mlups = calibrate_mlups(c);
+  const double seconds = d.nodes * double(c.run.steps) / (mlups * 1e6);
+  const auto face = [](io::BoxFace f) { return std::string(io::to_string(f)); };
+  out << "case " << label << ": valid\n"
+      << "  lattice          " << c.lattice.nx << " x " << c.lattice.ny << " x " << c.lattice.nz
+      << " = " << fmt(d.nodes, 12) << " nodes, memory " << fmt(d.memory_bytes / 1048576.0, 4)
+      << " MiB (" << fmt(memory_per_node(), 4) << " bytes per node)\n"
+      << "  boundaries       x periodic with pressure drop, y " << face(c.boundary.y) << ", z "
+      << face(c.boundary.z) << "\n"
+      << "  phase field      phi_min = " << fmt(d.coexistence.phi_min, 5)
+      << ", phi_max = " << fmt(d.coexistence.phi_max, 5)
+      << " (Maxwell construction for a = " << fmt(c.phase_field.a)
+      << ", b = " << fmt(c.phase_field.b) << ", T = " << fmt(c.phase_field.temperature) << ")\n"
+      << "  viscosity        outer " << fmt(c.fluid.viscosity_outer) << ", inner "
+      << fmt(c.fluid.viscosity_inner) << ", membrane " << fmt(c.fluid.viscosity_membrane)
+      << " (stable up to " << fmt(fluid::max_stable_viscosity) << ")\n"
+      << "  drive            G = pressure_drop/nx + body_force_x = " << fmt(d.pressure_gradient)
+      << "\n"
+      << "  channel          analytic centreline velocity U_max = " << fmt(d.u_max)
+      << " (outer viscosity), width " << fmt(d.width) << "\n"
+      << "  run              " << c.run.steps
+      << " steps, t* = " << fmt(double(c.run.steps) * d.u_max / d.width) << " at the end; about "
+      << fmt(seconds, 3) << " s here at " << fmt(mlups, 3) << " MLUPS with "
+      << omp_get_max_threads() << " threads\n";
+  return exit_ok;
+}
+
+}  // namespace
+
+int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  CLI::App cli{"rbcflow: lattice Boltzmann simulation of red blood cells in pipe flow"};
+  cli.set_version_flag("--version", std::string("rbcflow ") + version);
+  cli.require_subcommand(1);
+  Options o;
+
+  CLI::App* run_cmd = cli.add_subcommand("run", "run a case (without CASE: the built-in channel)");
+  run_cmd->add_option("case", o.case_file, "case file (TOML)")->check(CLI::ExistingFile);
+  run_cmd->add_option("--out", o.out, "output directory (default: output.directory)");
+  run_cmd->add_option("--set", o.sets, "override a case key, e.g. fluid.pressure_drop=1e-5")
+      ->type_name("KEY=VALUE");
+  run_cmd->add_option("--steps", o.steps, "number of time steps (run.steps)")
+      ->check(CLI::PositiveNumber);
+  run_cmd->add_option("--threads", o.threads, "OpenMP threads, 0 = all cores (run.threads)")
+      ->check(CLI::NonNegativeNumber);
+  run_cmd->add_flag("--quiet,-q", o.quiet, "no log and no progress line");
+
+  CLI::App* check_cmd = cli.add_subcommand("check", "validate a case and print what it derives");
+  check_cmd->add_option("case", o.case_file, "case file (TOML)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  check_cmd->add_option("--set", o.sets, "override a case key")->type_name("KEY=VALUE");
+
+  if (!args.empty() && !args[0].empty() && args[0][0] != '-' && args[0] != "run" &&
+      args[0] != "check") {
+    err << "rbcflow: unknown command '" << args[0]
+        << "': allowed are run, check (see rbcflow --help)\n";
+    return exit_bad_input;
+  }
+  std::vector<std::string> argv_store = {"rbcflow"};
+  argv_store.insert(argv_store.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_store)
+    argv.push_back(a.data());
+  try {
+    cli.parse(int(argv.size()), argv.data());
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return cli.exit(e, out, err);  // --help, --version
+    std::string msg = e.what();
+    for (char& ch : msg)
+      if (ch == '\n') ch = ' ';
+    err << "rbcflow: " << msg << " (see rbcflow --help)\n";
+    return exit_bad_input;
+  }
+
+  try {
+    const io::Case c = load(o);
+    if (check_cmd->parsed()) return check(c, o.case_file, out);
+    apply_threads(c);
+    RunOptions ro;
+    ro.out_dir = c.output.directory;
+    ro.quiet = o.quiet;
+    ro.progress = stderr_is_terminal();
+    ro.case_label = o.case_file.empty()
+                        ? "no case given: running the built-in pressure-driven channel"
+                        : "case " + o.case_file;
+    return run(c, ro, out, err);
+  } catch (const io::InputError& e) {
+    err << "rbcflow: " << e.what() << "\n";
+    return exit_bad_input;
+  } catch (const io::OutputError& e) {
+    err << "rbcflow: " << e.what() << "\n";
+    return exit_failed;
+  }
+}
+
+}  // namespace app

@@ -1,0 +1,36 @@
+#include "app/progress.hpp"
+
+#include <unistd.h>
+
+namespace app {
+
+bool stderr_is_terminal() {
+  return isatty(STDERR_FILENO) == 1;
+}
+
+Progress::Progress(bool enabled, long total_steps, double nodes)
+    : enabled_(enabled),
+      total_(total_steps),
+      nodes_(nodes),
+      start_(std::chrono::steady_clock::now()),
+      last_(start_) {}
+
+void Progress::update(long step) {
+  if (!enabled_) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (step < total_ && now - last_ < std::chrono::milliseconds(250)) return;
+  last_ = now;
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const double mlups = elapsed > 0 ? nodes_ * double(step) / elapsed / 1e6 : 0.0;
+  const double left = step > 0 ? elapsed * double(total_ - step) / double(step) : 0.0;
+  std::fprintf(stderr, "\r  step %ld/%ld  %5.1f%%  %7.2f MLUPS  %6.0f s left   ", step, total_,
+               100.0 * double(step) / double(total_), mlups, left);
+  std::fflush(stderr);
+  drawn_ = true;
+}
+
+void Progress::finish() {
+  if (enabled_ && drawn_) std::fprintf(stderr, "\n");
+}
+
+}  // namespace app

@@ -1,0 +1,58 @@
+#pragma once
+// The lattice box, its neighbour tables and the macroscopic fields (structure of arrays).
+#include <cstddef>
+#include <vector>
+
+namespace fluid {
+
+enum class Face { wall, periodic };
+
+// Neighbours along one axis. For a wall axis the box face lies half-way between the last node
+// and its ghost (half-way bounce-back); a finite difference reaching the ghost reads the mirror
+// node (model.md §3), and a population streaming in from the ghost is bounced back.
+struct Axis {
+  int n = 1;
+  Face face = Face::periodic;
+  std::vector<int> minus, plus;                    // neighbour at j-1, j+1 (mirrored or wrapped)
+  std::vector<double> minus_sign, plus_sign;       // -1 where the neighbour is a mirror (u is odd)
+  std::vector<unsigned char> minus_out, plus_out;  // 1 where j-1 (j+1) lies beyond a wall
+
+  Axis() = default;
+  Axis(int n_nodes, Face f);
+  int neighbour(int j, int d) const { return d == 0 ? j : (d < 0 ? minus[j] : plus[j]); }
+  double sign(int j, int d) const { return d == 0 ? 1.0 : (d < 0 ? minus_sign[j] : plus_sign[j]); }
+  bool outside(int j, int d) const { return d != 0 && (d < 0 ? minus_out[j] : plus_out[j]); }
+};
+
+struct Box {
+  int nx = 1, ny = 1, nz = 1;
+  Axis y, z;  // x is always periodic (with the pressure jump)
+
+  Box() = default;
+  Box(int nx_, int ny_, int nz_, Face fy, Face fz);
+  std::size_t size() const { return std::size_t(nx) * ny * nz; }
+  std::size_t index(int x, int yy, int zz) const {
+    return std::size_t(x) + std::size_t(nx) * (std::size_t(yy) + std::size_t(ny) * zz);
+  }
+  int wrap_x(int x) const { return x < 0 ? x + nx : (x >= nx ? x - nx : x); }
+};
+
+// The state of the fluid: order parameter, pressure, velocity.
+struct Fields {
+  std::vector<double> phi, p, ux, uy, uz;
+  Fields() = default;
+  explicit Fields(std::size_t n) : phi(n), p(n), ux(n), uy(n), uz(n) {}
+};
+
+// Per-node quantities derived from the fields each step (Eqs. 13-16).
+struct Derived {
+  std::vector<double> chem;        // p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2
+  std::vector<double> gx, gy, gz;  // grad phi (Eq. 15)
+  std::vector<double> sxx, syy, szz, sxy, sxz, syz;  // S = grad u + grad u^T (Eq. 15)
+  std::vector<double> mu;                            // viscosity from phi
+  std::vector<double> vx, vy, vz;                    // V = div(mu S)
+  Derived() = default;
+  explicit Derived(std::size_t n);
+};
+
+}  // namespace fluid

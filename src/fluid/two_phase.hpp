@@ -1,0 +1,50 @@
+#pragma once
+// Inamuro's two-phase lattice kinetic scheme (Eqs. 5-16) in the distribution-free form of
+// model.md §2: the populations f^c_i, g^c_i are functions of the macroscopic fields, so one
+// step is  derivatives -> viscous force -> pull-stream of f^c, g^c -> new phi, p, u.
+#include <array>
+
+#include "fluid/grid.hpp"
+#include "fluid/phase_field.hpp"
+
+namespace fluid {
+
+struct FluidParams {
+  double mu_outer = 3.93e-2;   // mu_A at phi_min
+  double mu_inner = 9.42e-3;   // mu_B at phi_max
+  double pressure_drop = 0.0;  // Delta p across the periodic x boundary (model.md §3)
+  std::array<double, 3> body_force = {0.0, 0.0, 0.0};
+  PhaseFieldParams phase;
+  Coexistence coexistence{0.011337, 0.097137};  // set from maxwell_construction(phase)
+};
+
+// The fluid: box, current fields, the buffer of the next step and the derived fields.
+struct Fluid {
+  Box box;
+  FluidParams params;
+  Fields now, next;
+  Derived d;
+
+  Fluid(const Box& b, const FluidParams& p);
+};
+
+// Viscosity from phi: mu_A + (mu_B - mu_A) clip((phi - phi_min)/(phi_max - phi_min), 0, 1).
+double viscosity(const FluidParams& p, double phi);
+
+// Eqs. 13-16: chem = p0 - kappa phi lap(phi) - kappa/6 |grad phi|^2, grad phi, S, mu.
+void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d);
+// V_a = d_b (mu S_ab) by Eq. 15 (the explicit viscous term of Eq. 11).
+void compute_viscous_force(const Box& box, Derived& d);
+// Eqs. 5-11 with the box boundaries of model.md §3: next(x) = moments of f^c_i, g^c_i pulled
+// from x - c_i (periodic x with the pressure jump, bounce-back or periodic y and z).
+void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
+                        Fields& next);
+// One full time step of the fluid: the three passes above, then now <-> next.
+void step(Fluid& fluid);
+
+// Diagnostics.
+double total_phi(const Fluid& fluid);         // sum of phi over the box (conserved)
+double flow_rate(const Fluid& fluid, int x);  // sum of u_x over the cross-section at x
+double max_speed(const Fluid& fluid);         // largest |u|; NaN if any field is not finite
+
+}  // namespace fluid

@@ -1,0 +1,107 @@
+#pragma once
+// The case file (docs: ../shared/docs/interface.md): parsing, complete validation, defaults,
+// `--set KEY=VALUE` overrides and the case as run (case.toml).
+#include <array>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace io {
+
+// Thrown for every bad input; the message is the one line shown to the user (exit code 2).
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class BoxFace { wall, periodic };
+// How phi starts when there is no cell: all outer fluid, all inner fluid, or two layers with
+// the inner fluid (phi_max) below the middle plane of y or z and a tanh profile across it.
+enum class InitialPhase { outer, inner, two_layer_y, two_layer_z };
+
+struct LatticeSection {
+  int nx = 32;
+  int ny = 32;
+  int nz = 8;
+
+  bool operator==(const LatticeSection&) const = default;
+};
+
+struct FluidSection {
+  double viscosity_outer = 3.93e-2;     // mu_A, plasma (phi = phi_min)
+  double viscosity_inner = 9.42e-3;     // mu_B, cytoplasm (phi = phi_max)
+  double viscosity_membrane = 9.42e-3;  // mu_M
+  double pressure_drop = 1.0e-4;        // inlet minus outlet across the periodic x boundary
+  std::array<double, 3> body_force = {0.0, 0.0, 0.0};
+
+  bool operator==(const FluidSection&) const = default;
+};
+
+struct PhaseFieldSection {
+  double a = 1.0;
+  double b = 6.7;
+  double temperature = 3.5e-2;
+  double kappa = 0.5;
+  InitialPhase initial = InitialPhase::outer;
+
+  bool operator==(const PhaseFieldSection&) const = default;
+};
+
+struct BoundarySection {
+  BoxFace y = BoxFace::wall;
+  BoxFace z = BoxFace::periodic;
+
+  bool operator==(const BoundarySection&) const = default;
+};
+
+struct RunSection {
+  long steps = 2000;
+  long output_every = 100;
+  long snapshot_every = 0;  // 0: no snapshots
+  int threads = 0;          // 0: all cores
+
+  bool operator==(const RunSection&) const = default;
+};
+
+struct OutputSection {
+  std::string directory = "out/default";
+  bool profiles = true;
+
+  bool operator==(const OutputSection&) const = default;
+};
+
+struct Case {
+  LatticeSection lattice;
+  FluidSection fluid;
+  PhaseFieldSection phase_field;
+  BoundarySection boundary;
+  RunSection run;
+  OutputSection output;
+
+  bool operator==(const Case&) const = default;
+};
+
+// The built-in default case: a small pressure-driven channel (walls in y, periodic z).
+Case default_case();
+
+// Parses TOML text (name is used in messages), applies the overrides ("dotted.key=value", the
+// value read as TOML, or as a plain string when it is not valid TOML), and validates everything.
+// Throws InputError with one line naming the key, the value and what is allowed.
+Case parse_case(std::string_view toml_text, std::string_view name,
+                const std::vector<std::string>& overrides = {});
+Case load_case(const std::string& path, const std::vector<std::string>& overrides = {});
+// The default case with overrides applied and validated.
+Case default_case_with(const std::vector<std::string>& overrides);
+
+// Checks the whole case (ranges and cross-field conditions), throws InputError; its message
+// names the key, the value and what is allowed, without parse_case's "case NAME: " prefix.
+void validate(const Case& c);
+
+// The case as run, every default filled in, as TOML text that parse_case reads back unchanged.
+std::string to_toml(const Case& c);
+
+std::string_view to_string(BoxFace f);
+std::string_view to_string(InitialPhase p);
+
+}  // namespace io

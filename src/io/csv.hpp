@@ -1,0 +1,32 @@
+#pragma once
+// CSV output: numbers written so that they round-trip a double.
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "fluid/grid.hpp"
+
+namespace io {
+
+// Shortest decimal text that reads back as the same double.
+std::string format_number(double v);
+std::string csv_row(const std::vector<double>& values);
+
+// An append-only table (timeseries.csv): the header is written once, each row is flushed.
+class CsvAppender {
+ public:
+  CsvAppender(const std::filesystem::path& path, const std::vector<std::string>& columns);
+  void row(const std::vector<double>& values);
+
+ private:
+  std::filesystem::path path_;
+  std::ofstream out_;
+};
+
+// Velocity, pressure and phi along y (axis = 'y') or z through (x, y0, z0) — the line through
+// the channel centre at x = nx/2. Columns: coordinate, ux, uy, uz, p, phi.
+std::string profile_csv(const fluid::Box& box, const fluid::Fields& f, char axis, int x, int y0,
+                        int z0);
+
+}  // namespace io

@@ -1,0 +1,70 @@
+#include "io/vtk.hpp"
+
+#include <cstdint>
+#include <cstring>
+#include <sstream>
+
+#include "io/csv.hpp"
+
+namespace io {
+
+namespace {
+
+void append_block(std::string& data, const std::vector<double>& values) {
+  const std::uint64_t bytes = values.size() * sizeof(double);
+  data.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
+  data.append(reinterpret_cast<const char*>(values.data()), bytes);
+}
+
+}  // namespace
+
+std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f) {
+  const std::size_t n = box.size();
+  std::vector<double> u(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    u[3 * i] = f.ux[i];
+    u[3 * i + 1] = f.uy[i];
+    u[3 * i + 2] = f.uz[i];
+  }
+  std::string data;
+  std::ostringstream arrays;
+  auto array = [&](const char* name, int components, const std::vector<double>& values) {
+    arrays << "        <DataArray type=\"Float64\" Name=\"" << name << "\" NumberOfComponents=\""
+           << components << "\" format=\"appended\" offset=\"" << data.size() << "\"/>\n";
+    append_block(data, values);
+  };
+  array("phi", 1, f.phi);
+  array("p", 1, f.p);
+  array("u", 3, u);
+  std::ostringstream s;
+  const std::string extent = "0 " + std::to_string(box.nx - 1) + " 0 " +
+                             std::to_string(box.ny - 1) + " 0 " + std::to_string(box.nz - 1);
+  s << "<?xml version=\"1.0\"?>\n"
+    << "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+       "header_type=\"UInt64\">\n"
+    << "  <ImageData WholeExtent=\"" << extent << "\" Origin=\"0 0 0\" Spacing=\"1 1 1\">\n"
+    << "    <Piece Extent=\"" << extent << "\">\n"
+    << "      <PointData Scalars=\"phi\" Vectors=\"u\">\n"
+    << arrays.str() << "      </PointData>\n"
+    << "    </Piece>\n"
+    << "  </ImageData>\n"
+    << "  <AppendedData encoding=\"raw\">\n   _";
+  std::string out = s.str();
+  out += data;
+  out += "\n  </AppendedData>\n</VTKFile>\n";
+  return out;
+}
+
+std::string collection_pvd(const std::vector<SeriesEntry>& entries) {
+  std::string s =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" "
+      "byte_order=\"LittleEndian\">\n  <Collection>\n";
+  for (const SeriesEntry& e : entries) {
+    s += "    <DataSet timestep=\"" + format_number(e.time) + "\" group=\"\" part=\"0\" file=\"" +
+         e.file + "\"/>\n";
+  }
+  s += "  </Collection>\n</VTKFile>\n";
+  return s;
+}
+
+}  // namespace io

@@ -1,0 +1,174 @@
+// The command line as users and scripts see it: exit codes, one-line errors, the output folder.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "app/cli.hpp"
+#include "io/case.hpp"
+#include "io/files.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result cli(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  const int code = app::run_cli(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("rbcflow_cli_" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+fs::path write_case(const std::string& name, const std::string& text) {
+  const fs::path p = fs::temp_directory_path() / ("rbcflow_case_" + name + ".toml");
+  std::ofstream(p) << text;
+  return p;
+}
+
+std::size_t lines(const std::string& s) {
+  return std::size_t(std::count(s.begin(), s.end(), '\n'));
+}
+
+const char* tiny = R"(
+[lattice]
+nx = 4
+ny = 10
+nz = 3
+[fluid]
+viscosity_outer = 0.1
+pressure_drop = 4e-5
+[run]
+steps = 40
+output_every = 10
+snapshot_every = 20
+)";
+
+}  // namespace
+
+TEST(Cli, VersionAndHelp) {
+  const Result v = cli({"--version"});
+  EXPECT_EQ(v.code, 0);
+  EXPECT_NE(v.out.find("rbcflow 0."), std::string::npos);
+  EXPECT_EQ(cli({"--help"}).code, 0);
+  EXPECT_EQ(cli({"run", "--help"}).code, 0);
+}
+
+// Each bad option: exit 2, one line on stderr that names the option or key.
+struct BadInput {
+  std::vector<std::string> args;
+  std::string names;
+};
+
+class CliBadInput : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(CliBadInput, ExitsWithCode2AndOneLineNamingIt) {
+  const Result r = cli(GetParam().args);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find(GetParam().names), std::string::npos) << r.err;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Options, CliBadInput,
+    ::testing::Values(
+        BadInput{{}, "subcommand"}, BadInput{{"frobnicate"}, "frobnicate"},
+        BadInput{{"run", "--bogus"}, "--bogus"}, BadInput{{"run", "--steps", "0"}, "--steps"},
+        BadInput{{"run", "--steps", "many"}, "--steps"},
+        BadInput{{"run", "--threads", "-2"}, "--threads"},
+        BadInput{{"run", "/nonexistent/case.toml"}, "/nonexistent/case.toml"},
+        BadInput{{"check"}, "case"}, BadInput{{"run", "--set", "novalue"}, "novalue"},
+        BadInput{{"run", "--set", "fluid.viscosity_outer=-1"}, "fluid.viscosity_outer"},
+        BadInput{{"run", "--set", "fluid.viscosity_inner=2"}, "fluid.viscosity_inner"},
+        BadInput{{"run", "--set", "pipe.diameter=20"}, "pipe"},
+        BadInput{{"run", "--set", "lattice.ny=abc"}, "lattice.ny"},
+        BadInput{{"run", "--set", "boundary.z=open"}, "boundary.z"},
+        BadInput{{"check", "--set", "run.output_every=0", RBCFLOW_SOURCE_DIR "/cases/channel.toml"},
+                 "run.output_every"},
+        BadInput{{"check", RBCFLOW_SOURCE_DIR "/tests/app/bad-unknown-key.toml"}, "lattice.nxx"}));
+
+TEST(Cli, NothingIsWrittenBeforeTheCaseIsValid) {
+  const fs::path out = scratch("invalid");
+  const Result r = cli({"run", "--out", out.string(), "--set", "lattice.nx=0"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_FALSE(fs::exists(out));
+  const fs::path bad = write_case("cell", "[[cell]]\nshape = \"sphere\"\n");
+  EXPECT_EQ(cli({"run", bad.string(), "--out", out.string()}).code, 2);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(Cli, CheckPrintsTheDerivedNumbers) {
+  const Result r = cli({"check", RBCFLOW_SOURCE_DIR "/cases/channel.toml"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("phi_min = 0.011337"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("phi_max = 0.097137"), std::string::npos);
+  EXPECT_NE(r.out.find("U_max = "), std::string::npos);
+  EXPECT_NE(r.out.find("nodes"), std::string::npos);
+  EXPECT_NE(r.out.find("MiB"), std::string::npos);
+  EXPECT_NE(r.out.find("steps"), std::string::npos);
+}
+
+TEST(Cli, RunWritesEveryOutputFile) {
+  const fs::path out = scratch("tiny");
+  const fs::path c = write_case("tiny", tiny);
+  const Result r = cli({"run", c.string(), "--out", out.string(), "--quiet"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "");  // --quiet
+  for (const char* f :
+       {"case.toml", "summary.json", "timeseries.csv", "profile_y.csv", "profile_z.csv",
+        "fluid_00000000.vti", "fluid_00000020.vti", "fluid_00000040.vti", "series.pvd"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  // case.toml is the case as run: it reads back, with --out applied.
+  const io::Case as_run = io::load_case((out / "case.toml").string());
+  EXPECT_EQ(as_run.output.directory, out.string());
+  EXPECT_EQ(as_run.lattice.ny, 10);
+  EXPECT_EQ(as_run.fluid.viscosity_inner, io::Case{}.fluid.viscosity_inner);  // default filled in
+  const auto s = nlohmann::json::parse(io::read_file(out / "summary.json"));
+  EXPECT_EQ(s["status"], "completed");
+  EXPECT_EQ(s["steps_done"], 40);
+  EXPECT_NEAR(s["phi_min"].get<double>(), 0.011337, 1e-5);
+  EXPECT_NEAR(s["u_max_poiseuille"].get<double>(), 1e-5 * 100 / 0.8, 1e-12);  // G H^2 / (8 mu)
+  std::ifstream ts(out / "timeseries.csv");
+  std::string header;
+  std::getline(ts, header);
+  EXPECT_EQ(header, "step,t_star,flow_rate");
+  int rows = 0;
+  for (std::string line; std::getline(ts, line);)
+    ++rows;
+  EXPECT_EQ(rows, 5);  // steps 0, 10, 20, 30, 40
+  std::ifstream py(out / "profile_y.csv");
+  std::getline(py, header);
+  EXPECT_EQ(header, "y,ux,uy,uz,p,phi");
+}
+
+TEST(Cli, BlowUpStopsWithExitCode1AndAClearMessage) {
+  const fs::path out = scratch("blowup");
+  const Result r =
+      cli({"run", "--out", out.string(), "--quiet", "--set", "fluid.pressure_drop=0", "--set",
+           "fluid.body_force=[0.0075, 0.0, 0.0]", "--set", "boundary.y=periodic", "--set",
+           "run.steps=100", "--set", "run.output_every=5"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(lines(r.err), 1u);
+  EXPECT_NE(r.err.find("velocity above the lattice limit"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("step 15"), std::string::npos) << r.err;
+  const auto s = nlohmann::json::parse(io::read_file(out / "summary.json"));
+  EXPECT_EQ(s["status"], "failed");
+  // Rows of the good steps only.
+  std::ifstream ts(out / "timeseries.csv");
+  int rows = -1;
+  for (std::string line; std::getline(ts, line);)
+    ++rows;
+  EXPECT_EQ(rows, 3);  // steps 0, 5, 10
+}

@@ -1,0 +1,64 @@
+// Output writers: round-trip numbers, VTK ImageData layout, atomic writes.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <string>
+
+#include "io/csv.hpp"
+#include "io/files.hpp"
+#include "io/vtk.hpp"
+
+TEST(Csv, NumbersRoundTripADouble) {
+  for (double v : {0.1, 1.0 / 3.0, -2.5e-17, 6.02214076e23, 0.0}) {
+    EXPECT_EQ(std::stod(io::format_number(v)), v);
+  }
+  EXPECT_EQ(io::csv_row({1, 0.5}), "1,0.5\n");
+}
+
+TEST(Vtk, ImageDataHasTheFieldsAsAppendedBinary) {
+  const fluid::Box box(3, 2, 2, fluid::Face::wall, fluid::Face::periodic);
+  fluid::Fields f(box.size());
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    f.phi[n] = 0.5 + double(n);
+    f.ux[n] = -double(n);
+  }
+  const std::string doc = io::image_data_vti(box, f);
+  EXPECT_NE(doc.find("WholeExtent=\"0 2 0 1 0 1\""), std::string::npos);
+  EXPECT_NE(doc.find("Name=\"phi\""), std::string::npos);
+  EXPECT_NE(doc.find("Name=\"u\" NumberOfComponents=\"3\""), std::string::npos);
+  // The first block after '_' is phi: a UInt64 byte count then the values.
+  const std::size_t start = doc.find("encoding=\"raw\">");
+  ASSERT_NE(start, std::string::npos);
+  const std::size_t data = doc.find('_', start) + 1;
+  std::uint64_t bytes = 0;
+  std::memcpy(&bytes, doc.data() + data, sizeof bytes);
+  EXPECT_EQ(bytes, box.size() * sizeof(double));
+  double phi5 = 0;
+  std::memcpy(&phi5, doc.data() + data + sizeof bytes + 5 * sizeof(double), sizeof phi5);
+  EXPECT_EQ(phi5, 5.5);
+  // The offset of u: two blocks of (8 + 12 * 8) bytes.
+  EXPECT_NE(doc.find("Name=\"u\" NumberOfComponents=\"3\" format=\"appended\" offset=\"208\""),
+            std::string::npos);
+}
+
+TEST(Vtk, CollectionListsTheSnapshots) {
+  const std::string pvd =
+      io::collection_pvd({{0, "fluid_00000000.vti"}, {100, "fluid_00000100.vti"}});
+  EXPECT_NE(pvd.find("timestep=\"100\" group=\"\" part=\"0\" file=\"fluid_00000100.vti\""),
+            std::string::npos);
+}
+
+TEST(Files, AtomicWriteReplacesAndLeavesNoTemporary) {
+  const auto dir = std::filesystem::temp_directory_path() / "rbcflow_test_files";
+  std::filesystem::remove_all(dir);
+  io::ensure_directory(dir / "a" / "b");
+  const auto file = dir / "a" / "b" / "x.txt";
+  io::write_file_atomic(file, "first");
+  io::write_file_atomic(file, "second");
+  EXPECT_EQ(io::read_file(file), "second");
+  EXPECT_FALSE(std::filesystem::exists(dir / "a" / "b" / "x.txt.tmp"));
+  EXPECT_THROW(io::write_file_atomic(dir / "missing" / "y.txt", "z"), io::OutputError);
+  std::filesystem::remove_all(dir);
+}
