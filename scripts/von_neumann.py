@@ -10,7 +10,7 @@ with D the finite difference of Eq. 15. For a Fourier mode exp(i k.x) this is a 
 M(k); the scheme is stable when its spectral radius is at most 1 for every k. This script
 finds the largest mu for which that holds (bisection) and prints it.
 
-Usage: /usr/bin/python3 scripts/von_neumann.py [--n 48]
+Usage: /usr/bin/python3 scripts/von_neumann.py [--n 24] [--expect 0.7285]
 """
 import argparse
 import numpy as np
@@ -75,6 +75,7 @@ def spectral_radius(mu, n):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=24, help="wave numbers per axis")
+    ap.add_argument("--expect", type=float, help="exit 1 unless the bound is within 1e-3 of this")
     args = ap.parse_args()
     for mu in (0.01, 0.1, 0.5, 1.0):
         print(f"mu = {mu:5.2f}: spectral radius {spectral_radius(mu, args.n):.12f}")
@@ -86,6 +87,9 @@ def main():
         else:
             hi = mid
     print(f"largest stable viscosity: {lo:.6f}")
+    if args.expect is not None and abs(lo - args.expect) > 1e-3:
+        print(f"expected {args.expect}: mismatch")
+        raise SystemExit(1)
 
 
 if __name__ == "__main__":

@@ -22,3 +22,11 @@ add_test(NAME cli.bad_case_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> check ${CMAKE_CURRENT_SOURCE_DIR}/app/bad-unknown-key.toml; test $? -eq 2")
 add_test(NAME cli.check_first_case COMMAND rbcflow check ${CMAKE_SOURCE_DIR}/cases/channel.toml)
 set_tests_properties(cli.version cli.bad_case_exit_2 cli.check_first_case PROPERTIES LABELS unit)
+
+# The viscosity bound of fluid/stability.hpp against the von Neumann analysis that found it.
+find_program(DEBIAN_PYTHON /usr/bin/python3)
+if(DEBIAN_PYTHON)
+  add_test(NAME fluid.viscosity_bound_von_neumann
+           COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/von_neumann.py --n 12 --expect 0.7285)
+  set_tests_properties(fluid.viscosity_bound_von_neumann PROPERTIES LABELS numerics)
+endif()

@@ -21,9 +21,9 @@ enum class BoxFace { wall, periodic };
 enum class InitialPhase { outer, inner, two_layer_y, two_layer_z };
 
 struct LatticeSection {
-  int nx = 32;
-  int ny = 32;
-  int nz = 8;
+  int nx = 16;
+  int ny = 24;
+  int nz = 4;
 
   bool operator==(const LatticeSection&) const = default;
 };
@@ -32,7 +32,7 @@ struct FluidSection {
   double viscosity_outer = 3.93e-2;     // mu_A, plasma (phi = phi_min)
   double viscosity_inner = 9.42e-3;     // mu_B, cytoplasm (phi = phi_max)
   double viscosity_membrane = 9.42e-3;  // mu_M
-  double pressure_drop = 1.0e-4;        // inlet minus outlet across the periodic x boundary
+  double pressure_drop = 1.0e-4;  // inlet minus outlet across the periodic x boundary
   std::array<double, 3> body_force = {0.0, 0.0, 0.0};
 
   bool operator==(const FluidSection&) const = default;
@@ -56,9 +56,9 @@ struct BoundarySection {
 };
 
 struct RunSection {
-  long steps = 2000;
-  long output_every = 100;
-  long snapshot_every = 0;  // 0: no snapshots
+  long steps = 30000;
+  long output_every = 500;
+  long snapshot_every = 10000;  // 0: no snapshots
   int threads = 0;          // 0: all cores
 
   bool operator==(const RunSection&) const = default;
@@ -82,7 +82,8 @@ struct Case {
   bool operator==(const Case&) const = default;
 };
 
-// The built-in default case: a small pressure-driven channel (walls in y, periodic z).
+// The built-in default case: a small pressure-driven channel of plasma (walls in y, periodic z)
+// that reaches steady plane Poiseuille flow in about 30000 steps (seconds).
 Case default_case();
 
 // Parses TOML text (name is used in messages), applies the overrides ("dotted.key=value", the

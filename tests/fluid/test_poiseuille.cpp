@@ -1,6 +1,8 @@
 // Plane Poiseuille between half-way bounce-back walls (model.md §3), against the exact profile.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
 #include <cmath>
 
 #include "fluid/analytic.hpp"
@@ -85,4 +87,30 @@ TEST(Poiseuille, SquareDuctCentrelineConvergesToTheSeriesSolution) {
               e21, std::log(e11 / e21) / std::log(21.0 / 11.0));
   EXPECT_LT(e21, 5e-3);
   EXPECT_LT(e21, e11 / 2.5);  // second order would give (21/11)^2 = 3.6
+}
+
+TEST(Fluid, OneAndTwoThreadsGiveIdenticalFields) {
+  const Box box(6, 10, 7, Face::wall, Face::wall);
+  auto run = [&](int threads) {
+    omp_set_num_threads(threads);
+    FluidParams p = single_phase(4e-4, {1e-6, 2e-6, 0});
+    p.mu_inner = 0.01;
+    Fluid fl(box, p);
+    for (std::size_t n = 0; n < box.size(); ++n)  // a wavy interface: all terms are active
+      fl.now.phi[n] =
+          interface_profile(p.coexistence, double(n % 10) - 4.5 + std::sin(0.3 * double(n)));
+    for (int i = 0; i < 50; ++i)
+      step(fl);
+    return fl.now;
+  };
+  const int before = omp_get_max_threads();
+  const Fields one = run(1), two = run(2);
+  omp_set_num_threads(before);
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    ASSERT_EQ(one.phi[n], two.phi[n]);
+    ASSERT_EQ(one.p[n], two.p[n]);
+    ASSERT_EQ(one.ux[n], two.ux[n]);
+    ASSERT_EQ(one.uy[n], two.uy[n]);
+    ASSERT_EQ(one.uz[n], two.uz[n]);
+  }
 }

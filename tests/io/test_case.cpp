@@ -51,7 +51,7 @@ io::Case unusual_case() {
 TEST(Case, DefaultsAreTheStructDefaultsAndValid) {
   const io::Case c = io::default_case();
   EXPECT_TRUE(c == io::Case{});
-  EXPECT_EQ(c.lattice.nx, 32);
+  EXPECT_EQ(c.lattice.nx, 16);
   EXPECT_EQ(c.boundary.y, io::BoxFace::wall);
   EXPECT_EQ(c.boundary.z, io::BoxFace::periodic);
   EXPECT_EQ(c.output.directory, "out/default");
