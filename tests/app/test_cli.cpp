@@ -1,6 +1,7 @@
 // The command line as users and scripts see it: exit codes, one-line errors, the output folder.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
