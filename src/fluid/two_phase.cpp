@@ -24,54 +24,77 @@ double viscosity(const FluidParams& p, double phi) {
   return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
 }
 
+namespace {
+
+// Calls fn(x, m, jump) for every node x of a row along x, with m = base + (x + sx wrapped
+// periodically), sx in {-1, 0, 1}: a branch-free interior, then the one node whose neighbour lies
+// across the periodic x boundary, where jump = -sx (+1: the neighbour is the outlet seen from the
+// inlet). base is the index of x = 0 in the neighbour row.
+template <class Fn>
+inline void along_row(int nx, std::size_t base, int sx, Fn&& fn) {
+  const int x0 = sx < 0 ? 1 : 0, x1 = sx > 0 ? nx - 1 : nx;
+#pragma omp simd
+  for (int x = x0; x < x1; ++x)
+    fn(x, base + std::size_t(x + sx), 0.0);
+  if (sx < 0) fn(0, base + std::size_t(nx - 1), 1.0);
+  if (sx > 0) fn(nx - 1, base, -1.0);
+}
+
+}  // namespace
+
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d) {
   const double kappa = p.phase.kappa;
+  const int nx = box.nx;
 #pragma omp parallel for collapse(2) schedule(static)
   for (int z = 0; z < box.nz; ++z) {
     for (int y = 0; y < box.ny; ++y) {
-      for (int x = 0; x < box.nx; ++x) {
-        const std::size_t n = box.index(x, y, z);
-        double sum_phi = 0, gpx = 0, gpy = 0, gpz = 0;
-        double dux[3] = {0, 0, 0}, duy[3] = {0, 0, 0}, duz[3] = {0, 0, 0};  // d_b u_a
-        for (int i = 1; i < Q; ++i) {
-          const std::size_t m = box.index(box.wrap_x(x + cx[i]), box.y.neighbour(y, cy[i]),
-                                          box.z.neighbour(z, cz[i]));
-          const double s = box.y.sign(y, cy[i]) * box.z.sign(z, cz[i]);  // u is odd at walls
-          const double ph = f.phi[m];
-          sum_phi += ph;
-          gpx += cx[i] * ph;
-          gpy += cy[i] * ph;
-          gpz += cz[i] * ph;
-          const double c[3] = {double(cx[i]), double(cy[i]), double(cz[i])};
-          for (int b = 0; b < 3; ++b) {
-            dux[b] += c[b] * s * f.ux[m];
-            duy[b] += c[b] * s * f.uy[m];
-            duz[b] += c[b] * s * f.uz[m];
-          }
-        }
-        // Eq. 15 (gradient) and Eq. 16 (Laplacian).
-        gpx /= 10.0;
-        gpy /= 10.0;
-        gpz /= 10.0;
-        for (int b = 0; b < 3; ++b) {
-          dux[b] /= 10.0;
-          duy[b] /= 10.0;
-          duz[b] /= 10.0;
-        }
-        const double phi = f.phi[n];
-        const double lap = (sum_phi - 14.0 * phi) / 5.0;
-        const double grad2 = gpx * gpx + gpy * gpy + gpz * gpz;
-        d.chem[n] = p0(p.phase, phi) - kappa * phi * lap - kappa / 6.0 * grad2;
-        d.gx[n] = gpx;
-        d.gy[n] = gpy;
-        d.gz[n] = gpz;
-        d.sxx[n] = 2.0 * dux[0];
-        d.syy[n] = 2.0 * duy[1];
-        d.szz[n] = 2.0 * duz[2];
-        d.sxy[n] = dux[1] + duy[0];
-        d.sxz[n] = dux[2] + duz[0];
-        d.syz[n] = duy[2] + duz[1];
-        d.mu[n] = viscosity(p, phi);
+      const std::size_t row = box.index(0, y, z);
+      double* const sum = d.chem.data() + row;  // sum of the 14 neighbours' phi, for Eq. 16
+      double* const gx = d.gx.data() + row;
+      double* const gy = d.gy.data() + row;
+      double* const gz = d.gz.data() + row;
+      double* const sxx = d.sxx.data() + row;
+      double* const syy = d.syy.data() + row;
+      double* const szz = d.szz.data() + row;
+      double* const sxy = d.sxy.data() + row;
+      double* const sxz = d.sxz.data() + row;
+      double* const syz = d.syz.data() + row;
+      for (int x = 0; x < nx; ++x)
+        sum[x] = gx[x] = gy[x] = gz[x] = sxx[x] = syy[x] = szz[x] = sxy[x] = sxz[x] = syz[x] = 0;
+      for (int i = 1; i < Q; ++i) {
+        const double ex = cx[i], ey = cy[i], ez = cz[i];
+        const double s = box.y.sign(y, cy[i]) * box.z.sign(z, cz[i]);  // u is odd at walls
+        const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
+        along_row(nx, nb, cx[i], [&](int x, std::size_t m, double) {
+          const double ph = f.phi[m], ux = s * f.ux[m], uy = s * f.uy[m], uz = s * f.uz[m];
+          sum[x] += ph;
+          gx[x] += ex * ph;  // Eq. 15 (times 10)
+          gy[x] += ey * ph;
+          gz[x] += ez * ph;
+          sxx[x] += 2 * ex * ux;  // S_ab = d_b u_a + d_a u_b (times 10)
+          syy[x] += 2 * ey * uy;
+          szz[x] += 2 * ez * uz;
+          sxy[x] += ey * ux + ex * uy;
+          sxz[x] += ez * ux + ex * uz;
+          syz[x] += ez * uy + ey * uz;
+        });
+      }
+      for (int x = 0; x < nx; ++x) {
+        gx[x] /= 10.0;
+        gy[x] /= 10.0;
+        gz[x] /= 10.0;
+        sxx[x] /= 10.0;
+        syy[x] /= 10.0;
+        szz[x] /= 10.0;
+        sxy[x] /= 10.0;
+        sxz[x] /= 10.0;
+        syz[x] /= 10.0;
+        const double phi = f.phi[row + x];
+        const double lap = (sum[x] - 14.0 * phi) / 5.0;  // Eq. 16
+        const double grad2 = gx[x] * gx[x] + gy[x] * gy[x] + gz[x] * gz[x];
+        // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
+        sum[x] = p0(p.phase, phi) - kappa * phi * lap - kappa / 6.0 * grad2;
+        d.mu[row + x] = viscosity(p, phi);
       }
     }
   }
@@ -79,24 +102,31 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, 
 
 void compute_viscous_force(const Box& box, Derived& d) {
   // The ghost of mu S beyond a wall is the mirror node's value (S is even where u is odd).
+  const int nx = box.nx;
 #pragma omp parallel for collapse(2) schedule(static)
   for (int z = 0; z < box.nz; ++z) {
     for (int y = 0; y < box.ny; ++y) {
-      for (int x = 0; x < box.nx; ++x) {
-        double vx = 0, vy = 0, vz = 0;
-        for (int i = 1; i < Q; ++i) {
-          const std::size_t m = box.index(box.wrap_x(x + cx[i]), box.y.neighbour(y, cy[i]),
-                                          box.z.neighbour(z, cz[i]));
+      const std::size_t row = box.index(0, y, z);
+      double* const vx = d.vx.data() + row;
+      double* const vy = d.vy.data() + row;
+      double* const vz = d.vz.data() + row;
+      for (int x = 0; x < nx; ++x)
+        vx[x] = vy[x] = vz[x] = 0.0;
+      for (int i = 1; i < Q; ++i) {
+        const double ex = cx[i], ey = cy[i], ez = cz[i];
+        const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
+        along_row(nx, nb, cx[i], [&](int x, std::size_t m, double) {
           const double mu = d.mu[m];
-          // V_a = sum_b d_b (mu S_ab), Eq. 15 applied to mu S.
-          vx += mu * (cx[i] * d.sxx[m] + cy[i] * d.sxy[m] + cz[i] * d.sxz[m]);
-          vy += mu * (cx[i] * d.sxy[m] + cy[i] * d.syy[m] + cz[i] * d.syz[m]);
-          vz += mu * (cx[i] * d.sxz[m] + cy[i] * d.syz[m] + cz[i] * d.szz[m]);
-        }
-        const std::size_t n = box.index(x, y, z);
-        d.vx[n] = vx / 10.0;
-        d.vy[n] = vy / 10.0;
-        d.vz[n] = vz / 10.0;
+          // V_a = sum_b d_b (mu S_ab): Eq. 15 applied to mu S (times 10).
+          vx[x] += mu * (ex * d.sxx[m] + ey * d.sxy[m] + ez * d.sxz[m]);
+          vy[x] += mu * (ex * d.sxy[m] + ey * d.syy[m] + ez * d.syz[m]);
+          vz[x] += mu * (ex * d.sxz[m] + ey * d.syz[m] + ez * d.szz[m]);
+        });
+      }
+      for (int x = 0; x < nx; ++x) {
+        vx[x] /= 10.0;
+        vy[x] /= 10.0;
+        vz[x] /= 10.0;
       }
     }
   }
@@ -144,45 +174,52 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
   const double kappa = p.phase.kappa;
   const std::array<double, 3> force = p.body_force, no_force = {0.0, 0.0, 0.0};
   const double dp = p.pressure_drop;
+  const int nx = box.nx;
 #pragma omp parallel for collapse(2) schedule(static)
   for (int z = 0; z < box.nz; ++z) {
     for (int y = 0; y < box.ny; ++y) {
-      for (int x = 0; x < box.nx; ++x) {
-        const std::size_t n = box.index(x, y, z);
-        double phi = 0, g0 = 0, gx = 0, gy = 0, gz = 0;
-        for (int i = 0; i < Q; ++i) {
-          // Eqs. 5-6 in pull form: the population arriving at x along c_i left x - c_i.
-          double fi, gi;
-          if (box.y.outside(y, -cy[i]) || box.z.outside(z, -cz[i])) {
-            // Half-way bounce-back: it left this node along -c_i and came back reversed. It
-            // carries its node's pressure and no body force, so that a body force acts on a wall
-            // node exactly as the equivalent pressure gradient does (model.md §3).
-            const Populations b = equilibrium(lattice::opposite[i], n, kappa, no_force, f, d);
-            fi = b.f;
-            gi = b.g;
-          } else {
-            const int xs = x - cx[i];
-            const std::size_t m =
-                box.index(box.wrap_x(xs), box.y.neighbour(y, -cy[i]), box.z.neighbour(z, -cz[i]));
-            const Populations s = equilibrium(i, m, kappa, force, f, d);
-            fi = s.f;
-            gi = s.g;
-            // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
-            if (xs < 0) gi += 3.0 * lattice::E[i] * dp;
-            if (xs >= box.nx) gi -= 3.0 * lattice::E[i] * dp;
-          }
-          phi += fi;         // Eq. 7
-          g0 += gi;          // Eq. 8
-          gx += cx[i] * gi;  // Eq. 9
-          gy += cy[i] * gi;
-          gz += cz[i] * gi;
+      // One row along x at a time; each node sums its 15 arrivals in the order i = 0..14.
+      const std::size_t row = box.index(0, y, z);
+      double* const phi = next.phi.data() + row;  // Eq. 7
+      double* const g0 = next.p.data() + row;     // Eq. 8 (divided by 3 below)
+      double* const gx = next.ux.data() + row;    // Eq. 9
+      double* const gy = next.uy.data() + row;
+      double* const gz = next.uz.data() + row;
+      for (int x = 0; x < nx; ++x)
+        phi[x] = g0[x] = gx[x] = gy[x] = gz[x] = 0.0;
+      // Adds the population f^c, g^c of direction `ie` at node m to node x as arrival along i.
+      auto arrive = [&](int x, std::size_t m, int i, int ie, const std::array<double, 3>& fo,
+                        double extra_g) {
+        const Populations s = equilibrium(ie, m, kappa, fo, f, d);
+        const double gi = s.g + extra_g;
+        phi[x] += s.f;
+        g0[x] += gi;
+        gx[x] += cx[i] * gi;
+        gy[x] += cy[i] * gi;
+        gz[x] += cz[i] * gi;
+      };
+      for (int i = 0; i < Q; ++i) {
+        // Eqs. 5-6 in pull form: the population arriving at x along c_i left x - c_i.
+        if (box.y.outside(y, -cy[i]) || box.z.outside(z, -cz[i])) {
+          // Half-way bounce-back: it left this node along -c_i and came back reversed. It
+          // carries its node's pressure and no body force, so that a body force acts on a wall
+          // node exactly as the equivalent pressure gradient does (model.md §3).
+          const int o = lattice::opposite[i];
+#pragma omp simd
+          for (int x = 0; x < nx; ++x)
+            arrive(x, row + x, i, o, no_force, 0.0);
+          continue;
         }
-        next.phi[n] = phi;
-        next.p[n] = g0 / 3.0;
-        next.ux[n] = gx;
-        next.uy[n] = gy;
-        next.uz[n] = gz;
+        const std::size_t src =
+            box.index(0, box.y.neighbour(y, -cy[i]), box.z.neighbour(z, -cz[i]));
+        // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
+        const double jump_g = 3.0 * lattice::E[i] * dp;
+        along_row(nx, src, -cx[i], [&](int x, std::size_t m, double jump) {
+          arrive(x, m, i, i, force, jump * jump_g);
+        });
       }
+      for (int x = 0; x < nx; ++x)
+        g0[x] /= 3.0;
     }
   }
 }
