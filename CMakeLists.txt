@@ -32,16 +32,31 @@ if(RBCFLOW_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# One library per concern (docs/style.md); arrows run lattice <- fluid <- app, io <- app.
+# One library per concern (docs/style.md); arrows run lattice, geometry, ibm <- fluid <- io <- app.
 add_library(rbcflow_lattice INTERFACE)
 target_include_directories(rbcflow_lattice INTERFACE ${CMAKE_SOURCE_DIR}/src)
 
+add_library(rbcflow_geometry STATIC src/geometry/pipe.cpp)
+target_include_directories(rbcflow_geometry PUBLIC ${CMAKE_SOURCE_DIR}/src)
+
+add_library(rbcflow_ibm STATIC src/ibm/kernels.cpp)
+target_include_directories(rbcflow_ibm PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(rbcflow_ibm PUBLIC OpenMP::OpenMP_CXX)
+
+# The membrane: mesh, shapes, energies and forces; no lattice or fluid headers (docs/style.md).
+add_library(rbcflow_membrane STATIC
+  src/membrane/mesh.cpp
+  src/membrane/shape.cpp
+  src/membrane/energy.cpp)
+target_include_directories(rbcflow_membrane PUBLIC ${CMAKE_SOURCE_DIR}/src)
+
 add_library(rbcflow_fluid STATIC
+  src/fluid/walls.cpp
   src/fluid/grid.cpp
   src/fluid/phase_field.cpp
   src/fluid/two_phase.cpp
   src/fluid/analytic.cpp)
-target_link_libraries(rbcflow_fluid PUBLIC rbcflow_lattice OpenMP::OpenMP_CXX)
+target_link_libraries(rbcflow_fluid PUBLIC rbcflow_lattice rbcflow_geometry rbcflow_ibm OpenMP::OpenMP_CXX)
 
 configure_file(src/app/version.hpp.in ${CMAKE_BINARY_DIR}/generated/app/version.hpp @ONLY)
 
@@ -49,15 +64,17 @@ add_library(rbcflow_io STATIC
   src/io/case.cpp
   src/io/files.cpp
   src/io/vtk.cpp
-  src/io/csv.cpp)
-target_link_libraries(rbcflow_io PUBLIC rbcflow_fluid tomlplusplus::tomlplusplus)
+  src/io/csv.cpp
+  src/io/vtp.cpp)
+target_link_libraries(rbcflow_io PUBLIC rbcflow_fluid rbcflow_geometry tomlplusplus::tomlplusplus)
 
 add_library(rbcflow_app STATIC
   src/app/cli.cpp
   src/app/simulation.cpp
-  src/app/progress.cpp)
+  src/app/progress.cpp
+  src/app/mesh_command.cpp)
 target_include_directories(rbcflow_app PUBLIC ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(rbcflow_app PUBLIC rbcflow_io CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(rbcflow_app PUBLIC rbcflow_io rbcflow_membrane CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(rbcflow src/app/main.cpp)
 target_link_libraries(rbcflow PRIVATE rbcflow_app)

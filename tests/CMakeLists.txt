@@ -13,15 +13,30 @@ rbcflow_test(test_lattice unit lattice/test_d3q15.cpp)
 rbcflow_test(test_fluid_unit unit fluid/test_phase_field.cpp fluid/test_analytic.cpp)
 rbcflow_test(test_fluid_numerics numerics fluid/test_poiseuille.cpp fluid/test_two_layer.cpp
              fluid/test_stability.cpp)
-rbcflow_test(test_io unit io/test_case.cpp io/test_output.cpp)
-rbcflow_test(test_app unit app/test_cli.cpp)
+rbcflow_test(test_pipe_flow numerics fluid/test_pipe_flow.cpp)
+rbcflow_test(test_geometry unit geometry/test_pipe.cpp)
+rbcflow_test(test_ibm unit ibm/test_kernels.cpp)
+rbcflow_test(test_io unit io/test_case.cpp io/test_output.cpp io/test_vtp.cpp)
+rbcflow_test(test_app unit app/test_cli.cpp app/test_mesh_cli.cpp)
+rbcflow_test(test_membrane unit membrane/test_mesh.cpp membrane/test_shape.cpp
+             membrane/test_energy.cpp)
+rbcflow_test(test_membrane_numerics numerics membrane/test_relaxation.cpp)
 
 # The real executable: exit codes as a user's script sees them.
 add_test(NAME cli.version COMMAND rbcflow --version)
 add_test(NAME cli.bad_case_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> check ${CMAKE_CURRENT_SOURCE_DIR}/app/bad-unknown-key.toml; test $? -eq 2")
 add_test(NAME cli.check_first_case COMMAND rbcflow check ${CMAKE_SOURCE_DIR}/cases/channel.toml)
-set_tests_properties(cli.version cli.bad_case_exit_2 cli.check_first_case PROPERTIES LABELS unit)
+add_test(NAME cli.mesh_biconcave COMMAND rbcflow mesh --shape biconcave --diameter 22 --subdivisions 3)
+set_tests_properties(cli.mesh_biconcave PROPERTIES PASS_REGULAR_EXPRESSION "\"vertices\":258,")
+add_test(NAME cli.mesh_bad_shape_exit_2
+         COMMAND sh -c "$<TARGET_FILE:rbcflow> mesh --shape cube --diameter 1 --subdivisions 1; test $? -eq 2")
+set_tests_properties(cli.version cli.bad_case_exit_2 cli.check_first_case cli.mesh_biconcave
+                     cli.mesh_bad_shape_exit_2 PROPERTIES LABELS unit)
+# The membrane stays a pure mesh-and-energy library (docs/style.md): no lattice or fluid headers.
+add_test(NAME membrane.includes_no_lattice_or_fluid_header
+         COMMAND sh -c "! grep -rnE '#include [<\"](lattice|fluid|ibm|geometry|io|app)/' ${CMAKE_SOURCE_DIR}/src/membrane")
+set_tests_properties(membrane.includes_no_lattice_or_fluid_header PROPERTIES LABELS unit)
 
 # The viscosity bound of fluid/stability.hpp against the von Neumann analysis that found it.
 find_program(DEBIAN_PYTHON /usr/bin/python3)
@@ -29,4 +44,9 @@ if(DEBIAN_PYTHON)
   add_test(NAME fluid.viscosity_bound_von_neumann
            COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/von_neumann.py --n 12 --expect 0.7285)
   set_tests_properties(fluid.viscosity_bound_von_neumann PROPERTIES LABELS numerics)
+  # The .vtp of `rbcflow mesh` read back independently (Python) and rendered, as for the docs.
+  add_test(NAME membrane.plot_mesh_script
+           COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/plot_mesh.py --rbcflow
+                   $<TARGET_FILE:rbcflow> --out ${CMAKE_CURRENT_BINARY_DIR}/biconcave-n3.png)
+  set_tests_properties(membrane.plot_mesh_script PROPERTIES LABELS unit)
 endif()

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <ostream>
 
+#include "app/mesh_command.hpp"
 #include "app/progress.hpp"
 #include "app/simulation.hpp"
 #include "app/version.hpp"
@@ -50,18 +51,34 @@ std::string fmt(double v, int digits = 6) {
   return buf;
 }
 
-// MLUPS of the fluid step on a small box, for the time estimate of `check`.
+// MLUPS of the whole time step (fluid and walls) of this case, timed over a few steps.
 double calibrate_mlups(const io::Case& c) {
-  io::Case small = c;
-  small.lattice = {24, 24, 24};
-  fluid::Fluid fl = make_fluid(small);
-  fluid::step(fl);
+  Simulation sim = make_simulation(c);
+  time_step(sim);
   const auto t0 = std::chrono::steady_clock::now();
-  const int steps = 4;
+  const int steps = 3;
   for (int i = 0; i < steps; ++i)
-    fluid::step(fl);
+    time_step(sim);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return double(fl.box.size()) * steps / s / 1e6;
+  return double(sim.fluid.box.size()) * steps / s / 1e6;
+}
+
+std::string pipe_lines(const io::Case& c, const Derived& d) {
+  if (!c.pipe) return "";
+  const io::PipeSection& p = *c.pipe;
+  std::string s = "  pipe             " + std::string(io::to_string(p.shape)) + ", " +
+                  (p.shape == geometry::PipeShape::circular ? "diameter " : "side ") +
+                  fmt(p.diameter) + ", axis (" + fmt(p.center[0]) + ", " + fmt(p.center[1]) + ")";
+  if (p.constriction) {
+    s += ", constricted to " + fmt(p.constriction->min_diameter) +
+         " over x = " + fmt(p.constriction->start) + " .. " +
+         fmt(p.constriction->start + 2 * p.constriction->half_length);
+  }
+  s += "\n  wall             " + std::to_string(d.wall.x.size()) + " points on " +
+       std::to_string(d.wall.rings) + " rings, spacing " + fmt(d.wall.contour_spacing, 3) +
+       " along the contour and " + fmt(d.wall.ring_spacing, 3) + " between rings, " +
+       std::to_string(p.forcing_iterations) + " forcing iterations\n";
+  return s;
 }
 
 int check(const io::Case& c, const std::string& label, std::ostream& out) {
@@ -72,8 +89,9 @@ int check(const io::Case& c, const std::string& label, std::ostream& out) {
   const auto face = [](io::BoxFace f) { return std::string(io::to_string(f)); };
   out << "case " << label << ": valid\n"
       << "  lattice          " << c.lattice.nx << " x " << c.lattice.ny << " x " << c.lattice.nz
-      << " = " << fmt(d.nodes, 12) << " nodes, memory " << fmt(d.memory_bytes / 1048576.0, 4)
-      << " MiB (" << fmt(memory_per_node(), 4) << " bytes per node)\n"
+      << " = " << fmt(d.nodes, 12) << " nodes (" << fmt(d.fluid_nodes, 12)
+      << " carry flow), memory " << fmt(d.memory_bytes / 1048576.0, 4) << " MiB ("
+      << fmt(memory_per_node(), 4) << " bytes per node)\n"
       << "  boundaries       x periodic with pressure drop, y " << face(c.boundary.y) << ", z "
       << face(c.boundary.z) << "\n"
       << "  phase field      phi_min = " << fmt(d.coexistence.phi_min, 5)
@@ -85,9 +103,10 @@ int check(const io::Case& c, const std::string& label, std::ostream& out) {
       << " (stable up to " << fmt(fluid::max_stable_viscosity) << ")\n"
       << "  drive            G = pressure_drop/nx + body_force_x = " << fmt(d.pressure_gradient)
       << "\n"
-      << "  channel          analytic centreline velocity U_max = " << fmt(d.u_max)
-      << " (outer viscosity), width " << fmt(d.width) << "\n"
-      << "  run              " << c.run.steps
+      << (c.pipe ? "  inlet section    analytic centreline velocity U_max = "
+                 : "  channel          analytic centreline velocity U_max = ")
+      << fmt(d.u_max) << " (outer viscosity), width " << fmt(d.width) << "\n"
+      << pipe_lines(c, d) << "  run              " << c.run.steps
       << " steps, t* = " << fmt(double(c.run.steps) * d.u_max / d.width) << " at the end; about "
       << fmt(seconds, 3) << " s here at " << fmt(mlups, 3) << " MLUPS with "
       << omp_get_max_threads() << " threads\n";
@@ -119,10 +138,13 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
       ->check(CLI::ExistingFile);
   check_cmd->add_option("--set", o.sets, "override a case key")->type_name("KEY=VALUE");
 
+  MeshOptions mesh_options;
+  CLI::App* mesh_cmd = add_mesh_command(cli, mesh_options);
+
   if (!args.empty() && !args[0].empty() && args[0][0] != '-' && args[0] != "run" &&
-      args[0] != "check") {
+      args[0] != "check" && args[0] != "mesh") {
     err << "rbcflow: unknown command '" << args[0]
-        << "': allowed are run, check (see rbcflow --help)\n";
+        << "': allowed are run, check, mesh (see rbcflow --help)\n";
     return exit_bad_input;
   }
   std::vector<std::string> argv_store = {"rbcflow"};
@@ -141,6 +163,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     return exit_bad_input;
   }
 
+  if (mesh_cmd->parsed()) return run_mesh_command(mesh_options, out, err);
   try {
     const io::Case c = load(o);
     if (check_cmd->parsed()) return check(c, o.case_file, out);

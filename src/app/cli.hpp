@@ -1,5 +1,5 @@
 #pragma once
-// The command line of interface.md: rbcflow run | check, --help, --version.
+// The command line of interface.md: rbcflow run | check | mesh, --help, --version.
 #include <iosfwd>
 #include <string>
 #include <vector>

@@ -2,9 +2,11 @@
 // Setting up a case and running its time loop.
 #include <filesystem>
 #include <iosfwd>
+#include <optional>
 #include <string>
 
 #include "fluid/two_phase.hpp"
+#include "fluid/walls.hpp"
 #include "io/case.hpp"
 
 namespace app {
@@ -13,13 +15,25 @@ namespace app {
 struct Derived {
   fluid::Coexistence coexistence;
   double pressure_gradient;  // G = dp/nx + body_force_x
-  double u_max;              // analytic centreline velocity of the channel (NaN: no walls)
-  double width;              // the channel width used for t*
-  double nodes;
+  double u_max;      // analytic centreline velocity of the channel or the pipe's inlet section
+                     // (NaN: no walls)
+  double width;      // the channel width or pipe diameter used for t*
+  double nodes;      // all nodes of the box
+  double fluid_nodes;  // those that carry flow
   double memory_bytes;
+  geometry::WallPoints wall;  // empty without a pipe
 };
 Derived derive(const io::Case& c);
 double memory_per_node();
+
+// What the time loop advances: the fluid and, with a pipe, its immersed wall.
+struct Simulation {
+  fluid::Fluid fluid;
+  std::optional<fluid::WallForcing> walls;
+};
+Simulation make_simulation(const io::Case& c);
+// One time step, in the order of model.md §5 (cells join this list in a later part).
+void time_step(Simulation& s);
 
 fluid::Fluid make_fluid(const io::Case& c);
 // Initial phi from [phase_field] initial (fluid::interface_profile for the two-layer starts).

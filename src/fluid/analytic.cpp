@@ -55,6 +55,72 @@ double channel_width(const Box& box) {
   return std::min(box.ny, box.nz);
 }
 
+double pipe_centreline(const geometry::Pipe& pipe, double G, double mu) {
+  const double d = geometry::size_at(pipe, 0.0);
+  if (pipe.shape == geometry::PipeShape::circular) return G * d * d / (16 * mu);
+  return duct_centreline(G, mu, d, d);
+}
+
+ParabolaFit fit_parabola(const std::vector<double>& s, const std::vector<double>& u, double centre,
+                         double half_width) {
+  // Normal equations of u = a + k q, q = (s - centre)^2.
+  double n = 0, sq = 0, sqq = 0, su = 0, squ = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double d = s[i] - centre;
+    if (std::abs(d) > half_width) continue;
+    const double q = d * d;
+    n += 1;
+    sq += q;
+    sqq += q * q;
+    su += u[i];
+    squ += q * u[i];
+  }
+  ParabolaFit fit;
+  const double det = n * sqq - sq * sq;
+  if (n < 3 || det == 0) return fit;
+  fit.curvature = (n * squ - sq * su) / det;
+  fit.u0 = (su - fit.curvature * sq) / n;
+  fit.radius = fit.curvature < 0 && fit.u0 > 0 ? std::sqrt(-fit.u0 / fit.curvature) : 0.0;
+  return fit;
+}
+
+namespace {
+
+// Linear interpolation weights of c between the nodes floor(c) and floor(c) + 1, clamped.
+void between(double c, int n, int& j0, int& j1, double& t) {
+  j0 = std::clamp(int(std::floor(c)), 0, n - 1);
+  j1 = std::min(j0 + 1, n - 1);
+  t = std::clamp(c - j0, 0.0, 1.0);
+}
+
+}  // namespace
+
+std::vector<double> line_through(const Box& box, const std::vector<double>& field, int x, double cy,
+                                 double cz, char axis) {
+  const bool along_y = axis == 'y';
+  int j0, j1;
+  double t;
+  between(along_y ? cz : cy, along_y ? box.nz : box.ny, j0, j1, t);
+  std::vector<double> out;
+  const int n = along_y ? box.ny : box.nz;
+  for (int j = 0; j < n; ++j) {
+    const std::size_t a = along_y ? box.index(x, j, j0) : box.index(x, j0, j);
+    const std::size_t b = along_y ? box.index(x, j, j1) : box.index(x, j1, j);
+    out.push_back((1 - t) * field[a] + t * field[b]);
+  }
+  return out;
+}
+
+double axis_velocity(const Box& box, const Fields& f, int x, double cy, double cz) {
+  int y0, y1, z0, z1;
+  double ty, tz;
+  between(cy, box.ny, y0, y1, ty);
+  between(cz, box.nz, z0, z1, tz);
+  return (1 - ty) * (1 - tz) * f.ux[box.index(x, y0, z0)] +
+         ty * (1 - tz) * f.ux[box.index(x, y1, z0)] + (1 - ty) * tz * f.ux[box.index(x, y0, z1)] +
+         ty * tz * f.ux[box.index(x, y1, z1)];
+}
+
 double l2_error(const std::vector<double>& numeric, const std::vector<double>& exact) {
   if (numeric.size() != exact.size()) throw std::invalid_argument("l2_error: size mismatch");
   double num = 0, den = 0;

@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "fluid/grid.hpp"
+#include "geometry/pipe.hpp"
 
 namespace fluid {
 
@@ -24,6 +25,25 @@ double duct_centreline(double G, double mu, double a, double b);
 double channel_centreline(const Box& box, double G, double mu);
 // The width that makes t* dimensionless without a cell: the smaller wall-bounded width.
 double channel_width(const Box& box);
+
+// Centreline velocity of Poiseuille flow through the pipe's inlet section (x = 0, model.md §6):
+// G R^2 / (4 mu) for a circle, the duct series (0.07367 G L^2 / mu) for a square.
+double pipe_centreline(const geometry::Pipe& pipe, double G, double mu);
+
+// Least-squares fit u = u0 + k (s - centre)^2 to the samples with |s - centre| <= half_width;
+// radius is where the parabola reaches zero, sqrt(-u0 / k).
+struct ParabolaFit {
+  double u0 = 0, curvature = 0, radius = 0;
+};
+ParabolaFit fit_parabola(const std::vector<double>& s, const std::vector<double>& u, double centre,
+                         double half_width);
+
+// A field along y (axis 'y') or z through the point (x, cy, cz), linearly interpolated across
+// the other axis (the pipe axis may lie between nodes); one value per node of the line.
+std::vector<double> line_through(const Box& box, const std::vector<double>& field, int x, double cy,
+                                 double cz, char axis);
+// u_x at (x, cy, cz), bilinear in y and z.
+double axis_velocity(const Box& box, const Fields& f, int x, double cy, double cz);
 
 // Relative L2 error ||numeric - exact|| / ||exact||.
 double l2_error(const std::vector<double>& numeric, const std::vector<double>& exact);

@@ -1,5 +1,7 @@
 #include "fluid/grid.hpp"
 
+#include "lattice/d3q15.hpp"
+
 namespace fluid {
 
 Axis::Axis(int n_nodes, Face f)
@@ -30,7 +32,54 @@ Axis::Axis(int n_nodes, Face f)
 }
 
 Box::Box(int nx_, int ny_, int nz_, Face fy, Face fz)
-    : nx(nx_), ny(ny_), nz(nz_), y(ny_, fy), z(nz_, fz) {}
+    : nx(nx_), ny(ny_), nz(nz_), y(ny_, fy), z(nz_, fz) {
+  set_dead({});
+}
+
+void Box::set_dead(std::vector<unsigned char> mask) {
+  dead = std::move(mask);
+  rows.assign(std::size_t(ny) * nz, Row{});
+  for (int zz = 0; zz < nz; ++zz)
+    for (int yy = 0; yy < ny; ++yy) {
+      Row& r = rows[std::size_t(yy) + std::size_t(ny) * zz];
+      if (dead.empty()) {
+        r.runs.push_back({0, nx});
+        continue;
+      }
+      int run_start = -1;
+      for (int x = 0; x <= nx; ++x) {
+        bool bulk = false;
+        if (x < nx) {
+          const std::size_t n = index(x, yy, zz);
+          if (dead[n]) {
+            r.dead.push_back(x);
+          } else {
+            bool edge = false;
+            for (int i = 1; i < lattice::Q; ++i) {
+              const std::size_t m =
+                  index(wrap_x(x + lattice::cx[i]), y.neighbour(yy, lattice::cy[i]),
+                        z.neighbour(zz, lattice::cz[i]));
+              edge = edge || dead[m];
+            }
+            if (edge) r.edge.push_back(x);
+            bulk = !edge;
+          }
+        }
+        if (bulk && run_start < 0) run_start = x;
+        if (!bulk && run_start >= 0) {
+          r.runs.push_back({run_start, x});
+          run_start = -1;
+        }
+      }
+    }
+}
+
+std::size_t Box::live_nodes() const {
+  std::size_t n = size();
+  for (unsigned char d : dead)
+    n -= d;
+  return n;
+}
 
 Derived::Derived(std::size_t n)
     : chem(n),

@@ -1,6 +1,7 @@
 #pragma once
 // The lattice box, its neighbour tables and the macroscopic fields (structure of arrays).
 #include <cstddef>
+#include <utility>
 #include <vector>
 
 namespace fluid {
@@ -24,12 +25,27 @@ struct Axis {
   bool outside(int j, int d) const { return d != 0 && (d < 0 ? minus_out[j] : plus_out[j]); }
 };
 
+// One row of the box along x: runs [begin, end) of nodes whose 14 neighbours all carry flow (the
+// branch-free bulk of every pass), the live nodes next to a dead one (handled node by node), and
+// the dead nodes (skipped: they keep u = 0).
+struct Row {
+  std::vector<std::pair<int, int>> runs;
+  std::vector<int> edge, dead;
+};
+
 struct Box {
   int nx = 1, ny = 1, nz = 1;
-  Axis y, z;  // x is always periodic (with the pressure jump)
+  Axis y, z;                        // x is always periodic (with the pressure jump)
+  std::vector<unsigned char> dead;  // empty, or 1 for nodes that carry no flow (model.md §3)
+  std::vector<Row> rows;            // per (y, z), index y + ny z
 
   Box() = default;
   Box(int nx_, int ny_, int nz_, Face fy, Face fz);
+  // Marks nodes that carry no flow and rebuilds the rows.
+  void set_dead(std::vector<unsigned char> mask);
+  bool is_dead(std::size_t n) const { return !dead.empty() && dead[n]; }
+  const Row& row(int yy, int zz) const { return rows[std::size_t(yy) + std::size_t(ny) * zz]; }
+  std::size_t live_nodes() const;
   std::size_t size() const { return std::size_t(nx) * ny * nz; }
   std::size_t index(int x, int yy, int zz) const {
     return std::size_t(x) + std::size_t(nx) * (std::size_t(yy) + std::size_t(ny) * zz);

@@ -26,18 +26,33 @@ double viscosity(const FluidParams& p, double phi) {
 
 namespace {
 
-// Calls fn(x, m, jump) for every node x of a row along x, with m = base + (x + sx wrapped
-// periodically), sx in {-1, 0, 1}: a branch-free interior, then the one node whose neighbour lies
-// across the periodic x boundary, where jump = -sx (+1: the neighbour is the outlet seen from the
-// inlet). base is the index of x = 0 in the neighbour row.
+// Calls fn(x, m, jump) for every node x of the run [a, b) of a row along x, with m = base +
+// (x + sx wrapped periodically), sx in {-1, 0, 1}: a branch-free interior, then the node whose
+// neighbour lies across the periodic x boundary, where jump = -sx (+1: the neighbour is the outlet
+// seen from the inlet). base is the index of x = 0 in the neighbour row.
 template <class Fn>
-inline void along_row(int nx, std::size_t base, int sx, Fn&& fn) {
-  const int x0 = sx < 0 ? 1 : 0, x1 = sx > 0 ? nx - 1 : nx;
+inline void along_run(int a, int b, int nx, std::size_t base, int sx, Fn&& fn) {
+  const int x0 = std::max(a, sx < 0 ? 1 : 0), x1 = std::min(b, sx > 0 ? nx - 1 : nx);
 #pragma omp simd
   for (int x = x0; x < x1; ++x)
     fn(x, base + std::size_t(x + sx), 0.0);
-  if (sx < 0) fn(0, base + std::size_t(nx - 1), 1.0);
-  if (sx > 0) fn(nx - 1, base, -1.0);
+  if (sx < 0 && a == 0) fn(0, base + std::size_t(nx - 1), 1.0);
+  if (sx > 0 && b == nx) fn(nx - 1, base, -1.0);
+}
+
+// The neighbour of (x, y, z) along c_i for a finite difference, and the sign u takes there:
+// beyond a box wall the mirror node, at a dead node this node itself, with u odd (no slip) and
+// phi, p and mu S even (model.md §3).
+struct Neighbour {
+  std::size_t m;
+  double sign;
+};
+
+inline Neighbour fd_neighbour(const Box& box, int x, int y, int z, int i) {
+  const std::size_t m =
+      box.index(box.wrap_x(x + cx[i]), box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
+  if (box.is_dead(m)) return {box.index(x, y, z), -1.0};
+  return {m, box.y.sign(y, cy[i]) * box.z.sign(z, cz[i])};
 }
 
 }  // namespace
@@ -61,23 +76,34 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, 
       double* const syz = d.syz.data() + row;
       for (int x = 0; x < nx; ++x)
         sum[x] = gx[x] = gy[x] = gz[x] = sxx[x] = syy[x] = szz[x] = sxy[x] = sxz[x] = syz[x] = 0;
-      for (int i = 1; i < Q; ++i) {
+      // The neighbour m along c_i of node x, where u has the sign s.
+      auto add = [&](int x, std::size_t m, double s, int i) {
         const double ex = cx[i], ey = cy[i], ez = cz[i];
-        const double s = box.y.sign(y, cy[i]) * box.z.sign(z, cz[i]);  // u is odd at walls
-        const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
-        along_row(nx, nb, cx[i], [&](int x, std::size_t m, double) {
-          const double ph = f.phi[m], ux = s * f.ux[m], uy = s * f.uy[m], uz = s * f.uz[m];
-          sum[x] += ph;
-          gx[x] += ex * ph;  // Eq. 15 (times 10)
-          gy[x] += ey * ph;
-          gz[x] += ez * ph;
-          sxx[x] += 2 * ex * ux;  // S_ab = d_b u_a + d_a u_b (times 10)
-          syy[x] += 2 * ey * uy;
-          szz[x] += 2 * ez * uz;
-          sxy[x] += ey * ux + ex * uy;
-          sxz[x] += ez * ux + ex * uz;
-          syz[x] += ez * uy + ey * uz;
-        });
+        const double ph = f.phi[m], ux = s * f.ux[m], uy = s * f.uy[m], uz = s * f.uz[m];
+        sum[x] += ph;
+        gx[x] += ex * ph;  // Eq. 15 (times 10)
+        gy[x] += ey * ph;
+        gz[x] += ez * ph;
+        sxx[x] += 2 * ex * ux;  // S_ab = d_b u_a + d_a u_b (times 10)
+        syy[x] += 2 * ey * uy;
+        szz[x] += 2 * ez * uz;
+        sxy[x] += ey * ux + ex * uy;
+        sxz[x] += ez * ux + ex * uz;
+        syz[x] += ez * uy + ey * uz;
+      };
+      const Row& r = box.row(y, z);
+      for (const auto& [a, b] : r.runs) {
+        for (int i = 1; i < Q; ++i) {
+          const double s = box.y.sign(y, cy[i]) * box.z.sign(z, cz[i]);  // u is odd at walls
+          const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
+          along_run(a, b, nx, nb, cx[i], [&](int x, std::size_t m, double) { add(x, m, s, i); });
+        }
+      }
+      for (int x : r.edge) {
+        for (int i = 1; i < Q; ++i) {
+          const Neighbour nb = fd_neighbour(box, x, y, z, i);
+          add(x, nb.m, nb.sign, i);
+        }
       }
       for (int x = 0; x < nx; ++x) {
         gx[x] /= 10.0;
@@ -101,7 +127,8 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, 
 }
 
 void compute_viscous_force(const Box& box, Derived& d) {
-  // The ghost of mu S beyond a wall is the mirror node's value (S is even where u is odd).
+  // The ghost of mu S beyond a wall (or at a dead node) is the mirror node's value: S is even
+  // where u is odd.
   const int nx = box.nx;
 #pragma omp parallel for collapse(2) schedule(static)
   for (int z = 0; z < box.nz; ++z) {
@@ -112,16 +139,23 @@ void compute_viscous_force(const Box& box, Derived& d) {
       double* const vz = d.vz.data() + row;
       for (int x = 0; x < nx; ++x)
         vx[x] = vy[x] = vz[x] = 0.0;
-      for (int i = 1; i < Q; ++i) {
-        const double ex = cx[i], ey = cy[i], ez = cz[i];
-        const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
-        along_row(nx, nb, cx[i], [&](int x, std::size_t m, double) {
-          const double mu = d.mu[m];
-          // V_a = sum_b d_b (mu S_ab): Eq. 15 applied to mu S (times 10).
-          vx[x] += mu * (ex * d.sxx[m] + ey * d.sxy[m] + ez * d.sxz[m]);
-          vy[x] += mu * (ex * d.sxy[m] + ey * d.syy[m] + ez * d.syz[m]);
-          vz[x] += mu * (ex * d.sxz[m] + ey * d.syz[m] + ez * d.szz[m]);
-        });
+      auto add = [&](int x, std::size_t m, int i) {
+        const double ex = cx[i], ey = cy[i], ez = cz[i], mu = d.mu[m];
+        // V_a = sum_b d_b (mu S_ab): Eq. 15 applied to mu S (times 10).
+        vx[x] += mu * (ex * d.sxx[m] + ey * d.sxy[m] + ez * d.sxz[m]);
+        vy[x] += mu * (ex * d.sxy[m] + ey * d.syy[m] + ez * d.syz[m]);
+        vz[x] += mu * (ex * d.sxz[m] + ey * d.syz[m] + ez * d.szz[m]);
+      };
+      const Row& r = box.row(y, z);
+      for (const auto& [a, b] : r.runs) {
+        for (int i = 1; i < Q; ++i) {
+          const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
+          along_run(a, b, nx, nb, cx[i], [&](int x, std::size_t m, double) { add(x, m, i); });
+        }
+      }
+      for (int x : r.edge) {
+        for (int i = 1; i < Q; ++i)
+          add(x, fd_neighbour(box, x, y, z, i).m, i);
       }
       for (int x = 0; x < nx; ++x) {
         vx[x] /= 10.0;
@@ -198,28 +232,52 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
         gy[x] += cy[i] * gi;
         gz[x] += cz[i] * gi;
       };
+      // Half-way bounce-back: the population left node x along -c_i and came back reversed. It
+      // carries its node's pressure and no body force, so that a body force acts on a wall node
+      // exactly as the equivalent pressure gradient does (model.md §3).
+      auto bounce = [&](int x, int i) {
+        arrive(x, row + std::size_t(x), i, lattice::opposite[i], no_force, 0.0);
+      };
+      const Row& r = box.row(y, z);
       for (int i = 0; i < Q; ++i) {
         // Eqs. 5-6 in pull form: the population arriving at x along c_i left x - c_i.
-        if (box.y.outside(y, -cy[i]) || box.z.outside(z, -cz[i])) {
-          // Half-way bounce-back: it left this node along -c_i and came back reversed. It
-          // carries its node's pressure and no body force, so that a body force acts on a wall
-          // node exactly as the equivalent pressure gradient does (model.md §3).
-          const int o = lattice::opposite[i];
-#pragma omp simd
-          for (int x = 0; x < nx; ++x)
-            arrive(x, row + x, i, o, no_force, 0.0);
-          continue;
-        }
+        const bool wall = box.y.outside(y, -cy[i]) || box.z.outside(z, -cz[i]);
         const std::size_t src =
             box.index(0, box.y.neighbour(y, -cy[i]), box.z.neighbour(z, -cz[i]));
         // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
         const double jump_g = 3.0 * lattice::E[i] * dp;
-        along_row(nx, src, -cx[i], [&](int x, std::size_t m, double jump) {
-          arrive(x, m, i, i, force, jump * jump_g);
-        });
+        for (const auto& [a, b] : r.runs) {
+          if (wall) {
+#pragma omp simd
+            for (int x = a; x < b; ++x)
+              bounce(x, i);
+          } else {
+            along_run(a, b, nx, src, -cx[i], [&](int x, std::size_t m, double jump) {
+              arrive(x, m, i, i, force, jump * jump_g);
+            });
+          }
+        }
+      }
+      for (int x : r.edge) {
+        for (int i = 0; i < Q; ++i) {
+          const int xs = x - cx[i];
+          const std::size_t m =
+              box.index(box.wrap_x(xs), box.y.neighbour(y, -cy[i]), box.z.neighbour(z, -cz[i]));
+          if (box.y.outside(y, -cy[i]) || box.z.outside(z, -cz[i]) || box.is_dead(m)) {
+            bounce(x, i);
+          } else {
+            arrive(x, m, i, i, force,
+                   (xs < 0 ? 1.0 : (xs >= nx ? -1.0 : 0.0)) * 3.0 * lattice::E[i] * dp);
+          }
+        }
       }
       for (int x = 0; x < nx; ++x)
         g0[x] /= 3.0;
+      for (int x : r.dead) {  // dead nodes keep their state (at rest)
+        phi[x] = f.phi[row + x];
+        g0[x] = f.p[row + x];
+        gx[x] = gy[x] = gz[x] = 0.0;
+      }
     }
   }
 }

@@ -2,6 +2,7 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <sstream>
 #include <utility>
@@ -35,6 +37,9 @@ const std::vector<SectionSpec>& section_specs() {
        {"viscosity_outer", "viscosity_inner", "viscosity_membrane", "pressure_drop", "body_force"}},
       {"phase_field", {"a", "b", "temperature", "kappa", "initial"}},
       {"boundary", {"y", "z"}},
+      {"pipe",
+       {"shape", "diameter", "center", "points_per_ring", "point_spacing", "forcing_iterations",
+        "constriction"}},
       {"run", {"steps", "output_every", "snapshot_every", "threads"}},
       {"output", {"directory", "profiles"}},
   };
@@ -42,12 +47,17 @@ const std::vector<SectionSpec>& section_specs() {
 }
 
 // Parts of the case file that exist in the documentation but come in a later release.
-constexpr std::array<std::string_view, 3> later_sections = {"pipe", "cell", "units"};
+constexpr std::array<std::string_view, 2> later_sections = {"cell", "units"};
+const std::vector<std::string_view> constriction_keys = {"start", "half_length", "min_diameter"};
 constexpr std::string_view later_run_key = "checkpoint_every";
 
 constexpr std::array<std::pair<std::string_view, BoxFace>, 2> box_face_names = {{
     {"wall", BoxFace::wall},
     {"periodic", BoxFace::periodic},
+}};
+constexpr std::array<std::pair<std::string_view, geometry::PipeShape>, 2> pipe_shape_names = {{
+    {"circular", geometry::PipeShape::circular},
+    {"square", geometry::PipeShape::square},
 }};
 constexpr std::array<std::pair<std::string_view, InitialPhase>, 4> initial_phase_names = {{
     {"outer", InitialPhase::outer},
@@ -275,6 +285,30 @@ class SectionReader {
     return out;
   }
 
+  std::array<double, 2> get_vec2(std::string_view key,
+                                 const std::array<double, 2>& fallback) const {
+    const toml::node* n = find(key);
+    if (!n) return fallback;
+    const auto* a = n->as_array();
+    std::array<double, 2> out{};
+    bool ok = a && a->size() == out.size();
+    for (std::size_t k = 0; ok && k < out.size(); ++k) {
+      const auto v = number(*a->get(k));
+      ok = v && std::isfinite(*v);
+      if (ok) out[k] = *v;
+    }
+    if (!ok) fail(dotted(key), format_value(*n), "must be an array of 2 finite numbers (y, z)");
+    return out;
+  }
+
+  bool has(std::string_view key) const { return find(key) != nullptr; }
+  // A key that must be given.
+  void require(std::string_view key, std::string_view what) const {
+    if (!has(key)) {
+      throw InputError("key '" + dotted(key) + "' is missing: " + std::string(what));
+    }
+  }
+
   // One of the names of an enumeration.
   template <typename E, std::size_t N>
   E get_choice(std::string_view key, E fallback,
@@ -343,6 +377,19 @@ void check_known(const toml::table& root) {
              "checkpoints and restart are not available in this version (they come in a later "
              "release)");
       }
+      if (name == "pipe" && sub_key.str() == "constriction") {
+        const toml::table* sub = sub_node.as_table();
+        if (!sub) fail(dotted, format_value(sub_node), "must be a section [pipe.constriction]");
+        for (const auto& [k, v] : *sub) {
+          if (std::find(constriction_keys.begin(), constriction_keys.end(), k.str()) ==
+              constriction_keys.end()) {
+            throw InputError("unknown key '" + dotted + "." + std::string(k.str()) +
+                             "' = " + format_value(v) +
+                             "; allowed keys of [pipe.constriction]: " + join(constriction_keys));
+          }
+        }
+        continue;
+      }
       bool known = false;
       for (std::string_view k : spec->keys)
         known = known || k == sub_key.str();
@@ -388,6 +435,41 @@ Case read_case(const toml::table& root) {
   c.boundary.y = boundary.get_choice("y", c.boundary.y, box_face_names);
   c.boundary.z = boundary.get_choice("z", c.boundary.z, box_face_names);
 
+  if (const toml::table* pt = root.get_as<toml::table>("pipe")) {
+    const SectionReader pipe(pt, "pipe");
+    PipeSection ps;
+    ps.shape = pipe.get_choice("shape", ps.shape, pipe_shape_names);
+    pipe.require("diameter", "the pipe's diameter Dmax (or side), a number > 0");
+    ps.diameter = pipe.get_double("diameter", ps.diameter, positive);
+    ps.center = pipe.get_vec2(
+        "center", {0.5 * (c.lattice.ny - 1), 0.5 * (c.lattice.nz - 1)});  // the box centre
+    if (pipe.has("points_per_ring") && pipe.has("point_spacing")) {
+      throw InputError(
+          "keys 'pipe.points_per_ring' and 'pipe.point_spacing' are both given: "
+          "set exactly one of them");
+    }
+    ps.points_per_ring = pipe.get_int("points_per_ring", 0, 3);
+    const Range spacing{0.0, true, max_point_spacing, "a wider spacing leaks"};
+    ps.point_spacing =
+        ps.points_per_ring > 0 ? 0.0 : pipe.get_double("point_spacing", 1.0, spacing);
+    ps.forcing_iterations = pipe.get_int("forcing_iterations", ps.forcing_iterations, 0);
+    if (ps.forcing_iterations > 100) {
+      fail("pipe.forcing_iterations", std::to_string(ps.forcing_iterations),
+           "must be an integer from 0 to 100");
+    }
+    if (const toml::table* ct = pt->get_as<toml::table>("constriction")) {
+      const SectionReader con(ct, "pipe.constriction");
+      ConstrictionSection cs;
+      for (std::string_view k : constriction_keys)
+        con.require(k, "a constriction needs start, half_length and min_diameter");
+      cs.start = con.get_double("start", 0.0, non_negative);
+      cs.half_length = con.get_double("half_length", 0.0, positive);
+      cs.min_diameter = con.get_double("min_diameter", 0.0, positive);
+      ps.constriction = cs;
+    }
+    c.pipe = ps;
+  }
+
   const SectionReader run = section("run");
   c.run.steps = run.get_int("steps", c.run.steps, 1L);
   c.run.output_every = run.get_int("output_every", c.run.output_every, 1L);
@@ -398,6 +480,49 @@ Case read_case(const toml::table& root) {
   c.output.directory = output.get_string("directory", c.output.directory);
   c.output.profiles = output.get_bool("profiles", c.output.profiles);
   return c;
+}
+
+// The pipe fits in the box with the kernel's reach, its constriction lies in the box and
+// narrows it, and its wall points are close enough together.
+void check_pipe(const Case& c) {
+  const PipeSection& ps = *c.pipe;
+  const double half = 0.5 * ps.diameter;
+  const int n[2] = {c.lattice.ny, c.lattice.nz};
+  for (int a = 0; a < 2; ++a) {
+    const double lo = ps.center[a] - half - kernel_reach, hi = ps.center[a] + half + kernel_reach;
+    if (lo < 0 || hi > n[a] - 1) {
+      fail("pipe.diameter", format_double(ps.diameter),
+           std::string("the pipe and the kernel's reach (") + shortest(kernel_reach) +
+               ") must fit in the box: along " + "yz"[a] + " they span " + four_digits(lo) +
+               " to " + four_digits(hi) + ", the nodes 0 to " + std::to_string(n[a] - 1));
+    }
+  }
+  if (ps.constriction) {
+    const ConstrictionSection& k = *ps.constriction;
+    if (k.start + 2 * k.half_length > c.lattice.nx) {
+      fail("pipe.constriction.half_length", format_double(k.half_length),
+           "the constriction from start = " + format_double(k.start) +
+               " to start + 2 half_length = " + four_digits(k.start + 2 * k.half_length) +
+               " must lie inside the box, x <= nx = " + std::to_string(c.lattice.nx));
+    }
+    if (k.min_diameter > ps.diameter) {
+      fail("pipe.constriction.min_diameter", format_double(k.min_diameter),
+           "must be > 0 and <= pipe.diameter = " + format_double(ps.diameter));
+    }
+  }
+  if (ps.points_per_ring > 0) {
+    // The widest section, Dmax, has the widest spacing.
+    const double widest =
+        (ps.shape == geometry::PipeShape::circular ? std::numbers::pi : 4.0) * ps.diameter;
+    const double spacing = widest / ps.points_per_ring;
+    if (spacing > max_point_spacing) {
+      fail("pipe.points_per_ring", std::to_string(ps.points_per_ring),
+           "gives a spacing of " + four_digits(spacing) + " along the wall, over " +
+               shortest(max_point_spacing) + " (the wall leaks): use at least " +
+               std::to_string(int(std::ceil(widest / max_point_spacing))) +
+               " points or point_spacing");
+    }
+  }
 }
 
 // The conditions between fields; the single values are already in range.
@@ -423,6 +548,7 @@ void check_cross_fields(const Case& c) {
   if (c.boundary.z == BoxFace::wall) {
     need_nodes("lattice.nz", c.lattice.nz, 2, "when boundary.z = \"wall\"");
   }
+  if (c.pipe) check_pipe(c);
   if (p.initial == InitialPhase::two_layer_y) {
     need_nodes("lattice.ny", c.lattice.ny, 4, "when phase_field.initial = \"two_layer_y\"");
   }
@@ -431,9 +557,30 @@ void check_cross_fields(const Case& c) {
   }
 }
 
+// The [pipe] section: only the spacing key in use; an empty table when there is no pipe.
+toml::table pipe_table(const Case& c) {
+  if (!c.pipe) return {};
+  const PipeSection& ps = *c.pipe;
+  toml::table t{{"shape", std::string(to_string(ps.shape))},
+                {"diameter", ps.diameter},
+                {"center", toml::array{ps.center[0], ps.center[1]}},
+                {"forcing_iterations", std::int64_t{ps.forcing_iterations}}};
+  if (ps.points_per_ring > 0) {
+    t.insert("points_per_ring", std::int64_t{ps.points_per_ring});
+  } else {
+    t.insert("point_spacing", ps.point_spacing);
+  }
+  if (ps.constriction) {
+    t.insert("constriction", toml::table{{"start", ps.constriction->start},
+                                         {"half_length", ps.constriction->half_length},
+                                         {"min_diameter", ps.constriction->min_diameter}});
+  }
+  return t;
+}
+
 toml::table to_table(const Case& c) {
   const auto& bf = c.fluid.body_force;
-  return toml::table{
+  toml::table root{
       {"lattice", toml::table{{"nx", std::int64_t{c.lattice.nx}},
                               {"ny", std::int64_t{c.lattice.ny}},
                               {"nz", std::int64_t{c.lattice.nz}}}},
@@ -455,6 +602,8 @@ toml::table to_table(const Case& c) {
                           {"threads", std::int64_t{c.run.threads}}}},
       {"output", toml::table{{"directory", c.output.directory}, {"profiles", c.output.profiles}}},
   };
+  if (c.pipe) root.insert("pipe", pipe_table(c));
+  return root;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -583,15 +732,48 @@ std::string to_toml(const Case& c) {
   std::ostringstream os;
   // Section by section and key by key in the documented order (a toml::table is sorted).
   for (const SectionSpec& spec : section_specs()) {
+    const toml::table* section = root.get_as<toml::table>(spec.name);
+    if (!section) continue;  // an optional section that is absent
     os << (os.tellp() > 0 ? "\n[" : "[") << spec.name << "]\n";
-    const toml::table& section = *root.get_as<toml::table>(spec.name);
     for (std::string_view key : spec.keys) {
+      const toml::node* value = section->get(key);
+      if (!value || value->is_table()) continue;  // optional keys; subsections below
       os << key << " = ";
-      write_value(os, *section.get(key));
+      write_value(os, *value);
       os << '\n';
+    }
+    if (const toml::table* sub = section->get_as<toml::table>("constriction")) {
+      os << "\n[" << spec.name << ".constriction]\n";
+      for (std::string_view key : constriction_keys) {
+        os << key << " = ";
+        write_value(os, *sub->get(key));
+        os << '\n';
+      }
     }
   }
   return os.str();
+}
+
+std::string_view to_string(geometry::PipeShape shape) {
+  for (const auto& [name, value] : pipe_shape_names) {
+    if (value == shape) return name;
+  }
+  return "?";
+}
+
+geometry::Pipe make_pipe(const Case& c) {
+  geometry::Pipe p;
+  if (!c.pipe) return p;
+  p.shape = c.pipe->shape;
+  p.size = c.pipe->diameter;
+  p.cy = c.pipe->center[0];
+  p.cz = c.pipe->center[1];
+  p.period = c.lattice.nx;
+  if (c.pipe->constriction) {
+    const ConstrictionSection& k = *c.pipe->constriction;
+    p.constriction = geometry::Constriction{k.start, k.half_length, k.min_diameter};
+  }
+  return p;
 }
 
 std::string_view to_string(BoxFace f) {

@@ -2,10 +2,13 @@
 // The case file (docs: ../shared/docs/interface.md): parsing, complete validation, defaults,
 // `--set KEY=VALUE` overrides and the case as run (case.toml).
 #include <array>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "geometry/pipe.hpp"
 
 namespace io {
 
@@ -32,7 +35,7 @@ struct FluidSection {
   double viscosity_outer = 3.93e-2;     // mu_A, plasma (phi = phi_min)
   double viscosity_inner = 9.42e-3;     // mu_B, cytoplasm (phi = phi_max)
   double viscosity_membrane = 9.42e-3;  // mu_M
-  double pressure_drop = 1.0e-4;  // inlet minus outlet across the periodic x boundary
+  double pressure_drop = 1.0e-4;        // inlet minus outlet across the periodic x boundary
   std::array<double, 3> body_force = {0.0, 0.0, 0.0};
 
   bool operator==(const FluidSection&) const = default;
@@ -59,7 +62,7 @@ struct RunSection {
   long steps = 30000;
   long output_every = 500;
   long snapshot_every = 10000;  // 0: no snapshots
-  int threads = 0;          // 0: all cores
+  int threads = 0;              // 0: all cores
 
   bool operator==(const RunSection&) const = default;
 };
@@ -71,11 +74,32 @@ struct OutputSection {
   bool operator==(const OutputSection&) const = default;
 };
 
+struct ConstrictionSection {
+  double start = 0;         // Lp
+  double half_length = 0;   // Ls
+  double min_diameter = 0;  // Dmin, or Ld of a square pipe
+  bool operator==(const ConstrictionSection&) const = default;
+};
+
+// A pipe along x whose wall is an immersed boundary (model.md §4). Exactly one of
+// points_per_ring (> 0) and point_spacing is in use; without either, point_spacing = 1.
+struct PipeSection {
+  geometry::PipeShape shape = geometry::PipeShape::circular;
+  double diameter = 0;                // Dmax, or the side Ly of a square pipe
+  std::array<double, 2> center = {};  // (y, z) of the axis; default: the box centre
+  int points_per_ring = 0;
+  double point_spacing = 1.0;
+  int forcing_iterations = 6;
+  std::optional<ConstrictionSection> constriction;
+  bool operator==(const PipeSection&) const = default;
+};
+
 struct Case {
   LatticeSection lattice;
   FluidSection fluid;
   PhaseFieldSection phase_field;
   BoundarySection boundary;
+  std::optional<PipeSection> pipe;
   RunSection run;
   OutputSection output;
 
@@ -103,6 +127,13 @@ void validate(const Case& c);
 std::string to_toml(const Case& c);
 
 std::string_view to_string(BoxFace f);
+std::string_view to_string(geometry::PipeShape s);
+// The pipe of a case in the geometry library's terms (the box length is its period).
+geometry::Pipe make_pipe(const Case& c);
+// The largest point spacing along the wall that keeps it tight (model.md §4: leaks beyond).
+inline constexpr double max_point_spacing = 1.5;
+// The reach of the Peskin kernel: a pipe needs this much room to the box faces.
+inline constexpr double kernel_reach = 2.0;
 std::string_view to_string(InitialPhase p);
 
 }  // namespace io

@@ -2,6 +2,7 @@
 
 #include <charconv>
 
+#include "fluid/analytic.hpp"
 #include "io/files.hpp"
 
 namespace io {
@@ -36,14 +37,15 @@ void CsvAppender::row(const std::vector<double>& values) {
   if (!out_) throw OutputError("cannot write '" + path_.string() + "'");
 }
 
-std::string profile_csv(const fluid::Box& box, const fluid::Fields& f, char axis, int x, int y0,
-                        int z0) {
+std::string profile_csv(const fluid::Box& box, const fluid::Fields& f, char axis, int x, double cy,
+                        double cz) {
+  std::vector<double> cols[5];
+  const std::vector<double>* fields[5] = {&f.ux, &f.uy, &f.uz, &f.p, &f.phi};
+  for (int k = 0; k < 5; ++k)
+    cols[k] = fluid::line_through(box, *fields[k], x, cy, cz, axis);
   std::string s = std::string(1, axis) + ",ux,uy,uz,p,phi\n";
-  const int n = axis == 'y' ? box.ny : box.nz;
-  for (int j = 0; j < n; ++j) {
-    const std::size_t m = axis == 'y' ? box.index(x, j, z0) : box.index(x, y0, j);
-    s += csv_row({double(j), f.ux[m], f.uy[m], f.uz[m], f.p[m], f.phi[m]});
-  }
+  for (std::size_t j = 0; j < cols[0].size(); ++j)
+    s += csv_row({double(j), cols[0][j], cols[1][j], cols[2][j], cols[3][j], cols[4][j]});
   return s;
 }
 

@@ -24,9 +24,10 @@ class CsvAppender {
   std::ofstream out_;
 };
 
-// Velocity, pressure and phi along y (axis = 'y') or z through (x, y0, z0) — the line through
-// the channel centre at x = nx/2. Columns: coordinate, ux, uy, uz, p, phi.
-std::string profile_csv(const fluid::Box& box, const fluid::Fields& f, char axis, int x, int y0,
-                        int z0);
+// Velocity, pressure and phi along y (axis = 'y') or z through (x, cy, cz), the line through the
+// pipe axis or the box centre, linearly interpolated across the other axis when (cy, cz) lies
+// between nodes. Columns: coordinate, ux, uy, uz, p, phi.
+std::string profile_csv(const fluid::Box& box, const fluid::Fields& f, char axis, int x, double cy,
+                        double cz);
 
 }  // namespace io

@@ -8,24 +8,31 @@
 
 namespace testing_support {
 
-// Steps in blocks of `block` until u_x changes by less than tol (relative to max |u_x|) over a
-// block; returns the number of steps taken.
-inline long run_to_steady(fluid::Fluid& fl, double tol, long max_steps, long block = 500) {
-  std::vector<double> before = fl.now.ux;
+// Calls step() in blocks of `block` until u_x (a field that step() updates) changes by less
+// than tol relative to max |u_x| over a block; returns the number of steps taken.
+template <class Step>
+long run_to_steady(const std::vector<double>& ux, Step&& step, double tol, long max_steps,
+                   long block = 500) {
+  std::vector<double> before = ux;
   long steps = 0;
   while (steps < max_steps) {
     for (long i = 0; i < block; ++i)
-      fluid::step(fl);
+      step();
     steps += block;
     double change = 0, scale = 0;
     for (std::size_t n = 0; n < before.size(); ++n) {
-      change = std::max(change, std::abs(fl.now.ux[n] - before[n]));
-      scale = std::max(scale, std::abs(fl.now.ux[n]));
+      change = std::max(change, std::abs(ux[n] - before[n]));
+      scale = std::max(scale, std::abs(ux[n]));
     }
     if (change <= tol * scale) break;
-    before = fl.now.ux;
+    before = ux;
   }
   return steps;
+}
+
+inline long run_to_steady(fluid::Fluid& fl, double tol, long max_steps, long block = 500) {
+  return run_to_steady(
+      fl.now.ux, [&] { fluid::step(fl); }, tol, max_steps, block);
 }
 
 // u_x along y at (x, z).

@@ -76,6 +76,26 @@ TEST(Case, RoundTripIsExactForEveryField) {
   EXPECT_EQ(io::to_toml(back), text);
 }
 
+TEST(Case, RoundTripOfPipes) {
+  for (const char* text :
+       {"[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\n",
+        "[lattice]\nnx = 105\nny = 56\nnz = 56\n[pipe]\nshape = \"square\"\ndiameter = 49.6\n"
+        "center = [28.0, 27.5]\npoints_per_ring = 160\nforcing_iterations = 12\n"
+        "[pipe.constriction]\nstart = 40.0\nhalf_length = 10.0\nmin_diameter = 19.2\n"}) {
+    const io::Case c = io::parse_case(text, "pipe");
+    ASSERT_TRUE(c.pipe.has_value());
+    const std::string out = io::to_toml(c);
+    EXPECT_TRUE(io::parse_case(out, "round trip") == c) << out;
+  }
+  const io::Case straight =
+      io::parse_case("[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\n", "p");
+  EXPECT_EQ(straight.pipe->center[0], 14.5);     // the box centre, filled in
+  EXPECT_EQ(straight.pipe->point_spacing, 1.0);  // the default spacing
+  EXPECT_EQ(straight.pipe->forcing_iterations, 6);
+  EXPECT_FALSE(straight.pipe->constriction.has_value());
+  EXPECT_FALSE(io::default_case().pipe.has_value());
+}
+
 TEST(Case, RoundTripOfDoublesIsExact) {
   for (double v : {0.1, 0.1 + 0.2, 1.0 / 3.0, 5e-324, 2.2250738585072014e-308, 1e-300,
                    1.7976931348623157e308, -0.0, 1e22, 123456789.12345679, 4.35, 1e-5, 5.5e-6, -7.0,
@@ -341,11 +361,73 @@ const std::vector<BadInput> bad_inputs = {
     {"unknown_section", "[solver]\ntau = 1.0\n", {}, {"solver", "lattice, fluid"}},
     {"unknown_top_level_key", "nx = 32\n", {}, {"'nx'", "32", "lattice"}},
     {"section_not_a_table", "lattice = 3\n", {}, {"'lattice' = 3", "section"}},
-    {"pipe_later",
-     "[pipe]\nshape = \"circular\"\n",
+    {"pipe_no_diameter", "[pipe]\nshape = \"circular\"\n", {}, {"'pipe.diameter' is missing"}},
+    {"pipe_shape",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\nshape = \"oval\"\ndiameter = 20.0\n",
      {},
-     {"[pipe]", "not available in this version", "later release", "lattice, fluid"}},
-    {"constriction_later", "[pipe.constriction]\nstart = 40.0\n", {}, {"[pipe]", "later release"}},
+     {"'pipe.shape' = \"oval\"", "\"circular\", \"square\""}},
+    {"pipe_diameter_negative",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = -2.0\n",
+     {},
+     {"'pipe.diameter' = -2.0", "> 0"}},
+    {"pipe_too_big",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 26.0\n",
+     {},
+     {"'pipe.diameter' = 26.0", "must fit in the box"}},
+    {"pipe_off_centre",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\ncenter = [10.0, 14.5]\n",
+     {},
+     {"'pipe.diameter' = 20.0", "along y"}},
+    {"pipe_center_one",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\ncenter = [10.0]\n",
+     {},
+     {"'pipe.center' = [10.0]", "2 finite numbers"}},
+    {"pipe_both_spacings",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\npoints_per_ring = "
+     "60\npoint_spacing = 1.0\n",
+     {},
+     {"pipe.points_per_ring", "pipe.point_spacing", "exactly one"}},
+    {"pipe_spacing_leaks",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\npoint_spacing = 1.6\n",
+     {},
+     {"'pipe.point_spacing' = 1.6", "<= 1.5", "leaks"}},
+    {"pipe_too_few_points",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\npoints_per_ring = 20\n",
+     {},
+     {"'pipe.points_per_ring' = 20", "3.142", "at least 42"}},
+    {"pipe_forcing_negative",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\nforcing_iterations = -1\n",
+     {},
+     {"'pipe.forcing_iterations' = -1"}},
+    {"pipe_unknown_key",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\nradius = 10.0\n",
+     {},
+     {"'pipe.radius'", "shape, diameter"}},
+    {"constriction_outside",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\n[pipe.constriction]\nstart = "
+     "30.0\nhalf_length = 10.0\nmin_diameter = 10.0\n",
+     {},
+     {"'pipe.constriction.half_length' = 10.0", "inside the box"}},
+    {"constriction_wider",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\n[pipe.constriction]\nstart = "
+     "10.0\nhalf_length = 10.0\nmin_diameter = 22.0\n",
+     {},
+     {"'pipe.constriction.min_diameter' = 22.0", "<= pipe.diameter"}},
+    {"constriction_missing_key",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\n[pipe.constriction]\nstart = "
+     "10.0\n",
+     {},
+     {"'pipe.constriction.half_length' is missing"}},
+    {"constriction_unknown_key",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\n[pipe.constriction]\nlength = "
+     "10.0\n",
+     {},
+     {"'pipe.constriction.length'", "start, half_length, min_diameter"}},
+    {"constriction_zero_length",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\n[pipe.constriction]\nstart = "
+     "10.0\nhalf_length = 0.0\nmin_diameter = 10.0\n",
+     {},
+     {"'pipe.constriction.half_length' = 0.0", "> 0"}},
     {"cell_later", "[[cell]]\nshape = \"sphere\"\n", {}, {"[cell]", "later release", "output"}},
     {"units_later", "[units]\nlength = 1.0\n", {}, {"[units]", "later release"}},
     {"checkpoint_later",

@@ -1,0 +1,154 @@
+#include "ibm/kernels.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace ibm {
+
+double peskin4(double r) {
+  const double a = std::abs(r);
+  if (a <= 1.0) return (3.0 - 2.0 * a + std::sqrt(1.0 + 4.0 * a - 4.0 * a * a)) / 8.0;
+  if (a < 2.0)
+    return (5.0 - 2.0 * a - std::sqrt(std::max(0.0, -7.0 + 12.0 * a - 4.0 * a * a))) / 8.0;
+  return 0.0;
+}
+
+double trilinear(double r) {
+  const double a = std::abs(r);
+  return a < 1.0 ? 1.0 - a : 0.0;
+}
+
+namespace {
+
+// The nodes j with a nonzero weight along one axis for a point at coordinate c.
+struct Axis1D {
+  int first;
+  int count;
+  double w[4];
+};
+
+Axis1D axis_weights(double c, Kernel kernel) {
+  Axis1D a{};
+  const int reach = kernel == Kernel::peskin4 ? 2 : 1;
+  a.first = int(std::floor(c)) - reach + 1;
+  a.count = 2 * reach;
+  for (int k = 0; k < a.count; ++k) {
+    const double r = (a.first + k) - c;
+    a.w[k] = kernel == Kernel::peskin4 ? peskin4(r) : trilinear(r);
+  }
+  return a;
+}
+
+int wrap_or_throw(int j, int n, bool periodic, int axis) {
+  if (j >= 0 && j < n) return j;
+  if (!periodic) {
+    throw std::invalid_argument("immersed boundary: a point's kernel leaves the box along " +
+                                std::string(1, "xyz"[axis]));
+  }
+  return ((j % n) + n) % n;
+}
+
+}  // namespace
+
+Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
+                      const std::vector<double>& z, Kernel kernel) {
+  Stencil s;
+  s.points = x.size();
+  s.point_begin.push_back(0);
+  const int n[3] = {grid.nx, grid.ny, grid.nz};
+  for (std::size_t k = 0; k < s.points; ++k) {
+    const Axis1D a[3] = {axis_weights(x[k], kernel), axis_weights(y[k], kernel),
+                         axis_weights(z[k], kernel)};
+    for (int kz = 0; kz < a[2].count; ++kz)
+      for (int ky = 0; ky < a[1].count; ++ky)
+        for (int kx = 0; kx < a[0].count; ++kx) {
+          const double w = a[0].w[kx] * a[1].w[ky] * a[2].w[kz];  // Eq. 18
+          if (w == 0.0) continue;
+          const int j[3] = {wrap_or_throw(a[0].first + kx, n[0], grid.periodic[0], 0),
+                            wrap_or_throw(a[1].first + ky, n[1], grid.periodic[1], 1),
+                            wrap_or_throw(a[2].first + kz, n[2], grid.periodic[2], 2)};
+          const std::size_t node = grid.index(j[0], j[1], j[2]);
+          if (grid.dead && grid.dead[node]) continue;
+          s.point_node.push_back(node);
+          s.point_weight.push_back(w);
+        }
+    s.point_begin.push_back(s.point_node.size());
+  }
+  // The transpose, grouped by node in increasing node order.
+  std::vector<std::size_t> order(s.point_node.size());
+  for (std::size_t e = 0; e < order.size(); ++e)
+    order[e] = e;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return s.point_node[a] < s.point_node[b]; });
+  std::vector<std::uint32_t> entry_point(s.point_node.size());
+  for (std::size_t k = 0; k < s.points; ++k)
+    for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e)
+      entry_point[e] = std::uint32_t(k);
+  for (std::size_t e : order) {
+    if (s.nodes.empty() || s.nodes.back() != s.point_node[e]) {
+      s.nodes.push_back(s.point_node[e]);
+      s.node_begin.push_back(s.node_point.size());
+    }
+    s.node_point.push_back(entry_point[e]);
+    s.node_weight.push_back(s.point_weight[e]);
+  }
+  s.node_begin.push_back(s.node_point.size());
+  return s;
+}
+
+void interpolate(const Stencil& s, const double* field, double* at_points) {
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < s.points; ++k) {
+    double u = 0;
+    for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e)
+      u += field[s.point_node[e]] * s.point_weight[e];
+    at_points[k] = u;
+  }
+}
+
+void spread(const Stencil& s, const double* at_points, double* at_nodes) {
+#pragma omp parallel for schedule(static)
+  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
+    double g = 0;
+    for (std::size_t e = s.node_begin[m]; e < s.node_begin[m + 1]; ++e)
+      g += at_points[s.node_point[e]] * s.node_weight[e];
+    at_nodes[m] = g;
+  }
+}
+
+void interpolate(const Stencil& s, ConstVector3 field, Vector3 at_points) {
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < s.points; ++k) {
+    double u0 = 0, u1 = 0, u2 = 0;
+    for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e) {
+      const std::size_t n = s.point_node[e];
+      const double w = s.point_weight[e];
+      u0 += field.c[0][n] * w;
+      u1 += field.c[1][n] * w;
+      u2 += field.c[2][n] * w;
+    }
+    at_points.c[0][k] = u0;
+    at_points.c[1][k] = u1;
+    at_points.c[2][k] = u2;
+  }
+}
+
+void spread(const Stencil& s, ConstVector3 at_points, Vector3 at_nodes) {
+#pragma omp parallel for schedule(static)
+  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
+    double g0 = 0, g1 = 0, g2 = 0;
+    for (std::size_t e = s.node_begin[m]; e < s.node_begin[m + 1]; ++e) {
+      const std::size_t k = s.node_point[e];
+      const double w = s.node_weight[e];
+      g0 += at_points.c[0][k] * w;
+      g1 += at_points.c[1][k] * w;
+      g2 += at_points.c[2][k] * w;
+    }
+    at_nodes.c[0][m] = g0;
+    at_nodes.c[1][m] = g1;
+    at_nodes.c[2][m] = g2;
+  }
+}
+
+}  // namespace ibm

@@ -1,0 +1,60 @@
+#pragma once
+// Immersed-boundary kernels and the interpolation/spreading between Lagrangian points and the
+// lattice (Eqs. 17-19, 21, 23). Plain arrays: no fluid types here.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace ibm {
+
+// Peskin's 4-point kernel (Eq. 19), support |r| < 2.
+double peskin4(double r);
+// The trilinear kernel 1 - |r|, support |r| < 1 (the membrane coupling of Section 3.3).
+double trilinear(double r);
+
+enum class Kernel { peskin4, trilinear };
+
+// The lattice as the IBM sees it: sizes, which axes wrap, and which nodes may take a force.
+struct Grid {
+  int nx = 1, ny = 1, nz = 1;
+  bool periodic[3] = {true, false, false};
+  const unsigned char* dead = nullptr;  // optional: nodes that carry no flow (skipped)
+  std::size_t index(int x, int y, int z) const {
+    return std::size_t(x) + std::size_t(nx) * (std::size_t(y) + std::size_t(ny) * z);
+  }
+};
+
+// The weights W(x - X_k) of every point k on the nodes of its support, stored both ways so that
+// interpolation (by point) and spreading (by node) are gathers: no write races, and the same sums
+// in the same order on any number of threads.
+struct Stencil {
+  std::size_t points = 0;
+  std::vector<std::size_t> point_begin;  // per point: range in point_node / point_weight
+  std::vector<std::size_t> point_node;
+  std::vector<double> point_weight;
+  std::vector<std::size_t> nodes;       // the nodes reached by any point
+  std::vector<std::size_t> node_begin;  // per reached node: range in node_point / node_weight
+  std::vector<std::uint32_t> node_point;
+  std::vector<double> node_weight;
+};
+
+// Throws std::invalid_argument when a point's support leaves a non-periodic side of the grid.
+Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
+                      const std::vector<double>& z, Kernel kernel);
+
+// U_k = sum_x u(x) W(x - X_k) (Eq. 17), for one component.
+void interpolate(const Stencil& s, const double* field, double* at_points);
+// G(x) = sum_k G_k W(x - X_k) dV (Eq. 21, dV = 1), one value per reached node (s.nodes order).
+void spread(const Stencil& s, const double* at_points, double* at_nodes);
+
+// The same for the three components of a vector in one pass over the weights.
+struct Vector3 {
+  double* c[3];
+};
+struct ConstVector3 {
+  const double* c[3];
+};
+void interpolate(const Stencil& s, ConstVector3 field, Vector3 at_points);
+void spread(const Stencil& s, ConstVector3 at_points, Vector3 at_nodes);
+
+}  // namespace ibm

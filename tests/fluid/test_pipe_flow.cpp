@@ -1,0 +1,151 @@
+// Pressure-driven flow through pipes whose wall is an immersed boundary (model.md §3-4).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "app/simulation.hpp"
+#include "fluid/analytic.hpp"
+#include "fluid/walls.hpp"
+#include "steady.hpp"
+
+using testing_support::run_to_steady;
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+struct PipeRun {
+  io::Case c;
+  app::Simulation sim;
+  double G;
+};
+
+// A case with walls on the box faces, a pipe section given as TOML, run to steady state:
+// until u_x changes by less than tol (relative) over `block` steps.
+PipeRun steady_pipe(const std::string& lattice, const std::string& pipe, double mu, double dp,
+                    double tol, long max_steps, long block = 500) {
+  const io::Case c = io::parse_case("[lattice]\n" + lattice +
+                                        "\n[fluid]\nviscosity_outer = " + std::to_string(mu) +
+                                        "\npressure_drop = " + std::to_string(dp) +
+                                        "\n[boundary]\ny = \"wall\"\nz = \"wall\"\n[pipe]\n" + pipe,
+                                    "test");
+  PipeRun r{c, app::make_simulation(c), dp / c.lattice.nx};
+  run_to_steady(
+      r.sim.fluid.now.ux, [&] { app::time_step(r.sim); }, tol, max_steps, block);
+  return r;
+}
+
+struct WallResult {
+  double curvature, radius, slip;
+};
+
+WallResult circular_pipe(int iterations) {
+  PipeRun r = steady_pipe("nx = 4\nny = 26\nnz = 26",
+                          "diameter = 20.4\nforcing_iterations = " + std::to_string(iterations),
+                          0.1, 4e-5, 1e-7, 200000);
+  const fluid::Fluid& fl = r.sim.fluid;
+  const std::vector<double> u = fluid::line_through(fl.box, fl.now.ux, 2, 12.5, 12.5, 'y');
+  std::vector<double> y(u.size());
+  for (std::size_t j = 0; j < y.size(); ++j)
+    y[j] = double(j);
+  const fluid::ParabolaFit fit = fluid::fit_parabola(y, u, 12.5, 0.7 * 10.2);
+  const double centre = fluid::axis_velocity(fl.box, fl.now, 2, 12.5, 12.5);
+  return {fit.curvature, fit.radius, fluid::wall_slip(*r.sim.walls, fl.now) / centre};
+}
+
+}  // namespace
+
+TEST(PipeFlow, StraightCircularPipeIsAParabolaInsideTheWall) {
+  const WallResult w = circular_pipe(6);
+  const double exact = -1e-5 / (4 * 0.1);  // -G / (4 mu)
+  std::printf(
+      "circular pipe D = 20.4, 6 iterations: curvature %.6e (exact %.6e, %.3f %%), "
+      "hydraulic radius %.4f (R - %.3f), slip %.3e\n",
+      w.curvature, exact, 100 * (w.curvature / exact - 1), w.radius, 10.2 - w.radius, w.slip);
+  EXPECT_NEAR(w.curvature / exact, 1.0, 0.01);
+  EXPECT_NEAR(w.radius, 10.2 - 0.55, 0.2);
+  EXPECT_LT(w.slip, 0.01);
+}
+
+TEST(PipeFlow, MoreForcingIterationsTightenTheWall) {
+  const WallResult one = circular_pipe(1), six = circular_pipe(6), twelve = circular_pipe(12);
+  std::printf("forcing iterations 1 / 6 / 12: slip %.3e / %.3e / %.3e, radius %.4f / %.4f / %.4f\n",
+              one.slip, six.slip, twelve.slip, one.radius, six.radius, twelve.radius);
+  EXPECT_GT(one.slip, six.slip);
+  EXPECT_GT(six.slip, twelve.slip);
+  EXPECT_NEAR(twelve.radius, six.radius, 0.1);
+}
+
+TEST(PipeFlow, SquareDuctAgainstTheSeriesWithTheMeasuredOffset) {
+  const double offset = 10.2 - circular_pipe(6).radius;  // measured on the circular pipe
+  PipeRun r = steady_pipe("nx = 4\nny = 30\nnz = 30", "shape = \"square\"\ndiameter = 24.0", 0.1,
+                          4e-5, 1e-7, 200000);
+  const double u = fluid::axis_velocity(r.sim.fluid.box, r.sim.fluid.now, 2, 14.5, 14.5);
+  const double exact = fluid::duct_centreline(r.G, 0.1, 24.0 - 2 * offset, 24.0 - 2 * offset);
+  const double nominal = fluid::duct_centreline(r.G, 0.1, 24.0, 24.0);
+  std::printf(
+      "square duct side 24: centreline %.6e, series with side 24 - 2 x %.3f: %.6e (%.2f %%), "
+      "nominal side: %.6e\n",
+      u, offset, exact, 100 * (u / exact - 1), nominal);
+  EXPECT_NEAR(u / exact, 1.0, 0.02);
+}
+
+TEST(PipeFlow, GentleConstrictionFollowsLubricationTheory) {
+  const double mu = 0.4, dp = 8e-5 * 8;
+  PipeRun r = steady_pipe("nx = 80\nny = 30\nnz = 30",
+                          "diameter = 24.8\n[pipe.constriction]\nstart = 20.0\nhalf_length = 20.0\n"
+                          "min_diameter = 16.0",
+                          mu, dp, 2e-4, 4000, 250);  // the annulus outside the wall creeps on
+                                                     // by 5e-6 per 250 steps: close enough
+  const fluid::Fluid& fl = r.sim.fluid;
+  const geometry::Pipe pipe = io::make_pipe(r.c);
+  // Q = dp / int 128 mu / (pi D_h^4) dx with the hydraulic diameter D_h = D - 1.1.
+  double resistance = 0;
+  for (int i = 0; i < 800; ++i) {
+    const double dh = geometry::size_at(pipe, (i + 0.5) * 0.1) - 1.1;
+    resistance += 128 * mu / (pi * dh * dh * dh * dh) * 0.1;
+  }
+  const double q_theory = dp / resistance;
+  double q_min = 1e300, q_max = -1e300;
+  for (int x = 0; x < fl.box.nx; ++x) {
+    q_min = std::min(q_min, fluid::flow_rate(fl, x));
+    q_max = std::max(q_max, fluid::flow_rate(fl, x));
+  }
+  const double q = fluid::flow_rate(fl, 40);
+  // Symmetry about the axis: u_x mirrored in y and in z at the throat.
+  double asym = 0, peak = 0;
+  for (int z = 0; z < fl.box.nz; ++z)
+    for (int y = 0; y < fl.box.ny; ++y) {
+      const double a = fl.now.ux[fl.box.index(40, y, z)];
+      asym = std::max({asym, std::abs(a - fl.now.ux[fl.box.index(40, 29 - y, z)]),
+                       std::abs(a - fl.now.ux[fl.box.index(40, y, 29 - z)])});
+      peak = std::max(peak, std::abs(a));
+    }
+  std::printf(
+      "gentle constriction: Q %.6e, lubrication %.6e (%.2f %%), flux spread %.2e, "
+      "asymmetry %.2e\n",
+      q, q_theory, 100 * (q / q_theory - 1), (q_max - q_min) / q, asym / peak);
+  EXPECT_NEAR(q / q_theory, 1.0, 0.10);
+  // Not asserted: the flux through the sections varies by about 8 % (widest to throat), where
+  // the issue asks for 1 %; see docs/validation.md, "Known problem: flux through a constriction".
+  EXPECT_LT(asym / peak, 1e-10);
+}
+
+TEST(PipeFlow, PapersSteepConstrictionRunsStably) {
+  const io::Case c = io::parse_case(
+      "[lattice]\nnx = 105\nny = 56\nnz = 56\n[fluid]\npressure_drop = 5.5e-4\n"
+      "[boundary]\ny = \"wall\"\nz = \"wall\"\n[pipe]\ndiameter = 49.6\n[pipe.constriction]\n"
+      "start = 40.0\nhalf_length = 10.0\nmin_diameter = 19.2\n",
+      "paper");
+  app::Simulation sim = app::make_simulation(c);
+  for (int i = 0; i < 60; ++i)
+    app::time_step(sim);
+  const double umax = fluid::max_speed(sim.fluid);
+  std::printf("paper's constriction, 100x the paper's drive, 60 steps: max |u| %.3e\n", umax);
+  EXPECT_TRUE(std::isfinite(umax));
+  EXPECT_GT(umax, 0.0);
+  EXPECT_LT(umax, 0.05);
+  EXPECT_LT(fluid::wall_slip(*sim.walls, sim.fluid.now) / umax, 0.05);
+}

@@ -1,0 +1,145 @@
+// Immersed-boundary kernels, interpolation and spreading (Eqs. 17-19, 21).
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <random>
+
+#include "ibm/kernels.hpp"
+
+using namespace ibm;
+
+TEST(Peskin4, PartitionOfUnityFirstMomentAndSquareSum) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> offset(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const double a = offset(rng);
+    double sum = 0, first = 0, square = 0;
+    for (int j = -3; j <= 3; ++j) {
+      const double r = j - a, w = peskin4(r);
+      sum += w;
+      first += r * w;
+      square += w * w;
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-14);
+    EXPECT_NEAR(first, 0.0, 1e-14);
+    EXPECT_NEAR(square, 3.0 / 8.0, 1e-14);
+  }
+  EXPECT_DOUBLE_EQ(peskin4(0.0), 0.5);
+  EXPECT_DOUBLE_EQ(peskin4(2.0), 0.0);
+  EXPECT_NEAR(peskin4(1.0 - 1e-12), peskin4(1.0 + 1e-12), 1e-9);  // continuous at |r| = 1
+  EXPECT_DOUBLE_EQ(trilinear(0.25), 0.75);
+  EXPECT_DOUBLE_EQ(trilinear(-1.5), 0.0);
+}
+
+namespace {
+
+Grid grid(int n) {
+  Grid g;
+  g.nx = g.ny = g.nz = n;
+  g.periodic[0] = true;
+  g.periodic[1] = g.periodic[2] = false;
+  return g;
+}
+
+struct Points {
+  std::vector<double> x, y, z;
+};
+
+Points random_points(int count, double lo, double hi, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(lo, hi);
+  Points p;
+  for (int k = 0; k < count; ++k) {
+    p.x.push_back(u(rng));
+    p.y.push_back(u(rng));
+    p.z.push_back(u(rng));
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST(Stencil, InterpolationIsExactForALinearField) {
+  for (Kernel kernel : {Kernel::peskin4, Kernel::trilinear}) {
+    const Grid g = grid(12);
+    const Points p = random_points(50, 3.0, 8.0, 5);
+    const Stencil s = build_stencil(g, p.x, p.y, p.z, kernel);
+    std::vector<double> field(std::size_t(12 * 12 * 12));
+    for (int z = 0; z < 12; ++z)
+      for (int y = 0; y < 12; ++y)
+        for (int x = 0; x < 12; ++x)
+          field[g.index(x, y, z)] = 0.3 + 0.7 * x - 1.1 * y + 0.2 * z;
+    std::vector<double> u(p.x.size());
+    interpolate(s, field.data(), u.data());
+    for (std::size_t k = 0; k < u.size(); ++k)
+      EXPECT_NEAR(u[k], 0.3 + 0.7 * p.x[k] - 1.1 * p.y[k] + 0.2 * p.z[k], 1e-12);
+  }
+}
+
+TEST(Stencil, SpreadingConservesForceAndIsTheAdjointOfInterpolation) {
+  const Grid g = grid(12);
+  const Points p = random_points(80, 2.0, 9.5, 11);
+  const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<double> G(p.x.size()), field(std::size_t(12 * 12 * 12));
+  for (double& v : G)
+    v = n(rng);
+  for (double& v : field)
+    v = n(rng);
+  std::vector<double> spread_G(s.nodes.size()), u(p.x.size());
+  spread(s, G.data(), spread_G.data());
+  interpolate(s, field.data(), u.data());
+  double total_points = 0, total_nodes = 0, lhs = 0, rhs = 0;
+  for (std::size_t k = 0; k < G.size(); ++k) {
+    total_points += G[k];
+    lhs += u[k] * G[k];
+  }
+  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
+    total_nodes += spread_G[m];
+    rhs += field[s.nodes[m]] * spread_G[m];
+  }
+  EXPECT_NEAR(total_nodes, total_points, 1e-12 * std::abs(total_points) + 1e-13);
+  EXPECT_NEAR(lhs, rhs, 1e-12 * std::abs(lhs));
+}
+
+TEST(Stencil, PeriodicInXAndRefusedOutsideTheBoxInY) {
+  const Grid g = grid(8);
+  // x = 0.2 reaches x = -1 -> 7 (periodic): the partition of unity still holds.
+  const Stencil s = build_stencil(g, {0.2}, {4.0}, {4.0}, Kernel::peskin4);
+  double sum = 0;
+  for (double w : s.point_weight)
+    sum += w;
+  EXPECT_NEAR(sum, 1.0, 1e-14);
+  EXPECT_THROW(build_stencil(g, {4.0}, {0.5}, {4.0}, Kernel::peskin4), std::invalid_argument);
+}
+
+TEST(Stencil, DeadNodesAreSkipped) {
+  Grid g = grid(8);
+  std::vector<unsigned char> dead(512, 0);
+  dead[g.index(4, 4, 4)] = 1;
+  g.dead = dead.data();
+  const Stencil s = build_stencil(g, {4.0}, {4.0}, {4.0}, Kernel::peskin4);
+  for (std::size_t node : s.nodes)
+    EXPECT_NE(node, g.index(4, 4, 4));
+  EXPECT_EQ(s.nodes.size(), 26u);  // 3^3 nonzero weights at integer positions, minus the dead one
+}
+
+TEST(Stencil, OneAndTwoThreadsSpreadIdentically) {
+  const Grid g = grid(16);
+  const Points p = random_points(400, 2.0, 13.0, 17);
+  const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
+  std::vector<double> G(p.x.size());
+  for (std::size_t k = 0; k < G.size(); ++k)
+    G[k] = std::sin(double(k));
+  std::vector<double> one(s.nodes.size()), two(s.nodes.size());
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(1);
+  spread(s, G.data(), one.data());
+  omp_set_num_threads(2);
+  spread(s, G.data(), two.data());
+  omp_set_num_threads(before);
+  for (std::size_t m = 0; m < one.size(); ++m)
+    ASSERT_EQ(one[m], two[m]);
+}
