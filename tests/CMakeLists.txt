@@ -50,3 +50,10 @@ if(DEBIAN_PYTHON)
                    $<TARGET_FILE:rbcflow> --out ${CMAKE_CURRENT_BINARY_DIR}/biconcave-n3.png)
   set_tests_properties(membrane.plot_mesh_script PROPERTIES LABELS unit)
 endif()
+
+# Every shipped case is valid (check also times a few steps of it).
+foreach(case channel two-layer-channel straight-circular-pipe constricted-circular-pipe
+        constricted-square-pipe)
+  add_test(NAME cli.check_case.${case} COMMAND rbcflow check ${CMAKE_SOURCE_DIR}/cases/${case}.toml)
+  set_tests_properties(cli.check_case.${case} PROPERTIES LABELS numerics)
+endforeach()
