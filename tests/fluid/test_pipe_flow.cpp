@@ -128,8 +128,9 @@ TEST(PipeFlow, GentleConstrictionFollowsLubricationTheory) {
       "asymmetry %.2e\n",
       q, q_theory, 100 * (q / q_theory - 1), (q_max - q_min) / q, asym / peak);
   EXPECT_NEAR(q / q_theory, 1.0, 0.10);
-  // Not asserted: the flux through the sections varies by about 8 % (widest to throat), where
-  // the issue asks for 1 %; see docs/validation.md, "Known problem: flux through a constriction".
+  // Not asserted: the flux of u through the sections varies by about 8 % (widest to throat), where
+  // the issue asks for 1 %: the scheme conserves the flux of u before the wall forcing; see
+  // docs/validation.md, "Known problem: flux through a constriction".
   EXPECT_LT(asym / peak, 1e-10);
 }
 
