@@ -269,35 +269,25 @@ class SectionReader {
     return b->get();
   }
 
-  std::array<double, 3> get_vec3(std::string_view key,
-                                 const std::array<double, 3>& fallback) const {
+  // An array of N finite numbers; `what` names them in the message ("(y, z)").
+  template <std::size_t N>
+  std::array<double, N> get_vec(std::string_view key, const std::array<double, N>& fallback,
+                                std::string_view what = "") const {
     const toml::node* n = find(key);
     if (!n) return fallback;
     const auto* a = n->as_array();
-    std::array<double, 3> out{};
+    std::array<double, N> out{};
     bool ok = a && a->size() == out.size();
     for (std::size_t k = 0; ok && k < out.size(); ++k) {
       const auto v = number(*a->get(k));
       ok = v && std::isfinite(*v);
       if (ok) out[k] = *v;
     }
-    if (!ok) fail(dotted(key), format_value(*n), "must be an array of 3 finite numbers");
-    return out;
-  }
-
-  std::array<double, 2> get_vec2(std::string_view key,
-                                 const std::array<double, 2>& fallback) const {
-    const toml::node* n = find(key);
-    if (!n) return fallback;
-    const auto* a = n->as_array();
-    std::array<double, 2> out{};
-    bool ok = a && a->size() == out.size();
-    for (std::size_t k = 0; ok && k < out.size(); ++k) {
-      const auto v = number(*a->get(k));
-      ok = v && std::isfinite(*v);
-      if (ok) out[k] = *v;
+    if (!ok) {
+      fail(dotted(key), format_value(*n),
+           "must be an array of " + std::to_string(N) + " finite numbers" +
+               (what.empty() ? "" : " " + std::string(what)));
     }
-    if (!ok) fail(dotted(key), format_value(*n), "must be an array of 2 finite numbers (y, z)");
     return out;
   }
 
@@ -421,7 +411,7 @@ Case read_case(const toml::table& root) {
   f.viscosity_membrane =
       fluid.get_double("viscosity_membrane", f.viscosity_membrane, viscosity_range);
   f.pressure_drop = fluid.get_double("pressure_drop", f.pressure_drop, any_number);
-  f.body_force = fluid.get_vec3("body_force", f.body_force);
+  f.body_force = fluid.get_vec("body_force", f.body_force);
 
   const SectionReader phase = section("phase_field");
   PhaseFieldSection& p = c.phase_field;
@@ -441,8 +431,9 @@ Case read_case(const toml::table& root) {
     ps.shape = pipe.get_choice("shape", ps.shape, pipe_shape_names);
     pipe.require("diameter", "the pipe's diameter Dmax (or side), a number > 0");
     ps.diameter = pipe.get_double("diameter", ps.diameter, positive);
-    ps.center = pipe.get_vec2(
-        "center", {0.5 * (c.lattice.ny - 1), 0.5 * (c.lattice.nz - 1)});  // the box centre
+    ps.center = pipe.get_vec(
+        "center", std::array<double, 2>{0.5 * (c.lattice.ny - 1), 0.5 * (c.lattice.nz - 1)},
+        "(y, z)");  // the box centre
     if (pipe.has("points_per_ring") && pipe.has("point_spacing")) {
       throw InputError(
           "keys 'pipe.points_per_ring' and 'pipe.point_spacing' are both given: "

@@ -8,23 +8,17 @@
 #include <sstream>
 
 #include "app/cli.hpp"
+#include "cli_run.hpp"
 #include "io/case.hpp"
 #include "io/files.hpp"
 
 namespace fs = std::filesystem;
 
+using cli_test::cli;
+using cli_test::lines;
+using cli_test::Result;
+
 namespace {
-
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result cli(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int code = app::run_cli(args, out, err);
-  return {code, out.str(), err.str()};
-}
 
 fs::path scratch(const std::string& name) {
   const fs::path p = fs::temp_directory_path() / ("rbcflow_cli_" + name);
@@ -36,10 +30,6 @@ fs::path write_case(const std::string& name, const std::string& text) {
   const fs::path p = fs::temp_directory_path() / ("rbcflow_case_" + name + ".toml");
   std::ofstream(p) << text;
   return p;
-}
-
-std::size_t lines(const std::string& s) {
-  return std::size_t(std::count(s.begin(), s.end(), '\n'));
 }
 
 const char* tiny = R"(

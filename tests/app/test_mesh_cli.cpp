@@ -7,26 +7,16 @@
 #include <sstream>
 
 #include "app/cli.hpp"
+#include "cli_run.hpp"
 #include "io/files.hpp"
 
 namespace fs = std::filesystem;
 
+using cli_test::cli;
+using cli_test::lines;
+using cli_test::Result;
+
 namespace {
-
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result cli(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int code = app::run_cli(args, out, err);
-  return {code, out.str(), err.str()};
-}
-
-std::size_t lines(const std::string& s) {
-  return std::size_t(std::count(s.begin(), s.end(), '\n'));
-}
 
 fs::path scratch(const std::string& name) {
   const fs::path p = fs::temp_directory_path() / ("rbcflow_mesh_cli_" + name);
