@@ -13,13 +13,20 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     out.write(content.data(), std::streamsize(content.size()));
     out.flush();
-    if (!out) throw OutputError("cannot write '" + tmp.string() + "'");
+    if (!out) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw OutputError("cannot write '" + tmp.string() + "'");
+    }
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
-  if (ec)
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);  // the old file stays as it was
     throw OutputError("cannot rename '" + tmp.string() + "' to '" + path.string() +
                       "': " + ec.message());
+  }
 }
 
 void ensure_directory(const std::filesystem::path& dir) {

@@ -60,5 +60,10 @@ TEST(Files, AtomicWriteReplacesAndLeavesNoTemporary) {
   EXPECT_EQ(io::read_file(file), "second");
   EXPECT_FALSE(std::filesystem::exists(dir / "a" / "b" / "x.txt.tmp"));
   EXPECT_THROW(io::write_file_atomic(dir / "missing" / "y.txt", "z"), io::OutputError);
+  // A failed rename (the target is a non-empty directory) keeps the target and no temporary.
+  io::ensure_directory(dir / "busy" / "inside");
+  EXPECT_THROW(io::write_file_atomic(dir / "busy", "z"), io::OutputError);
+  EXPECT_TRUE(std::filesystem::is_directory(dir / "busy" / "inside"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "busy.tmp"));
   std::filesystem::remove_all(dir);
 }
