@@ -52,8 +52,7 @@ std::string fmt(double v, int digits = 6) {
 }
 
 // MLUPS of the whole time step (fluid and walls) of this case, timed over a few steps.
-double calibrate_mlups(const io::Case& c) {
-  Simulation sim = make_simulation(c);
+double calibrate_mlups(Simulation& sim) {
   time_step(sim);
   const auto t0 = std::chrono::steady_clock::now();
   const int steps = 3;
@@ -83,8 +82,9 @@ std::string pipe_lines(const io::Case& c, const Derived& d) {
 
 int check(const io::Case& c, const std::string& label, std::ostream& out) {
   apply_threads(c);
-  const Derived d = derive(c);
-  const double mlups = calibrate_mlups(c);
+  Simulation sim = make_simulation(c);
+  const Derived d = derive(c, sim.fluid.box);
+  const double mlups = calibrate_mlups(sim);
   const double seconds = d.nodes * double(c.run.steps) / (mlups * 1e6);
   const auto face = [](io::BoxFace f) { return std::string(io::to_string(f)); };
   out << "case " << label << ": valid\n"

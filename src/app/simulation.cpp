@@ -68,20 +68,17 @@ double memory_per_node() {
   return (2 * 5 + 14) * sizeof(double);
 }
 
-Derived derive(const io::Case& c) {
+Derived derive(const io::Case& c, const fluid::Box& box) {
   Derived d{};
   d.coexistence = fluid::maxwell_construction(phase_params(c));
   d.pressure_gradient = c.fluid.pressure_drop / c.lattice.nx + c.fluid.body_force[0];
-  fluid::Box box(c.lattice.nx, c.lattice.ny, c.lattice.nz, face(c.boundary.y), face(c.boundary.z));
   d.nodes = double(box.size());
-  d.fluid_nodes = d.nodes;
+  d.fluid_nodes = double(box.live_nodes());
   if (c.pipe) {
     const geometry::Pipe pipe = io::make_pipe(c);
     d.u_max = fluid::pipe_centreline(pipe, d.pressure_gradient, c.fluid.viscosity_outer);
     d.width = c.pipe->diameter;
     d.wall = wall_points(c);
-    box.set_dead(fluid::dead_nodes(box, pipe));
-    d.fluid_nodes = double(box.live_nodes());
   } else {
     d.u_max = fluid::channel_centreline(box, d.pressure_gradient, c.fluid.viscosity_outer);
     d.width = fluid::channel_width(box);
@@ -183,8 +180,8 @@ WallDiagnostics diagnose_wall(const io::Case& c, Simulation& sim, double G, doub
 }  // namespace
 
 int run(const io::Case& c, const RunOptions& opt, std::ostream& log, std::ostream& err) {
-  const Derived der = derive(c);
   Simulation sim = make_simulation(c);
+  const Derived der = derive(c, sim.fluid.box);
   const fluid::Fluid& fl = sim.fluid;
   const fluid::Box& box = fl.box;
   const int xm = box.nx / 2;

@@ -15,15 +15,16 @@ namespace app {
 struct Derived {
   fluid::Coexistence coexistence;
   double pressure_gradient;  // G = dp/nx + body_force_x
-  double u_max;      // analytic centreline velocity of the channel or the pipe's inlet section
-                     // (NaN: no walls)
-  double width;      // the channel width or pipe diameter used for t*
-  double nodes;      // all nodes of the box
+  double u_max;        // analytic centreline velocity of the channel or the pipe's inlet section
+                       // (NaN: no walls)
+  double width;        // the channel width or pipe diameter used for t*
+  double nodes;        // all nodes of the box
   double fluid_nodes;  // those that carry flow
   double memory_bytes;
   geometry::WallPoints wall;  // empty without a pipe
 };
-Derived derive(const io::Case& c);
+// box: the case's box with its dead nodes (as make_simulation builds it).
+Derived derive(const io::Case& c, const fluid::Box& box);
 double memory_per_node();
 
 // What the time loop advances: the fluid and, with a pipe, its immersed wall.

@@ -97,26 +97,6 @@ Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std:
   return s;
 }
 
-void interpolate(const Stencil& s, const double* field, double* at_points) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < s.points; ++k) {
-    double u = 0;
-    for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e)
-      u += field[s.point_node[e]] * s.point_weight[e];
-    at_points[k] = u;
-  }
-}
-
-void spread(const Stencil& s, const double* at_points, double* at_nodes) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
-    double g = 0;
-    for (std::size_t e = s.node_begin[m]; e < s.node_begin[m + 1]; ++e)
-      g += at_points[s.node_point[e]] * s.node_weight[e];
-    at_nodes[m] = g;
-  }
-}
-
 void interpolate(const Stencil& s, ConstVector3 field, Vector3 at_points) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < s.points; ++k) {

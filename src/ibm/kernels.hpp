@@ -42,12 +42,8 @@ struct Stencil {
 Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
                       const std::vector<double>& z, Kernel kernel);
 
-// U_k = sum_x u(x) W(x - X_k) (Eq. 17), for one component.
-void interpolate(const Stencil& s, const double* field, double* at_points);
-// G(x) = sum_k G_k W(x - X_k) dV (Eq. 21, dV = 1), one value per reached node (s.nodes order).
-void spread(const Stencil& s, const double* at_points, double* at_nodes);
-
-// The same for the three components of a vector in one pass over the weights.
+// U_k = sum_x u(x) W(x - X_k) (Eq. 17) and G(x) = sum_k G_k W(x - X_k) dV (Eq. 21, dV = 1, one
+// value per reached node in s.nodes order), for the three components in one pass over the weights.
 struct Vector3 {
   double* c[3];
 };

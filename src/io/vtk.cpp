@@ -8,16 +8,6 @@
 
 namespace io {
 
-namespace {
-
-void append_block(std::string& data, const std::vector<double>& values) {
-  const std::uint64_t bytes = values.size() * sizeof(double);
-  data.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
-  data.append(reinterpret_cast<const char*>(values.data()), bytes);
-}
-
-}  // namespace
-
 std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f) {
   const std::size_t n = box.size();
   std::vector<double> u(3 * n);
@@ -31,7 +21,7 @@ std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f) {
   auto array = [&](const char* name, int components, const std::vector<double>& values) {
     arrays << "        <DataArray type=\"Float64\" Name=\"" << name << "\" NumberOfComponents=\""
            << components << "\" format=\"appended\" offset=\"" << data.size() << "\"/>\n";
-    append_block(data, values);
+    append_block(data, std::span<const double>(values));
   };
   array("phi", 1, f.phi);
   array("p", 1, f.p);

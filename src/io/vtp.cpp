@@ -1,5 +1,7 @@
 #include "io/vtp.hpp"
 
+#include "io/vtk.hpp"
+
 #include <cstdint>
 #include <span>
 #include <sstream>
@@ -8,14 +10,6 @@
 namespace io {
 
 namespace {
-
-// One appended block: its size in bytes as UInt64 (header_type), then the raw values.
-template <typename T>
-void append_block(std::string& data, std::span<const T> values) {
-  const std::uint64_t bytes = values.size_bytes();
-  data.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
-  data.append(reinterpret_cast<const char*>(values.data()), bytes);
-}
 
 std::span<const double> flat(const std::vector<std::array<double, 3>>& v) {
   return {v.empty() ? nullptr : v.front().data(), 3 * v.size()};

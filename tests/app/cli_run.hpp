@@ -1,6 +1,7 @@
 #pragma once
 // Test helper: run the command line in-process and keep its exit code and output.
 #include <algorithm>
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -22,6 +23,13 @@ inline Result cli(const std::vector<std::string>& args) {
 
 inline std::size_t lines(const std::string& s) {
   return std::size_t(std::count(s.begin(), s.end(), '\n'));
+}
+
+// An empty scratch folder under the system's temporary directory.
+inline std::filesystem::path scratch(const std::string& name) {
+  const std::filesystem::path p = std::filesystem::temp_directory_path() / ("rbcflow_test_" + name);
+  std::filesystem::remove_all(p);
+  return p;
 }
 
 }  // namespace cli_test

@@ -17,14 +17,9 @@ namespace fs = std::filesystem;
 using cli_test::cli;
 using cli_test::lines;
 using cli_test::Result;
+using cli_test::scratch;
 
 namespace {
-
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("rbcflow_cli_" + name);
-  fs::remove_all(p);
-  return p;
-}
 
 fs::path write_case(const std::string& name, const std::string& text) {
   const fs::path p = fs::temp_directory_path() / ("rbcflow_case_" + name + ".toml");

@@ -15,16 +15,9 @@ namespace fs = std::filesystem;
 using cli_test::cli;
 using cli_test::lines;
 using cli_test::Result;
+using cli_test::scratch;
 
-namespace {
-
-fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("rbcflow_mesh_cli_" + name);
-  fs::remove_all(p);
-  return p;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 TEST(MeshCli, PrintsOneJsonObjectWithTheMeasures) {
   const Result r = cli({"mesh", "--shape", "biconcave", "--diameter", "22", "--subdivisions", "3"});

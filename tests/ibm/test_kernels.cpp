@@ -60,20 +60,36 @@ Points random_points(int count, double lo, double hi, unsigned seed) {
 
 }  // namespace
 
+// Three fields (or point values), one array per component, for the vector passes.
+struct Three {
+  std::vector<double> v[3];
+  explicit Three(std::size_t n)
+      : v{std::vector<double>(n), std::vector<double>(n), std::vector<double>(n)} {}
+  Vector3 out() { return {{v[0].data(), v[1].data(), v[2].data()}}; }
+  ConstVector3 in() const { return {{v[0].data(), v[1].data(), v[2].data()}}; }
+};
+
 TEST(Stencil, InterpolationIsExactForALinearField) {
   for (Kernel kernel : {Kernel::peskin4, Kernel::trilinear}) {
     const Grid g = grid(12);
     const Points p = random_points(50, 3.0, 8.0, 5);
     const Stencil s = build_stencil(g, p.x, p.y, p.z, kernel);
-    std::vector<double> field(std::size_t(12 * 12 * 12));
+    // A different linear field in each component.
+    const double coef[3][4] = {{0.3, 0.7, -1.1, 0.2}, {-2.0, 0.1, 0.4, 1.5}, {1.0, -0.6, 0.0, 0.9}};
+    Three field(std::size_t(12 * 12 * 12));
     for (int z = 0; z < 12; ++z)
       for (int y = 0; y < 12; ++y)
         for (int x = 0; x < 12; ++x)
-          field[g.index(x, y, z)] = 0.3 + 0.7 * x - 1.1 * y + 0.2 * z;
-    std::vector<double> u(p.x.size());
-    interpolate(s, field.data(), u.data());
-    for (std::size_t k = 0; k < u.size(); ++k)
-      EXPECT_NEAR(u[k], 0.3 + 0.7 * p.x[k] - 1.1 * p.y[k] + 0.2 * p.z[k], 1e-12);
+          for (int a = 0; a < 3; ++a)
+            field.v[a][g.index(x, y, z)] =
+                coef[a][0] + coef[a][1] * x + coef[a][2] * y + coef[a][3] * z;
+    Three u(p.x.size());
+    interpolate(s, field.in(), u.out());
+    for (std::size_t k = 0; k < p.x.size(); ++k)
+      for (int a = 0; a < 3; ++a)
+        EXPECT_NEAR(u.v[a][k],
+                    coef[a][0] + coef[a][1] * p.x[k] + coef[a][2] * p.y[k] + coef[a][3] * p.z[k],
+                    1e-12);
   }
 }
 
@@ -83,25 +99,29 @@ TEST(Stencil, SpreadingConservesForceAndIsTheAdjointOfInterpolation) {
   const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
   std::mt19937 rng(2);
   std::normal_distribution<double> n(0.0, 1.0);
-  std::vector<double> G(p.x.size()), field(std::size_t(12 * 12 * 12));
-  for (double& v : G)
-    v = n(rng);
-  for (double& v : field)
-    v = n(rng);
-  std::vector<double> spread_G(s.nodes.size()), u(p.x.size());
-  spread(s, G.data(), spread_G.data());
-  interpolate(s, field.data(), u.data());
-  double total_points = 0, total_nodes = 0, lhs = 0, rhs = 0;
-  for (std::size_t k = 0; k < G.size(); ++k) {
-    total_points += G[k];
-    lhs += u[k] * G[k];
+  Three G(p.x.size()), field(std::size_t(12 * 12 * 12));
+  for (int a = 0; a < 3; ++a) {
+    for (double& v : G.v[a])
+      v = n(rng);
+    for (double& v : field.v[a])
+      v = n(rng);
   }
-  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
-    total_nodes += spread_G[m];
-    rhs += field[s.nodes[m]] * spread_G[m];
+  Three spread_G(s.nodes.size()), u(p.x.size());
+  spread(s, G.in(), spread_G.out());
+  interpolate(s, field.in(), u.out());
+  for (int a = 0; a < 3; ++a) {
+    double total_points = 0, total_nodes = 0, lhs = 0, rhs = 0;
+    for (std::size_t k = 0; k < p.x.size(); ++k) {
+      total_points += G.v[a][k];
+      lhs += u.v[a][k] * G.v[a][k];
+    }
+    for (std::size_t m = 0; m < s.nodes.size(); ++m) {
+      total_nodes += spread_G.v[a][m];
+      rhs += field.v[a][s.nodes[m]] * spread_G.v[a][m];
+    }
+    EXPECT_NEAR(total_nodes, total_points, 1e-12 * std::abs(total_points) + 1e-13);
+    EXPECT_NEAR(lhs, rhs, 1e-12 * std::abs(lhs));
   }
-  EXPECT_NEAR(total_nodes, total_points, 1e-12 * std::abs(total_points) + 1e-13);
-  EXPECT_NEAR(lhs, rhs, 1e-12 * std::abs(lhs));
 }
 
 TEST(Stencil, PeriodicInXAndRefusedOutsideTheBoxInY) {
@@ -130,16 +150,18 @@ TEST(Stencil, OneAndTwoThreadsSpreadIdentically) {
   const Grid g = grid(16);
   const Points p = random_points(400, 2.0, 13.0, 17);
   const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
-  std::vector<double> G(p.x.size());
-  for (std::size_t k = 0; k < G.size(); ++k)
-    G[k] = std::sin(double(k));
-  std::vector<double> one(s.nodes.size()), two(s.nodes.size());
+  Three G(p.x.size());
+  for (std::size_t k = 0; k < p.x.size(); ++k)
+    for (int a = 0; a < 3; ++a)
+      G.v[a][k] = std::sin(double(3 * k + std::size_t(a)));
+  Three one(s.nodes.size()), two(s.nodes.size());
   const int before = omp_get_max_threads();
   omp_set_num_threads(1);
-  spread(s, G.data(), one.data());
+  spread(s, G.in(), one.out());
   omp_set_num_threads(2);
-  spread(s, G.data(), two.data());
+  spread(s, G.in(), two.out());
   omp_set_num_threads(before);
-  for (std::size_t m = 0; m < one.size(); ++m)
-    ASSERT_EQ(one[m], two[m]);
+  for (int a = 0; a < 3; ++a)
+    for (std::size_t m = 0; m < s.nodes.size(); ++m)
+      ASSERT_EQ(one.v[a][m], two.v[a][m]);
 }
