@@ -98,6 +98,7 @@ fluid::Fluid make_fluid(const io::Case& c) {
   p.body_force = c.fluid.body_force;
   p.phase = phase_params(c);
   p.coexistence = fluid::maxwell_construction(p.phase);
+  p.exact_pressure_moment = c.pipe && c.pipe->flux_correction;
   fluid::Fluid fl(box, p);
   initialise_phase(c, fl);
   return fl;
@@ -106,7 +107,8 @@ fluid::Fluid make_fluid(const io::Case& c) {
 Simulation make_simulation(const io::Case& c) {
   Simulation s{make_fluid(c), std::nullopt};
   if (c.pipe)
-    s.walls = fluid::make_wall_forcing(s.fluid.box, wall_points(c), c.pipe->forcing_iterations);
+    s.walls = fluid::make_wall_forcing(s.fluid.box, wall_points(c), c.pipe->forcing_iterations,
+                                       c.pipe->flux_correction);
   return s;
 }
 

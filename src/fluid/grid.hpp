@@ -4,6 +4,8 @@
 #include <utility>
 #include <vector>
 
+#include "lattice/d3q15.hpp"
+
 namespace fluid {
 
 enum class Face { wall, periodic };
@@ -52,6 +54,22 @@ struct Box {
   }
   int wrap_x(int x) const { return x < 0 ? x + nx : (x >= nx ? x - nx : x); }
 };
+
+// The neighbour of (x, y, z) along c_i for a finite difference, and the sign u takes there:
+// beyond a box wall the mirror node, at a dead node this node itself, with u odd (no slip) and
+// phi, p and mu S even (model.md §3).
+struct Neighbour {
+  std::size_t m;
+  double sign;
+};
+
+inline Neighbour fd_neighbour(const Box& box, int x, int y, int z, int i) {
+  const std::size_t m =
+      box.index(box.wrap_x(x + lattice::cx[i]), box.y.neighbour(y, lattice::cy[i]),
+                box.z.neighbour(z, lattice::cz[i]));
+  if (box.is_dead(m)) return {box.index(x, y, z), -1.0};
+  return {m, box.y.sign(y, lattice::cy[i]) * box.z.sign(z, lattice::cz[i])};
+}
 
 // The state of the fluid: order parameter, pressure, velocity.
 struct Fields {

@@ -40,21 +40,6 @@ inline void along_run(int a, int b, int nx, std::size_t base, int sx, Fn&& fn) {
   if (sx > 0 && b == nx) fn(nx - 1, base, -1.0);
 }
 
-// The neighbour of (x, y, z) along c_i for a finite difference, and the sign u takes there:
-// beyond a box wall the mirror node, at a dead node this node itself, with u odd (no slip) and
-// phi, p and mu S even (model.md §3).
-struct Neighbour {
-  std::size_t m;
-  double sign;
-};
-
-inline Neighbour fd_neighbour(const Box& box, int x, int y, int z, int i) {
-  const std::size_t m =
-      box.index(box.wrap_x(x + cx[i]), box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
-  if (box.is_dead(m)) return {box.index(x, y, z), -1.0};
-  return {m, box.y.sign(y, cy[i]) * box.z.sign(z, cz[i])};
-}
-
 }  // namespace
 
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d) {
@@ -173,7 +158,7 @@ struct Populations {
   double f, g;
 };
 
-inline Populations equilibrium(int i, std::size_t m, double kappa,
+inline Populations equilibrium(int i, std::size_t m, double kappa, double rest_trace,
                                const std::array<double, 3>& force, const Fields& f,
                                const Derived& d) {
   const double ci[3] = {double(cx[i]), double(cy[i]), double(cz[i])};
@@ -198,6 +183,7 @@ inline Populations equilibrium(int i, std::size_t m, double kappa,
   out.f = lattice::H[i] * phi + lattice::F[i] * d.chem[m] + 3.0 * E * phi * cu + E * kappa * Gcc;
   // Eq. 11.
   out.g = E * (3.0 * f.p[m] + 3.0 * cu - 1.5 * uu + 4.5 * cu * cu + 0.75 * Scc) + 3.0 * E * cF;
+  if (i == 0) out.g -= rest_trace * (d.sxx[m] + d.syy[m] + d.szz[m]);  // S_aa = 2 div u
   return out;
 }
 
@@ -206,6 +192,7 @@ inline Populations equilibrium(int i, std::size_t m, double kappa,
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
                         Fields& next) {
   const double kappa = p.phase.kappa;
+  const double rest_trace = p.exact_pressure_moment ? 0.25 : 0.0;  // see FluidParams
   const std::array<double, 3> force = p.body_force, no_force = {0.0, 0.0, 0.0};
   const double dp = p.pressure_drop;
   const int nx = box.nx;
@@ -224,7 +211,7 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
       // Adds the population f^c, g^c of direction `ie` at node m to node x as arrival along i.
       auto arrive = [&](int x, std::size_t m, int i, int ie, const std::array<double, 3>& fo,
                         double extra_g) {
-        const Populations s = equilibrium(ie, m, kappa, fo, f, d);
+        const Populations s = equilibrium(ie, m, kappa, rest_trace, fo, f, d);
         const double gi = s.g + extra_g;
         phi[x] += s.f;
         g0[x] += gi;

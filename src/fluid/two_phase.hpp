@@ -16,6 +16,10 @@ struct FluidParams {
   std::array<double, 3> body_force = {0.0, 0.0, 0.0};
   PhaseFieldParams phase;
   Coexistence coexistence{0.011337, 0.097137};  // set from maxwell_construction(phase)
+  // Off: Eq. 11 as written, whose trace term 3/4 E_i S_aa c c adds div u / 2 to sum_i g^c_i.
+  // On: the rest population g^c_1 takes that back, so that sum_i g^c_i = 3p exactly (part of the
+  // optional flux correction of a pipe, see fluid::WallForcing; docs/validation.md).
+  bool exact_pressure_moment = false;
 };
 
 // The fluid: box, current fields, the buffer of the next step and the derived fields.

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "lattice/d3q15.hpp"
+
 namespace fluid {
 
 std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe, double margin) {
@@ -15,7 +17,46 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
   return dead;
 }
 
-WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points, int iterations) {
+namespace {
+
+// The table of WallForcing::div_*: the nodes where div G can be non-zero are the reached nodes
+// and their live neighbours.
+void build_divergence(const Box& box, WallForcing& w) {
+  const std::vector<std::size_t>& nodes = w.stencil.nodes;
+  constexpr std::size_t none = ~std::size_t{0};
+  std::vector<std::size_t> reached(box.size(), none);
+  for (std::size_t k = 0; k < nodes.size(); ++k)
+    reached[nodes[k]] = k;
+  std::vector<unsigned char> near(box.size(), 0);
+  for (std::size_t n : nodes) {
+    const int x = int(n % box.nx), y = int(n / box.nx % box.ny), z = int(n / box.nx / box.ny);
+    for (int i = 0; i < lattice::Q; ++i) {
+      const std::size_t m = fd_neighbour(box, x, y, z, i).m;
+      near[m] = !box.is_dead(m);
+    }
+  }
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)
+      for (int x = 0; x < box.nx; ++x) {
+        const std::size_t n = box.index(x, y, z);
+        if (!near[n]) continue;
+        w.div_node.push_back(n);
+        w.div_begin.push_back(w.div_from.size());
+        for (int i = 1; i < lattice::Q; ++i) {
+          const Neighbour nb = fd_neighbour(box, x, y, z, i);
+          if (reached[nb.m] == none) continue;
+          w.div_from.push_back(reached[nb.m]);
+          w.div_c.push_back({nb.sign * lattice::cx[i] / 10.0, nb.sign * lattice::cy[i] / 10.0,
+                             nb.sign * lattice::cz[i] / 10.0});
+        }
+      }
+  w.div_begin.push_back(w.div_from.size());
+}
+
+}  // namespace
+
+WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points, int iterations,
+                              bool correct_pressure) {
   ibm::Grid grid;
   grid.nx = box.nx;
   grid.ny = box.ny;
@@ -32,6 +73,8 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
     w.g_points[a].resize(w.stencil.points);
     w.u_points[a].resize(w.stencil.points);
   }
+  w.correct_pressure = correct_pressure;
+  if (correct_pressure) build_divergence(box, w);
   return w;
 }
 
@@ -79,6 +122,18 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
         w.g_points[a][k] -= w.u_points[a][k];  // Eq. 24
   }
   correct(w, f);  // u = u* + G_L
+  if (!w.correct_pressure) return;
+    // p -= div G / 6: the next step's pressure update sees div(u* + G); this takes div G back out.
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < w.div_node.size(); ++k) {
+    double div = 0;
+    for (std::size_t j = w.div_begin[k]; j < w.div_begin[k + 1]; ++j) {
+      const std::size_t m = w.div_from[j];
+      div += w.div_c[j][0] * w.g_nodes[0][m] + w.div_c[j][1] * w.g_nodes[1][m] +
+             w.div_c[j][2] * w.g_nodes[2][m];
+    }
+    f.p[w.div_node[k]] -= div / 6.0;
+  }
 }
 
 double wall_slip(WallForcing& w, const Fields& f) {

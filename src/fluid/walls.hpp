@@ -2,6 +2,7 @@
 // The stationary pipe wall as an immersed boundary: multi-direct forcing (model.md §4,
 // Eqs. 17-24) on the velocity after each fluid step, and the nodes beyond the wall that carry
 // no flow (model.md §3).
+#include <array>
 #include <vector>
 
 #include "fluid/grid.hpp"
@@ -22,12 +23,24 @@ struct WallForcing {
   // Work arrays: velocity before the forcing at the reached nodes, the force at the points and
   // its spread onto the nodes, the interpolated velocity at the points.
   std::vector<double> u_star[3], g_points[3], g_nodes[3], u_points[3];
+  // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
+  // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it
+  // reaches: div_node[k] gets the sum over j in [div_begin[k], div_begin[k + 1]) of
+  // div_c[j] . G(stencil.nodes[div_from[j]]).
+  bool correct_pressure = false;
+  std::vector<std::size_t> div_node, div_begin, div_from;
+  std::vector<std::array<double, 3>> div_c;
 };
 
 // Throws std::invalid_argument if a point's kernel leaves the box on a non-periodic side.
-WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points, int iterations);
+// correct_pressure: see WallForcing (use with FluidParams::exact_pressure_moment).
+WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points, int iterations,
+                              bool correct_pressure = false);
 
-// u = u* + G with G from the multi-direct forcing iterations of Eqs. 20-24 (p is not corrected).
+// u = u* + G with G from the multi-direct forcing iterations of Eqs. 20-24. The paper's method
+// leaves p alone (Suzuki & Inamuro 2011); then the scheme's continuity holds for u* and the flux
+// of u through a constriction's sections varies by the wall force's share (about 8 %, see
+// docs/validation.md). With correct_pressure, p -= div G / 6 removes the divergence that G adds.
 void apply_wall_forcing(WallForcing& w, Fields& f);
 
 // Largest |u| interpolated at a wall point (Eq. 17).

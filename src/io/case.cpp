@@ -39,7 +39,7 @@ const std::vector<SectionSpec>& section_specs() {
       {"boundary", {"y", "z"}},
       {"pipe",
        {"shape", "diameter", "center", "points_per_ring", "point_spacing", "forcing_iterations",
-        "constriction"}},
+        "flux_correction", "constriction"}},
       {"run", {"steps", "output_every", "snapshot_every", "threads"}},
       {"output", {"directory", "profiles"}},
   };
@@ -448,6 +448,7 @@ Case read_case(const toml::table& root) {
       fail("pipe.forcing_iterations", std::to_string(ps.forcing_iterations),
            "must be an integer from 0 to 100");
     }
+    ps.flux_correction = pipe.get_bool("flux_correction", ps.flux_correction);
     if (const toml::table* ct = pt->get_as<toml::table>("constriction")) {
       const SectionReader con(ct, "pipe.constriction");
       ConstrictionSection cs;
@@ -555,7 +556,8 @@ toml::table pipe_table(const Case& c) {
   toml::table t{{"shape", std::string(to_string(ps.shape))},
                 {"diameter", ps.diameter},
                 {"center", toml::array{ps.center[0], ps.center[1]}},
-                {"forcing_iterations", std::int64_t{ps.forcing_iterations}}};
+                {"forcing_iterations", std::int64_t{ps.forcing_iterations}},
+                {"flux_correction", ps.flux_correction}};
   if (ps.points_per_ring > 0) {
     t.insert("points_per_ring", std::int64_t{ps.points_per_ring});
   } else {

@@ -90,6 +90,9 @@ struct PipeSection {
   int points_per_ring = 0;
   double point_spacing = 1.0;
   int forcing_iterations = 6;
+  // Off (the paper's method): p is not corrected. On: the flux of u is the same through every
+  // section (fluid::WallForcing::correct_pressure with FluidParams::exact_pressure_moment).
+  bool flux_correction = false;
   std::optional<ConstrictionSection> constriction;
   bool operator==(const PipeSection&) const = default;
 };

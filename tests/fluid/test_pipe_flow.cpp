@@ -41,9 +41,10 @@ struct WallResult {
   double curvature, radius, slip;
 };
 
-WallResult circular_pipe(int iterations) {
+WallResult circular_pipe(int iterations, bool flux_correction = false) {
   PipeRun r = steady_pipe("nx = 4\nny = 26\nnz = 26",
-                          "diameter = 20.4\nforcing_iterations = " + std::to_string(iterations),
+                          "diameter = 20.4\nforcing_iterations = " + std::to_string(iterations) +
+                              (flux_correction ? "\nflux_correction = true" : ""),
                           0.1, 4e-5, 1e-7, 200000);
   const fluid::Fluid& fl = r.sim.fluid;
   const std::vector<double> u = fluid::line_through(fl.box, fl.now.ux, 2, 12.5, 12.5, 'y');
@@ -78,6 +79,16 @@ TEST(PipeFlow, MoreForcingIterationsTightenTheWall) {
   EXPECT_NEAR(twelve.radius, six.radius, 0.1);
 }
 
+// In a straight pipe G is the same in every section, so the flux correction changes nothing.
+TEST(PipeFlow, FluxCorrectionLeavesTheStraightPipeAlone) {
+  const WallResult plain = circular_pipe(6), corrected = circular_pipe(6, true);
+  std::printf(
+      "straight pipe, flux correction off / on: curvature %.8e / %.8e, radius %.6f / %.6f\n",
+      plain.curvature, corrected.curvature, plain.radius, corrected.radius);
+  EXPECT_NEAR(corrected.curvature / plain.curvature, 1.0, 1e-4);
+  EXPECT_NEAR(corrected.radius, plain.radius, 1e-3);
+}
+
 TEST(PipeFlow, SquareDuctAgainstTheSeriesWithTheMeasuredOffset) {
   const double offset = 10.2 - circular_pipe(6).radius;  // measured on the circular pipe
   PipeRun r = steady_pipe("nx = 4\nny = 30\nnz = 30", "shape = \"square\"\ndiameter = 24.0", 0.1,
@@ -92,11 +103,20 @@ TEST(PipeFlow, SquareDuctAgainstTheSeriesWithTheMeasuredOffset) {
   EXPECT_NEAR(u / exact, 1.0, 0.02);
 }
 
-TEST(PipeFlow, GentleConstrictionFollowsLubricationTheory) {
+namespace {
+
+struct ConstrictionFlow {
+  double q, q_theory, spread, asymmetry;
+};
+
+// The gentle constriction where lubrication theory holds (Dmax = 24.8, Dmin = 16, Lp = Ls = 20).
+ConstrictionFlow gentle_constriction(bool flux_correction) {
   const double mu = 0.4, dp = 8e-5 * 8;
   PipeRun r = steady_pipe("nx = 80\nny = 30\nnz = 30",
-                          "diameter = 24.8\n[pipe.constriction]\nstart = 20.0\nhalf_length = 20.0\n"
-                          "min_diameter = 16.0",
+                          std::string("diameter = 24.8\nflux_correction = ") +
+                              (flux_correction ? "true" : "false") +
+                              "\n[pipe.constriction]\nstart = 20.0\nhalf_length = 20.0\n"
+                              "min_diameter = 16.0",
                           mu, dp, 2e-4, 4000, 250);  // the annulus outside the wall creeps on
                                                      // by 5e-6 per 250 steps: close enough
   const fluid::Fluid& fl = r.sim.fluid;
@@ -107,13 +127,13 @@ TEST(PipeFlow, GentleConstrictionFollowsLubricationTheory) {
     const double dh = geometry::size_at(pipe, (i + 0.5) * 0.1) - 1.1;
     resistance += 128 * mu / (pi * dh * dh * dh * dh) * 0.1;
   }
-  const double q_theory = dp / resistance;
   double q_min = 1e300, q_max = -1e300;
   for (int x = 0; x < fl.box.nx; ++x) {
     q_min = std::min(q_min, fluid::flow_rate(fl, x));
     q_max = std::max(q_max, fluid::flow_rate(fl, x));
   }
-  const double q = fluid::flow_rate(fl, 40);
+  ConstrictionFlow out{fluid::flow_rate(fl, 40), dp / resistance, 0, 0};
+  out.spread = (q_max - q_min) / out.q;
   // Symmetry about the axis: u_x mirrored in y and in z at the throat.
   double asym = 0, peak = 0;
   for (int z = 0; z < fl.box.nz; ++z)
@@ -123,15 +143,34 @@ TEST(PipeFlow, GentleConstrictionFollowsLubricationTheory) {
                        std::abs(a - fl.now.ux[fl.box.index(40, y, 29 - z)])});
       peak = std::max(peak, std::abs(a));
     }
+  out.asymmetry = asym / peak;
   std::printf(
-      "gentle constriction: Q %.6e, lubrication %.6e (%.2f %%), flux spread %.2e, "
-      "asymmetry %.2e\n",
-      q, q_theory, 100 * (q / q_theory - 1), (q_max - q_min) / q, asym / peak);
-  EXPECT_NEAR(q / q_theory, 1.0, 0.10);
-  // Not asserted: the flux of u through the sections varies by about 8 % (widest to throat), where
-  // the issue asks for 1 %: the scheme conserves the flux of u before the wall forcing; see
-  // docs/validation.md, "Known problem: flux through a constriction".
-  EXPECT_LT(asym / peak, 1e-10);
+      "gentle constriction, flux correction %s: Q %.6e, lubrication %.6e (%.2f %%), flux spread "
+      "%.2e, asymmetry %.2e\n",
+      flux_correction ? "on" : "off", out.q, out.q_theory, 100 * (out.q / out.q_theory - 1),
+      out.spread, out.asymmetry);
+  return out;
+}
+
+}  // namespace
+
+// The paper's method (p not corrected): lubrication theory and symmetry hold, but the flux of u
+// varies along the pipe by the wall force's share (docs/validation.md, "Flux through a
+// constriction"); the value is pinned so that a change of it is noticed.
+TEST(PipeFlow, GentleConstrictionFollowsLubricationTheory) {
+  const ConstrictionFlow f = gentle_constriction(false);
+  EXPECT_NEAR(f.q / f.q_theory, 1.0, 0.10);
+  EXPECT_LT(f.asymmetry, 1e-10);
+  EXPECT_GT(f.spread, 0.05);
+  EXPECT_LT(f.spread, 0.10);
+}
+
+// pipe.flux_correction = true: the same flux through every section within 1 %.
+TEST(PipeFlow, FluxCorrectionMakesTheFluxTheSameThroughEverySection) {
+  const ConstrictionFlow f = gentle_constriction(true);
+  EXPECT_LT(f.spread, 0.01);
+  EXPECT_NEAR(f.q / f.q_theory, 1.0, 0.10);
+  EXPECT_LT(f.asymmetry, 1e-10);
 }
 
 TEST(PipeFlow, PapersSteepConstrictionRunsStably) {

@@ -81,6 +81,7 @@ TEST(Case, RoundTripOfPipes) {
        {"[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\n",
         "[lattice]\nnx = 105\nny = 56\nnz = 56\n[pipe]\nshape = \"square\"\ndiameter = 49.6\n"
         "center = [28.0, 27.5]\npoints_per_ring = 160\nforcing_iterations = 12\n"
+        "flux_correction = true\n"
         "[pipe.constriction]\nstart = 40.0\nhalf_length = 10.0\nmin_diameter = 19.2\n"}) {
     const io::Case c = io::parse_case(text, "pipe");
     ASSERT_TRUE(c.pipe.has_value());
@@ -92,6 +93,7 @@ TEST(Case, RoundTripOfPipes) {
   EXPECT_EQ(straight.pipe->center[0], 14.5);     // the box centre, filled in
   EXPECT_EQ(straight.pipe->point_spacing, 1.0);  // the default spacing
   EXPECT_EQ(straight.pipe->forcing_iterations, 6);
+  EXPECT_FALSE(straight.pipe->flux_correction);  // the paper's method
   EXPECT_FALSE(straight.pipe->constriction.has_value());
   EXPECT_FALSE(io::default_case().pipe.has_value());
 }
@@ -399,6 +401,10 @@ const std::vector<BadInput> bad_inputs = {
      "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\nforcing_iterations = -1\n",
      {},
      {"'pipe.forcing_iterations' = -1"}},
+    {"pipe_flux_correction_not_bool",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\nflux_correction = 1\n",
+     {},
+     {"'pipe.flux_correction' = 1", "true or false"}},
     {"pipe_unknown_key",
      "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.0\nradius = 10.0\n",
      {},
