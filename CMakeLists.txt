@@ -58,15 +58,21 @@ add_library(rbcflow_fluid STATIC
   src/fluid/analytic.cpp)
 target_link_libraries(rbcflow_fluid PUBLIC rbcflow_lattice rbcflow_geometry rbcflow_ibm OpenMP::OpenMP_CXX)
 
+# The membranes in the fluid: trilinear spreading and interpolation, flags, phi from the meshes.
+add_library(rbcflow_coupling STATIC src/coupling/coupling.cpp)
+target_link_libraries(rbcflow_coupling PUBLIC rbcflow_fluid rbcflow_membrane)
+
 configure_file(src/app/version.hpp.in ${CMAKE_BINARY_DIR}/generated/app/version.hpp @ONLY)
 
 add_library(rbcflow_io STATIC
   src/io/case.cpp
+  src/io/checkpoint.cpp
   src/io/files.cpp
   src/io/vtk.cpp
   src/io/csv.cpp
   src/io/vtp.cpp)
-target_link_libraries(rbcflow_io PUBLIC rbcflow_fluid rbcflow_geometry tomlplusplus::tomlplusplus)
+target_link_libraries(rbcflow_io PUBLIC rbcflow_fluid rbcflow_geometry rbcflow_membrane
+                      tomlplusplus::tomlplusplus)
 
 add_library(rbcflow_app STATIC
   src/app/cli.cpp
@@ -74,7 +80,7 @@ add_library(rbcflow_app STATIC
   src/app/progress.cpp
   src/app/mesh_command.cpp)
 target_include_directories(rbcflow_app PUBLIC ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(rbcflow_app PUBLIC rbcflow_io rbcflow_membrane CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(rbcflow_app PUBLIC rbcflow_io rbcflow_coupling CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(rbcflow src/app/main.cpp)
 target_link_libraries(rbcflow PRIVATE rbcflow_app)

@@ -16,7 +16,7 @@ rbcflow_test(test_fluid_numerics numerics fluid/test_poiseuille.cpp fluid/test_t
 rbcflow_test(test_pipe_flow numerics fluid/test_pipe_flow.cpp)
 rbcflow_test(test_geometry unit geometry/test_pipe.cpp)
 rbcflow_test(test_ibm unit ibm/test_kernels.cpp)
-rbcflow_test(test_io unit io/test_case.cpp io/test_output.cpp io/test_vtp.cpp)
+rbcflow_test(test_io unit io/test_case.cpp io/test_output.cpp io/test_vtp.cpp io/test_checkpoint.cpp)
 rbcflow_test(test_app unit app/test_cli.cpp app/test_mesh_cli.cpp)
 rbcflow_test(test_membrane unit membrane/test_mesh.cpp membrane/test_shape.cpp
              membrane/test_energy.cpp)

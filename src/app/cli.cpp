@@ -27,17 +27,45 @@ struct Options {
   long steps = -1;
   int threads = -1;
   bool quiet = false;
+  std::string restart;
 };
 
-// The case from the file (or the built-in default), with --set, --steps, --threads, --out.
-io::Case load(const Options& o) {
+// The case from the file (or, with --restart and no file, the checkpoint's case; else the
+// built-in default), with --set, --steps, --threads, --out.
+io::Case load(const Options& o, const io::Checkpoint* restart = nullptr) {
   std::vector<std::string> overrides = o.sets;
   if (o.steps >= 0) overrides.push_back("run.steps=" + std::to_string(o.steps));
   if (o.threads >= 0) overrides.push_back("run.threads=" + std::to_string(o.threads));
-  io::Case c = o.case_file.empty() ? io::default_case_with(overrides)
-                                   : io::load_case(o.case_file, overrides);
+  io::Case c = !o.case_file.empty() ? io::load_case(o.case_file, overrides)
+               : restart            ? io::parse_case(restart->text("case"), o.restart, overrides)
+                                    : io::default_case_with(overrides);
   if (!o.out.empty()) c.output.directory = o.out;
   return c;
+}
+
+// The checkpoint of --restart, checked against the case: same physics, steps left to run.
+io::Checkpoint load_restart(const Options& o) {
+  io::Checkpoint cp;
+  try {
+    cp = io::read_checkpoint(o.restart);
+  } catch (const io::CheckpointError& e) {
+    throw io::InputError(std::string("option --restart: ") + e.what());
+  }
+  return cp;
+}
+
+void check_restart(const io::Case& c, const io::Checkpoint& cp, const std::string& file) {
+  const io::Case saved = io::parse_case(cp.text("case"), file);
+  if (!same_physics(c, saved)) {
+    throw io::InputError("option --restart '" + file +
+                         "': the checkpoint was written for another case (only [run] and "
+                         "[output] may change on a restart)");
+  }
+  if (cp.integer("step") >= c.run.steps) {
+    throw io::InputError("option --restart '" + file + "': the checkpoint is at step " +
+                         std::to_string(cp.integer("step")) + " and run.steps = " +
+                         std::to_string(c.run.steps) + ": nothing left to run (raise --steps)");
+  }
 }
 
 void apply_threads(const io::Case& c) {
@@ -130,6 +158,10 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
       ->check(CLI::PositiveNumber);
   run_cmd->add_option("--threads", o.threads, "OpenMP threads, 0 = all cores (run.threads)")
       ->check(CLI::NonNegativeNumber);
+  run_cmd
+      ->add_option("--restart", o.restart,
+                   "continue exactly from a checkpoint (without CASE: the checkpoint's case)")
+      ->check(CLI::ExistingFile);
   run_cmd->add_flag("--quiet,-q", o.quiet, "no log and no progress line");
 
   CLI::App* check_cmd = cli.add_subcommand("check", "validate a case and print what it derives");
@@ -165,10 +197,12 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
 
   if (mesh_cmd->parsed()) return run_mesh_command(mesh_options, out, err);
   try {
-    const io::Case c = load(o);
-    if (check_cmd->parsed()) return check(c, o.case_file, out);
-    apply_threads(c);
     RunOptions ro;
+    if (!o.restart.empty()) ro.restart = load_restart(o);
+    const io::Case c = load(o, ro.restart ? &*ro.restart : nullptr);
+    if (check_cmd->parsed()) return check(c, o.case_file, out);
+    if (ro.restart) check_restart(c, *ro.restart, o.restart);
+    apply_threads(c);
     ro.out_dir = c.output.directory;
     ro.quiet = o.quiet;
     ro.progress = stderr_is_terminal();
@@ -178,6 +212,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     return run(c, ro, out, err);
   } catch (const io::InputError& e) {
     err << "rbcflow: " << e.what() << "\n";
+    return exit_bad_input;
+  } catch (const io::CheckpointError& e) {
+    err << "rbcflow: option --restart: " << e.what() << "\n";
     return exit_bad_input;
   } catch (const io::OutputError& e) {
     err << "rbcflow: " << e.what() << "\n";

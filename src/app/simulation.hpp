@@ -5,19 +5,23 @@
 #include <optional>
 #include <string>
 
+#include "coupling/coupling.hpp"
 #include "fluid/two_phase.hpp"
 #include "fluid/walls.hpp"
 #include "io/case.hpp"
+#include "io/checkpoint.hpp"
 
 namespace app {
 
-// Numbers derived from a case without running it (rbcflow check, summary.json).
+// Numbers derived from a case without running it (rbcflow check, summary.json), after the
+// similarity scaling.
 struct Derived {
   fluid::Coexistence coexistence;
   double pressure_gradient;  // G = dp/nx + body_force_x
   double u_max;        // analytic centreline velocity of the channel or the pipe's inlet section
                        // (NaN: no walls)
-  double width;        // the channel width or pipe diameter used for t*
+  double width;        // the channel width or pipe diameter
+  double length;       // D0 of the first cell for t* (model.md §6), else the width
   double nodes;        // all nodes of the box
   double fluid_nodes;  // those that carry flow
   double memory_bytes;
@@ -27,27 +31,48 @@ struct Derived {
 Derived derive(const io::Case& c, const fluid::Box& box);
 double memory_per_node();
 
-// What the time loop advances: the fluid and, with a pipe, its immersed wall.
+// What the time loop advances: the fluid, with a pipe its immersed wall, and the cells.
 struct Simulation {
   fluid::Fluid fluid;
   std::optional<fluid::WallForcing> walls;
+  coupling::Membranes membranes;
+  long step = 0;
 };
+// The case as given; the similarity factor is applied here (io::scaled).
 Simulation make_simulation(const io::Case& c);
-// One time step, in the order of model.md §5 (cells join this list in a later part).
+// One time step, in the order of model.md §5.
 void time_step(Simulation& s);
 
 fluid::Fluid make_fluid(const io::Case& c);
 // Initial phi from [phase_field] initial (fluid::interface_profile for the two-layer starts).
 void initialise_phase(const io::Case& c, fluid::Fluid& fl);
 
+// The state a checkpoint holds (the fields, the vertices, the step) and back. restore throws
+// io::CheckpointError if the checkpoint does not fit the simulation (box size, vertex counts).
+void save_state(const Simulation& s, io::Checkpoint& cp);
+void restore_state(const io::Checkpoint& cp, Simulation& s);
+
+// The physics of two cases agree: everything but [run] and [output].
+bool same_physics(const io::Case& a, const io::Case& b);
+
 struct RunOptions {
   std::filesystem::path out_dir;
   bool quiet = false;
   bool progress = false;
-  std::string case_label;  // where the case came from, for the log
+  std::string case_label;                 // where the case came from, for the log
+  std::optional<io::Checkpoint> restart;  // continue from this checkpoint
 };
 
-// Runs the case into out_dir; returns the exit code (0 done, 1 failed). Log lines go to log.
+// Runs the case into out_dir; returns the exit code (0 done, 1 failed or interrupted). Log
+// lines go to log. SIGINT and SIGTERM stop the run after the current step with a checkpoint.
 int run(const io::Case& c, const RunOptions& opt, std::ostream& log, std::ostream& err);
+
+// Ca = mu_A U_max D0^2 / K^l of a cell of the scaled case (model.md §7).
+double capillary_number(const io::Case& scaled_case, std::size_t cell, double u_max);
+// One line that says what the similarity factor of the case changes.
+std::string similarity_line(const io::Case& c);
+
+// The name of the checkpoint file in an output folder.
+inline constexpr const char* checkpoint_name = "checkpoint.bin";
 
 }  // namespace app

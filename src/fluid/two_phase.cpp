@@ -270,8 +270,17 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 }
 
 void step(Fluid& fluid) {
-  compute_derivatives(fluid.box, fluid.params, fluid.now, fluid.d);
-  compute_viscous_force(fluid.box, fluid.d);
+  const NodeForces& m = fluid.membrane;
+  Derived& d = fluid.d;
+  compute_derivatives(fluid.box, fluid.params, fluid.now, d);
+  for (std::size_t n : m.flagged)
+    d.mu[n] = m.viscosity;
+  compute_viscous_force(fluid.box, d);
+  for (std::size_t k = 0; k < m.nodes.size(); ++k) {
+    d.vx[m.nodes[k]] += m.fx[k];
+    d.vy[m.nodes[k]] += m.fy[k];
+    d.vz[m.nodes[k]] += m.fz[k];
+  }
   collide_and_stream(fluid.box, fluid.params, fluid.now, fluid.d, fluid.next);
   std::swap(fluid.now, fluid.next);
 }

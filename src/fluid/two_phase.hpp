@@ -3,6 +3,7 @@
 // model.md §2: the populations f^c_i, g^c_i are functions of the macroscopic fields, so one
 // step is  derivatives -> viscous force -> pull-stream of f^c, g^c -> new phi, p, u.
 #include <array>
+#include <vector>
 
 #include "fluid/grid.hpp"
 #include "fluid/phase_field.hpp"
@@ -22,12 +23,23 @@ struct FluidParams {
   bool exact_pressure_moment = false;
 };
 
+// Forces on some nodes and the viscosity of others, from the membranes (model.md §5): the
+// force joins V in Eq. 11 (g^c_i gets 3 E_i c_i.(V + F)); the flagged nodes take the membrane's
+// viscosity mu_M in place of the one from phi (the paper's delta_PiM).
+struct NodeForces {
+  std::vector<std::size_t> nodes;  // where the force acts
+  std::vector<double> fx, fy, fz;  // per entry of nodes
+  std::vector<std::size_t> flagged;
+  double viscosity = 0.0;  // mu_M
+};
+
 // The fluid: box, current fields, the buffer of the next step and the derived fields.
 struct Fluid {
   Box box;
   FluidParams params;
   Fields now, next;
   Derived d;
+  NodeForces membrane;  // empty without cells
 
   Fluid(const Box& b, const FluidParams& p);
 };
@@ -43,7 +55,8 @@ void compute_viscous_force(const Box& box, Derived& d);
 // from x - c_i (periodic x with the pressure jump, bounce-back or periodic y and z).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
                         Fields& next);
-// One full time step of the fluid: the three passes above, then now <-> next.
+// One full time step of the fluid: the three passes above (with fluid.membrane applied between
+// them), then now <-> next.
 void step(Fluid& fluid);
 
 // Diagnostics.

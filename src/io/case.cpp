@@ -18,6 +18,7 @@
 
 #include "fluid/phase_field.hpp"
 #include "fluid/stability.hpp"
+#include "membrane/mesh.hpp"
 
 namespace io {
 namespace {
@@ -40,16 +41,19 @@ const std::vector<SectionSpec>& section_specs() {
       {"pipe",
        {"shape", "diameter", "center", "points_per_ring", "point_spacing", "forcing_iterations",
         "flux_correction", "constriction"}},
-      {"run", {"steps", "output_every", "snapshot_every", "threads"}},
+      {"cell",
+       {"shape", "diameter", "center", "subdivisions", "axis", "stretch_modulus",
+        "local_area_modulus", "global_area_modulus", "volume_modulus", "bending_modulus"}},
+      {"similarity", {"factor"}},
+      {"run", {"steps", "output_every", "snapshot_every", "checkpoint_every", "threads"}},
       {"output", {"directory", "profiles"}},
   };
   return specs;
 }
 
 // Parts of the case file that exist in the documentation but come in a later release.
-constexpr std::array<std::string_view, 2> later_sections = {"cell", "units"};
+constexpr std::array<std::string_view, 1> later_sections = {"units"};
 const std::vector<std::string_view> constriction_keys = {"start", "half_length", "min_diameter"};
-constexpr std::string_view later_run_key = "checkpoint_every";
 
 constexpr std::array<std::pair<std::string_view, BoxFace>, 2> box_face_names = {{
     {"wall", BoxFace::wall},
@@ -58,6 +62,10 @@ constexpr std::array<std::pair<std::string_view, BoxFace>, 2> box_face_names = {
 constexpr std::array<std::pair<std::string_view, geometry::PipeShape>, 2> pipe_shape_names = {{
     {"circular", geometry::PipeShape::circular},
     {"square", geometry::PipeShape::square},
+}};
+constexpr std::array<std::pair<std::string_view, membrane::Shape>, 2> cell_shape_names = {{
+    {"biconcave", membrane::Shape::biconcave},
+    {"sphere", membrane::Shape::sphere},
 }};
 constexpr std::array<std::pair<std::string_view, InitialPhase>, 4> initial_phase_names = {{
     {"outer", InitialPhase::outer},
@@ -331,6 +339,20 @@ class SectionReader {
   std::string_view section_;
 };
 
+// Every key of the table is one of `keys`; name is the section as messages show it.
+void check_key(const std::string& name, std::string_view key, const toml::node& value,
+               const std::vector<std::string_view>& keys) {
+  if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+    throw InputError("unknown key '" + name + "." + std::string(key) + "' = " +
+                     format_value(value) + "; allowed keys of [" + name + "]: " + join(keys));
+  }
+}
+void check_keys(const toml::table& table, const std::string& name,
+                const std::vector<std::string_view>& keys) {
+  for (const auto& [key, value] : table)
+    check_key(name, key.str(), value, keys);
+}
+
 // Rejects what this version does not know: unknown sections and keys, and the parts of the
 // case file that come in a later release.
 void check_known(const toml::table& root) {
@@ -356,37 +378,28 @@ void check_known(const toml::table& root) {
       throw InputError("unknown top-level key '" + std::string(name) + "' = " + format_value(node) +
                        "; keys belong in a section: " + section_names());
     }
+    if (name == "cell") {
+      const toml::array* cells = node.as_array();
+      if (!cells || !cells->is_array_of_tables()) {
+        fail(name, format_value(node), "must be one or more sections [[cell]]");
+      }
+      for (std::size_t k = 0; k < cells->size(); ++k)
+        check_keys(*cells->get(k)->as_table(), "cell[" + std::to_string(k) + "]", spec->keys);
+      continue;
+    }
     const toml::table* section = node.as_table();
     if (!section) {
       fail(name, format_value(node), "must be a section [" + std::string(name) + "] (a table)");
     }
     for (const auto& [sub_key, sub_node] : *section) {
       const std::string dotted = std::string(name) + "." + std::string(sub_key.str());
-      if (name == "run" && sub_key.str() == later_run_key) {
-        fail(dotted, format_value(sub_node),
-             "checkpoints and restart are not available in this version (they come in a later "
-             "release)");
-      }
       if (name == "pipe" && sub_key.str() == "constriction") {
         const toml::table* sub = sub_node.as_table();
         if (!sub) fail(dotted, format_value(sub_node), "must be a section [pipe.constriction]");
-        for (const auto& [k, v] : *sub) {
-          if (std::find(constriction_keys.begin(), constriction_keys.end(), k.str()) ==
-              constriction_keys.end()) {
-            throw InputError("unknown key '" + dotted + "." + std::string(k.str()) +
-                             "' = " + format_value(v) +
-                             "; allowed keys of [pipe.constriction]: " + join(constriction_keys));
-          }
-        }
+        check_keys(*sub, dotted, constriction_keys);
         continue;
       }
-      bool known = false;
-      for (std::string_view k : spec->keys)
-        known = known || k == sub_key.str();
-      if (!known) {
-        throw InputError("unknown key '" + dotted + "' = " + format_value(sub_node) +
-                         "; allowed keys of [" + std::string(name) + "]: " + join(spec->keys));
-      }
+      check_key(std::string(name), sub_key.str(), sub_node, spec->keys);
     }
   }
 }
@@ -462,10 +475,41 @@ Case read_case(const toml::table& root) {
     c.pipe = ps;
   }
 
+  if (const toml::array* cells = root.get_as<toml::array>("cell")) {
+    for (std::size_t k = 0; k < cells->size(); ++k) {
+      const std::string name = "cell[" + std::to_string(k) + "]";
+      const SectionReader cell(cells->get(k)->as_table(), name);
+      CellSection cs;
+      cs.shape = cell.get_choice("shape", cs.shape, cell_shape_names);
+      cs.diameter = cell.get_double("diameter", cs.diameter, positive);
+      cell.require("center", "a cell needs its centre [x, y, z]");
+      cs.center = cell.get_vec("center", cs.center, "(x, y, z)");
+      cs.subdivisions = cell.get_int("subdivisions", cs.subdivisions, 0);
+      if (cs.subdivisions > membrane::max_subdivisions) {
+        fail(name + ".subdivisions", std::to_string(cs.subdivisions),
+             "must be an integer from 0 to " + std::to_string(membrane::max_subdivisions));
+      }
+      cs.axis = cell.get_vec("axis", cs.axis, "(x, y, z)");
+      if (cs.axis[0] == 0 && cs.axis[1] == 0 && cs.axis[2] == 0) {
+        fail(name + ".axis", "[0.0, 0.0, 0.0]", "must be a non-zero vector");
+      }
+      cs.stretch_modulus = cell.get_double("stretch_modulus", cs.stretch_modulus, positive);
+      cs.local_area_modulus =
+          cell.get_double("local_area_modulus", cs.local_area_modulus, positive);
+      cs.global_area_modulus =
+          cell.get_double("global_area_modulus", cs.global_area_modulus, positive);
+      cs.volume_modulus = cell.get_double("volume_modulus", cs.volume_modulus, positive);
+      cs.bending_modulus = cell.get_double("bending_modulus", cs.bending_modulus, non_negative);
+      c.cells.push_back(cs);
+    }
+  }
+  c.similarity.factor = section("similarity").get_double("factor", 1.0, positive);
+
   const SectionReader run = section("run");
   c.run.steps = run.get_int("steps", c.run.steps, 1L);
   c.run.output_every = run.get_int("output_every", c.run.output_every, 1L);
   c.run.snapshot_every = run.get_int("snapshot_every", c.run.snapshot_every, 0L);
+  c.run.checkpoint_every = run.get_int("checkpoint_every", c.run.checkpoint_every, 0L);
   c.run.threads = run.get_int("threads", c.run.threads, 0);
 
   const SectionReader output = section("output");
@@ -517,6 +561,86 @@ void check_pipe(const Case& c) {
   }
 }
 
+std::string point_text(const membrane::Vec3& p) {
+  return "(" + four_digits(p.x) + ", " + four_digits(p.y) + ", " + four_digits(p.z) + ")";
+}
+
+std::string center_text(const CellSection& cell) {
+  return "[" + format_double(cell.center[0]) + ", " + format_double(cell.center[1]) + ", " +
+         format_double(cell.center[2]) + "]";
+}
+
+// Every vertex of every cell has cell_clearance from the pipe's wall and the box walls, a cell
+// is shorter than the periodic box, and no two cells overlap (also across the periodic x
+// boundary): no vertex of one lies inside the other or closer than one lattice unit to it.
+void check_cells(const Case& c) {
+  std::vector<std::vector<membrane::Vec3>> shapes;
+  std::vector<membrane::Mesh> meshes;
+  const std::optional<geometry::Pipe> pipe =
+      c.pipe ? std::optional<geometry::Pipe>(make_pipe(c)) : std::nullopt;
+  for (std::size_t k = 0; k < c.cells.size(); ++k) {
+    const CellSection& cell = c.cells[k];
+    const std::string key = "cell[" + std::to_string(k) + "].center";
+    meshes.push_back(membrane::octahedron_sphere(cell.subdivisions));
+    shapes.push_back(initial_vertices(cell));
+    double x_lo = infinity, x_hi = -infinity;
+    for (const membrane::Vec3& v : shapes.back()) {
+      x_lo = std::min(x_lo, v.x);
+      x_hi = std::max(x_hi, v.x);
+      const double gap[2][2] = {{v.y + 0.5, c.lattice.ny - 0.5 - v.y},
+                                {v.z + 0.5, c.lattice.nz - 0.5 - v.z}};
+      const bool wall[2] = {c.boundary.y == BoxFace::wall, c.boundary.z == BoxFace::wall};
+      for (int a = 0; a < 2; ++a) {
+        if (wall[a] && std::min(gap[a][0], gap[a][1]) < cell_clearance) {
+          fail(key, center_text(cell),
+               std::string("the cell's vertex at ") + point_text(v) + " is " +
+                   four_digits(std::min(gap[a][0], gap[a][1])) + " from the box wall normal to " +
+                   "yz"[a] + "; every vertex needs " + shortest(cell_clearance) +
+                   " lattice units of clearance");
+        }
+      }
+      if (pipe) {
+        const double d = -geometry::wall_distance(*pipe, v.x, v.y, v.z);
+        if (d < cell_clearance) {
+          fail(key, center_text(cell),
+               "the cell's vertex at " + point_text(v) + " is " +
+                   (d < 0 ? "outside the pipe wall" : four_digits(d) + " from the pipe wall") +
+                   "; every vertex needs " + shortest(cell_clearance) +
+                   " lattice units of clearance from the wall points (D0 = " +
+                   format_double(cell.diameter) + ", pipe size there " +
+                   four_digits(geometry::size_at(*pipe, v.x)) + ")");
+        }
+      }
+    }
+    if (x_hi - x_lo > c.lattice.nx - 2.0) {
+      fail("cell[" + std::to_string(k) + "].diameter", format_double(cell.diameter),
+           "the cell spans " + four_digits(x_hi - x_lo) +
+               " along x: it must be shorter than nx - 2 = " + std::to_string(c.lattice.nx - 2) +
+               " (the periodic box)");
+    }
+  }
+  for (std::size_t k = 0; k < shapes.size(); ++k)
+    for (std::size_t j = 0; j < k; ++j)
+      for (double shift : {-double(c.lattice.nx), 0.0, double(c.lattice.nx)}) {
+        std::vector<membrane::Vec3> other = shapes[j];
+        for (membrane::Vec3& v : other)
+          v.x += shift;
+        bool overlap = false;
+        for (const membrane::Vec3& v : shapes[k]) {
+          overlap = overlap || membrane::winding_number(meshes[j], other, v) > 0.5;
+          for (const membrane::Vec3& w : other)
+            overlap = overlap || membrane::norm(v - w) < 1.0;
+        }
+        for (const membrane::Vec3& w : other)
+          overlap = overlap || membrane::winding_number(meshes[k], shapes[k], w) > 0.5;
+        if (overlap) {
+          fail("cell[" + std::to_string(k) + "].center", center_text(c.cells[k]),
+               "the cell overlaps cell[" + std::to_string(j) + "] at " + center_text(c.cells[j]) +
+                   " (a vertex inside the other cell or closer than 1 to one of its vertices)");
+        }
+      }
+}
+
 // The conditions between fields; the single values are already in range.
 void check_cross_fields(const Case& c) {
   const PhaseFieldSection& p = c.phase_field;
@@ -541,6 +665,7 @@ void check_cross_fields(const Case& c) {
     need_nodes("lattice.nz", c.lattice.nz, 2, "when boundary.z = \"wall\"");
   }
   if (c.pipe) check_pipe(c);
+  check_cells(c);
   if (p.initial == InitialPhase::two_layer_y) {
     need_nodes("lattice.ny", c.lattice.ny, 4, "when phase_field.initial = \"two_layer_y\"");
   }
@@ -592,10 +717,29 @@ toml::table to_table(const Case& c) {
       {"run", toml::table{{"steps", std::int64_t{c.run.steps}},
                           {"output_every", std::int64_t{c.run.output_every}},
                           {"snapshot_every", std::int64_t{c.run.snapshot_every}},
+                          {"checkpoint_every", std::int64_t{c.run.checkpoint_every}},
                           {"threads", std::int64_t{c.run.threads}}}},
       {"output", toml::table{{"directory", c.output.directory}, {"profiles", c.output.profiles}}},
   };
   if (c.pipe) root.insert("pipe", pipe_table(c));
+  if (!c.cells.empty()) {
+    toml::array cells;
+    for (const CellSection& k : c.cells) {
+      cells.push_back(toml::table{{"shape", std::string(membrane::to_string(k.shape))},
+                                  {"diameter", k.diameter},
+                                  {"center", toml::array{k.center[0], k.center[1], k.center[2]}},
+                                  {"subdivisions", std::int64_t{k.subdivisions}},
+                                  {"axis", toml::array{k.axis[0], k.axis[1], k.axis[2]}},
+                                  {"stretch_modulus", k.stretch_modulus},
+                                  {"local_area_modulus", k.local_area_modulus},
+                                  {"global_area_modulus", k.global_area_modulus},
+                                  {"volume_modulus", k.volume_modulus},
+                                  {"bending_modulus", k.bending_modulus}});
+    }
+    root.insert("cell", std::move(cells));
+  }
+  if (c.similarity.factor != 1.0)
+    root.insert("similarity", toml::table{{"factor", c.similarity.factor}});
   return root;
 }
 
@@ -630,12 +774,37 @@ void apply_override(toml::table& root, const std::string& text) {
                      ": expected KEY=VALUE with a dotted key such as fluid.pressure_drop=1e-5");
   }
 
+  // "cell[1].diameter" is "cell.1.diameter": the second [[cell]].
+  std::vector<std::string> parts;
+  for (const std::string& part : path) {
+    const auto open = part.find('[');
+    if (open != std::string::npos && open > 0 && part.back() == ']') {
+      parts.push_back(part.substr(0, open));
+      parts.push_back(part.substr(open + 1, part.size() - open - 2));
+    } else {
+      parts.push_back(part);
+    }
+  }
+  path = parts;
+
   toml::table* table = &root;
   std::string prefix;
   for (std::size_t k = 0; k + 1 < path.size(); ++k) {
     prefix += (k ? "." : "") + path[k];
     toml::node* next = table->get(path[k]);
     if (!next) next = &table->insert(path[k], toml::table{}).first->second;
+    if (toml::array* items = next->as_array(); items && k + 2 < path.size()) {
+      // An element of an array of sections, by its index.
+      const std::string& index = path[++k];
+      std::size_t n = 0;
+      const auto [end, ec] = std::from_chars(index.data(), index.data() + index.size(), n);
+      if (ec != std::errc() || end != index.data() + index.size() || n >= items->size()) {
+        throw InputError(where + ": '" + prefix + "' has " + std::to_string(items->size()) +
+                         " entries, numbered from 0; '" + index + "' is not one of them");
+      }
+      prefix += "." + index;
+      next = items->get(n);
+    }
     table = next->as_table();
     if (!table) throw InputError(where + ": '" + prefix + "' is a value, not a section");
   }
@@ -725,16 +894,26 @@ std::string to_toml(const Case& c) {
   std::ostringstream os;
   // Section by section and key by key in the documented order (a toml::table is sorted).
   for (const SectionSpec& spec : section_specs()) {
+    const auto write_keys = [&](const toml::table& section) {
+      for (std::string_view key : spec.keys) {
+        const toml::node* value = section.get(key);
+        if (!value || value->is_table()) continue;  // optional keys; subsections below
+        os << key << " = ";
+        write_value(os, *value);
+        os << '\n';
+      }
+    };
+    if (const toml::array* cells = root.get_as<toml::array>(spec.name)) {  // [[cell]]
+      for (const toml::node& cell : *cells) {
+        os << "\n[[" << spec.name << "]]\n";
+        write_keys(*cell.as_table());
+      }
+      continue;
+    }
     const toml::table* section = root.get_as<toml::table>(spec.name);
     if (!section) continue;  // an optional section that is absent
     os << (os.tellp() > 0 ? "\n[" : "[") << spec.name << "]\n";
-    for (std::string_view key : spec.keys) {
-      const toml::node* value = section->get(key);
-      if (!value || value->is_table()) continue;  // optional keys; subsections below
-      os << key << " = ";
-      write_value(os, *value);
-      os << '\n';
-    }
+    write_keys(*section);
     if (const toml::table* sub = section->get_as<toml::table>("constriction")) {
       os << "\n[" << spec.name << ".constriction]\n";
       for (std::string_view key : constriction_keys) {
@@ -752,6 +931,29 @@ std::string_view to_string(geometry::PipeShape shape) {
     if (value == shape) return name;
   }
   return "?";
+}
+
+Case scaled(const Case& c) {
+  Case out = c;
+  const double s = c.similarity.factor;
+  out.similarity.factor = 1.0;
+  out.fluid.pressure_drop *= s;
+  for (double& f : out.fluid.body_force)
+    f *= s;
+  for (CellSection& k : out.cells) {
+    k.stretch_modulus *= s;
+    k.local_area_modulus *= s;
+    k.global_area_modulus *= s;
+    k.volume_modulus *= s;
+    k.bending_modulus *= s;
+  }
+  return out;
+}
+
+std::vector<membrane::Vec3> initial_vertices(const CellSection& cell) {
+  return membrane::make_shape(membrane::octahedron_sphere(cell.subdivisions), cell.shape,
+                              cell.diameter, {cell.center[0], cell.center[1], cell.center[2]},
+                              {cell.axis[0], cell.axis[1], cell.axis[2]});
 }
 
 geometry::Pipe make_pipe(const Case& c) {

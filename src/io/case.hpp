@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "geometry/pipe.hpp"
+#include "membrane/shape.hpp"
 
 namespace io {
 
@@ -62,6 +63,7 @@ struct RunSection {
   long steps = 30000;
   long output_every = 500;
   long snapshot_every = 10000;  // 0: no snapshots
+  long checkpoint_every = 0;    // 0: only at the end and on interruption
   int threads = 0;              // 0: all cores
 
   bool operator==(const RunSection&) const = default;
@@ -97,12 +99,39 @@ struct PipeSection {
   bool operator==(const PipeSection&) const = default;
 };
 
+// One red blood cell (model.md §5): a mesh of 4^n triangles per octahedron face shaped as a
+// biconcave disk (thin axis along `axis`) or a sphere of diameter D0, and the moduli of Eq. 2.
+struct CellSection {
+  membrane::Shape shape = membrane::Shape::biconcave;
+  double diameter = 22.0;             // D0
+  std::array<double, 3> center = {};  // required
+  int subdivisions = 3;               // 258 vertices
+  std::array<double, 3> axis = {1.0, 0.0, 0.0};
+  double stretch_modulus = 2.28e-5;      // mean K^l
+  double local_area_modulus = 2.28e-5;   // K^a
+  double global_area_modulus = 2.28e-5;  // K^A
+  double volume_modulus = 2.28e-5;       // K^V
+  double bending_modulus = 0.0;          // beyond the paper (which neglects bending)
+  bool operator==(const CellSection&) const = default;
+};
+
+// Similarity scaling (model.md §7): the drive (pressure drop and body force) and the moduli are
+// multiplied by `factor`, so the flow is `factor` times faster at the same capillary number
+// Ca = mu_A U D0^2 / K; Re grows by the same factor. Applied when the run is set up, never
+// silently: the case keeps the unscaled values and the factor, and the run prints both.
+struct SimilaritySection {
+  double factor = 1.0;
+  bool operator==(const SimilaritySection&) const = default;
+};
+
 struct Case {
   LatticeSection lattice;
   FluidSection fluid;
   PhaseFieldSection phase_field;
   BoundarySection boundary;
   std::optional<PipeSection> pipe;
+  std::vector<CellSection> cells;
+  SimilaritySection similarity;
   RunSection run;
   OutputSection output;
 
@@ -131,6 +160,13 @@ std::string to_toml(const Case& c);
 
 std::string_view to_string(BoxFace f);
 std::string_view to_string(geometry::PipeShape s);
+// The case with the similarity factor applied (factor 1 afterwards): what the solver runs.
+Case scaled(const Case& c);
+// The vertices of a cell of the case at its start (membrane::make_shape).
+std::vector<membrane::Vec3> initial_vertices(const CellSection& cell);
+// The clearance a cell's vertices need from the pipe's wall points and the box walls.
+inline constexpr double cell_clearance = 2.0;
+
 // The pipe of a case in the geometry library's terms (the box length is its period).
 geometry::Pipe make_pipe(const Case& c);
 // The largest point spacing along the wall that keeps it tight (model.md §4: leaks beyond).

@@ -23,13 +23,57 @@ std::string csv_row(const std::vector<double>& values) {
   return s;
 }
 
-CsvAppender::CsvAppender(const std::filesystem::path& path, const std::vector<std::string>& columns)
-    : path_(path), out_(path, std::ios::trunc) {
+namespace {
+
+std::string header_of(const std::vector<std::string>& columns) {
   std::string header;
   for (std::size_t i = 0; i < columns.size(); ++i)
     header += (i ? "," : "") + columns[i];
-  out_ << header << '\n' << std::flush;
+  return header;
+}
+
+}  // namespace
+
+CsvAppender::CsvAppender(const std::filesystem::path& path, const std::vector<std::string>& columns)
+    : path_(path), out_(path, std::ios::trunc) {
+  out_ << header_of(columns) << '\n' << std::flush;
   if (!out_) throw OutputError("cannot write '" + path_.string() + "'");
+}
+
+CsvAppender::CsvAppender(const std::filesystem::path& path)
+    : path_(path), out_(path, std::ios::app) {
+  if (!out_) throw OutputError("cannot write '" + path_.string() + "'");
+}
+
+CsvAppender CsvAppender::resume(const std::filesystem::path& path,
+                                const std::vector<std::string>& columns, double last_step) {
+  if (!std::filesystem::exists(path)) return CsvAppender(path, columns);
+  const std::string text = read_file(path);
+  const std::string header = header_of(columns);
+  std::string kept;
+  std::size_t pos = 0;
+  bool first = true;
+  while (pos < text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) break;  // a row cut short by a crash is dropped
+    const std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    if (first) {
+      if (line != header) {
+        throw OutputError("cannot continue '" + path.string() +
+                          "': its header is not the one of this case");
+      }
+      first = false;
+    } else {
+      double step = 0;
+      std::from_chars(line.data(), line.data() + line.size(), step);
+      if (step > last_step) break;
+    }
+    kept += line + '\n';
+  }
+  if (first) kept = header + '\n';
+  write_file_atomic(path, kept);
+  return CsvAppender(path);
 }
 
 void CsvAppender::row(const std::vector<double>& values) {

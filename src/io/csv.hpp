@@ -17,9 +17,15 @@ std::string csv_row(const std::vector<double>& values);
 class CsvAppender {
  public:
   CsvAppender(const std::filesystem::path& path, const std::vector<std::string>& columns);
+  // Continues the table of a restarted run: keeps the header and the rows whose first column (the
+  // step) is <= last_step, drops the later ones (written after the checkpoint), then appends.
+  // A missing file starts afresh. Throws OutputError if the header is not `columns`.
+  static CsvAppender resume(const std::filesystem::path& path,
+                            const std::vector<std::string>& columns, double last_step);
   void row(const std::vector<double>& values);
 
  private:
+  explicit CsvAppender(const std::filesystem::path& path);
   std::filesystem::path path_;
   std::ofstream out_;
 };

@@ -8,7 +8,8 @@
 
 namespace io {
 
-std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f) {
+std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f,
+                           std::span<const std::size_t> membrane_nodes) {
   const std::size_t n = box.size();
   std::vector<double> u(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -26,6 +27,12 @@ std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f) {
   array("phi", 1, f.phi);
   array("p", 1, f.p);
   array("u", 3, u);
+  if (!membrane_nodes.empty()) {
+    std::vector<double> flag(n, 0.0);
+    for (std::size_t m : membrane_nodes)
+      flag[m] = 1.0;
+    array("membrane", 1, flag);
+  }
   std::ostringstream s;
   const std::string extent = "0 " + std::to_string(box.nx - 1) + " 0 " +
                              std::to_string(box.ny - 1) + " 0 " + std::to_string(box.nz - 1);
@@ -50,8 +57,8 @@ std::string collection_pvd(const std::vector<SeriesEntry>& entries) {
       "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" "
       "byte_order=\"LittleEndian\">\n  <Collection>\n";
   for (const SeriesEntry& e : entries) {
-    s += "    <DataSet timestep=\"" + format_number(e.time) + "\" group=\"\" part=\"0\" file=\"" +
-         e.file + "\"/>\n";
+    s += "    <DataSet timestep=\"" + format_number(e.time) + "\" group=\"\" part=\"" +
+         std::to_string(e.part) + "\" file=\"" + e.file + "\"/>\n";
   }
   s += "  </Collection>\n</VTKFile>\n";
   return s;

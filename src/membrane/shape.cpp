@@ -87,4 +87,16 @@ std::vector<Vec3> vertex_normals(const Mesh& mesh, std::span<const Vec3> x) {
   return n;
 }
 
+double winding_number(const Mesh& mesh, std::span<const Vec3> x, const Vec3& p) {
+  double omega = 0;
+  for (const Triangle& t : mesh.triangles) {
+    const Vec3 a = x[t[0]] - p, b = x[t[1]] - p, c = x[t[2]] - p;
+    const double la = norm(a), lb = norm(b), lc = norm(c);
+    const double num = dot(a, cross(b, c));
+    const double den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
+    omega += 2.0 * std::atan2(num, den);
+  }
+  return omega / (4.0 * std::numbers::pi);
+}
+
 }  // namespace membrane

@@ -41,6 +41,9 @@ double area(const Mesh& mesh, std::span<const Vec3> x);
 // 6 sqrt(pi) V / A^(3/2): 1 for a sphere.
 double reduced_volume(double volume, double area);
 Vec3 centroid(std::span<const Vec3> x);  // mean of the vertices
+// The generalised winding number of the closed surface around p: the solid angle the triangles
+// subtend at p over 4 pi (Van Oosterom & Strackee 1983); 1 inside, 0 outside, 1/2 on the surface.
+double winding_number(const Mesh& mesh, std::span<const Vec3> x, const Vec3& p);
 // Unit normal per vertex: the mean of the normals of its triangles weighted by their areas.
 std::vector<Vec3> vertex_normals(const Mesh& mesh, std::span<const Vec3> x);
 

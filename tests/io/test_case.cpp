@@ -98,6 +98,38 @@ TEST(Case, RoundTripOfPipes) {
   EXPECT_FALSE(io::default_case().pipe.has_value());
 }
 
+TEST(Case, CellsRoundTripAndTakeOverrides) {
+  const std::string text =
+      "[lattice]\nnx = 105\nny = 56\nnz = 56\n[boundary]\nz = \"wall\"\n[pipe]\n"
+      "diameter = 49.6\n[[cell]]\ncenter = [10.5, 27.5, 27.5]\n[[cell]]\nshape = \"sphere\"\n"
+      "diameter = 10.0\ncenter = [60.0, 27.5, 27.5]\nsubdivisions = 2\nbending_modulus = 1e-5\n"
+      "[similarity]\nfactor = 40.0\n[run]\ncheckpoint_every = 500\n";
+  const io::Case c = io::parse_case(text, "cells");
+  ASSERT_EQ(c.cells.size(), 2u);
+  EXPECT_EQ(c.cells[0].shape, membrane::Shape::biconcave);  // the defaults of interface.md
+  EXPECT_EQ(c.cells[0].diameter, 22.0);
+  EXPECT_EQ(c.cells[0].subdivisions, 3);
+  EXPECT_EQ(c.cells[0].stretch_modulus, 2.28e-5);
+  EXPECT_EQ(c.cells[1].bending_modulus, 1e-5);
+  EXPECT_EQ(c.similarity.factor, 40.0);
+  EXPECT_EQ(c.run.checkpoint_every, 500);
+  const std::string out = io::to_toml(c);
+  EXPECT_NE(out.find("[[cell]]"), std::string::npos) << out;
+  EXPECT_TRUE(io::parse_case(out, "round trip") == c) << out;
+  // --set reaches a cell by its index, as cell.1.key or cell[1].key.
+  const io::Case o =
+      io::parse_case(text, "cells", {"cell.1.diameter=12.0", "cell[0].volume_modulus=1e-4"});
+  EXPECT_EQ(o.cells[1].diameter, 12.0);
+  EXPECT_EQ(o.cells[0].volume_modulus, 1e-4);
+  // The similarity factor scales the drive and the moduli, nothing else.
+  const io::Case s = io::scaled(c);
+  EXPECT_EQ(s.similarity.factor, 1.0);
+  EXPECT_DOUBLE_EQ(s.fluid.pressure_drop, 40.0 * c.fluid.pressure_drop);
+  EXPECT_DOUBLE_EQ(s.cells[0].stretch_modulus, 40.0 * 2.28e-5);
+  EXPECT_DOUBLE_EQ(s.cells[1].bending_modulus, 40.0 * 1e-5);
+  EXPECT_EQ(s.fluid.viscosity_outer, c.fluid.viscosity_outer);
+}
+
 TEST(Case, RoundTripOfDoublesIsExact) {
   for (double v : {0.1, 0.1 + 0.2, 1.0 / 3.0, 5e-324, 2.2250738585072014e-308, 1e-300,
                    1.7976931348623157e308, -0.0, 1e22, 123456789.12345679, 4.35, 1e-5, 5.5e-6, -7.0,
@@ -434,12 +466,70 @@ const std::vector<BadInput> bad_inputs = {
      "10.0\nhalf_length = 0.0\nmin_diameter = 10.0\n",
      {},
      {"'pipe.constriction.half_length' = 0.0", "> 0"}},
-    {"cell_later", "[[cell]]\nshape = \"sphere\"\n", {}, {"[cell]", "later release", "output"}},
-    {"units_later", "[units]\nlength = 1.0\n", {}, {"[units]", "later release"}},
-    {"checkpoint_later",
-     "[run]\ncheckpoint_every = 100\n",
+    {"cell_missing_center",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\nshape = \"sphere\"\n",
      {},
-     {"'run.checkpoint_every' = 100", "checkpoints and restart are not available"}},
+     {"'cell[0].center' is missing"}},
+    {"cell_bad_shape",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\nshape = \"cube\"\ncenter = [30, 19.5, 19.5]\n",
+     {},
+     {"'cell[0].shape' = \"cube\"", "\"biconcave\", \"sphere\""}},
+    {"cell_subdivisions",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [30, 19.5, 19.5]\nsubdivisions = 7\n",
+     {},
+     {"'cell[0].subdivisions' = 7", "from 0 to 6"}},
+    {"cell_modulus",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [30, 19.5, 19.5]\nvolume_modulus = -1.0\n",
+     {},
+     {"'cell[0].volume_modulus' = -1.0", "> 0"}},
+    {"cell_axis_zero",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [30, 19.5, 19.5]\naxis = [0, 0, 0]\n",
+     {},
+     {"'cell[0].axis'", "non-zero"}},
+    {"cell_near_pipe_wall",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [30, 19.5, 19.5]\ndiameter = 27.0\nshape = \"sphere\"\n",
+     {},
+     {"'cell[0].center' = [30.0, 19.5, 19.5]", "from the pipe wall", "2 lattice units"}},
+    {"cell_near_box_wall",
+     "[lattice]\nnx = 40\nny = 20\nnz = 8\n[[cell]]\nshape = \"sphere\"\ndiameter = 8.0\n"
+     "center = [20, 3.0, 4.0]\n",
+     {},
+     {"'cell[0].center'", "box wall normal to y"}},
+    {"cell_longer_than_box",
+     "[lattice]\nnx = 10\nny = 30\nnz = 30\n[boundary]\nz = \"wall\"\n[[cell]]\n"
+     "shape = \"sphere\"\ndiameter = 12.0\ncenter = [5, 14.5, 14.5]\n",
+     {},
+     {"'cell[0].diameter' = 12.0", "shorter than nx - 2"}},
+    {"cells_overlap",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [30, 19.5, 19.5]\ndiameter = 12.0\n[[cell]]\n"
+     "center = [31, 19.5, 19.5]\ndiameter = 12.0\n",
+     {},
+     {"'cell[1].center' = [31.0, 19.5, 19.5]", "overlaps cell[0]"}},
+    {"cells_overlap_across_periodic_x",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [2, 19.5, 19.5]\ndiameter = 12.0\n[[cell]]\n"
+     "center = [58, 19.5, 19.5]\ndiameter = 12.0\n",
+     {},
+     {"'cell[1].center'", "overlaps cell[0]"}},
+    {"cell_unknown_key",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [30, 19.5, 19.5]\nradius = 3.0\n",
+     {},
+     {"'cell[0].radius' = 3.0", "allowed keys of [cell[0]]: shape, diameter"}},
+    {"cell_not_sections", "cell = 3\n", {}, {"'cell' = 3", "[[cell]]"}},
+    {"similarity_zero", "[similarity]\nfactor = 0\n", {}, {"'similarity.factor' = 0", "> 0"}},
+    {"units_later", "[units]\nlength = 1.0\n", {}, {"[units]", "later release"}},
+    {"checkpoint_negative",
+     "[run]\ncheckpoint_every = -1\n",
+     {},
+     {"'run.checkpoint_every' = -1", "integer >= 0"}},
     {"nx_zero", "[lattice]\nnx = 0\n", {}, {"'lattice.nx' = 0", "integer >= 1"}},
     {"nx_float", "[lattice]\nnx = 32.5\n", {}, {"'lattice.nx' = 32.5", "integer >= 1"}},
     {"nx_float_whole", "[lattice]\nny = 32.0\n", {}, {"'lattice.ny' = 32.0", "integer"}},
@@ -553,10 +643,11 @@ const std::vector<BadInput> bad_inputs = {
     {"override_unknown_section", "", {"solver.tau=1"}, {"solver", "allowed sections"}},
     {"override_bad_value", "", {"boundary.z=open"}, {"'boundary.z' = \"open\"", "\"wall\""}},
     {"override_float_for_int", "", {"run.steps=1e3"}, {"'run.steps' = 1000.0", "integer"}},
-    {"override_later_key",
-     "",
-     {"run.checkpoint_every=10"},
-     {"'run.checkpoint_every' = 10", "not available"}},
+    {"override_cell_index",
+     "[lattice]\nnx = 60\nny = 40\nnz = 40\n[boundary]\nz = \"wall\"\n[pipe]\ndiameter = "
+     "30.0\n[[cell]]\ncenter = [30, 19.5, 19.5]\n",
+     {"cell.1.diameter=10"},
+     {"option --set 'cell.1.diameter=10'", "'cell' has 1 entries"}},
     {"syntax_error", "[lattice]\nnx = \n", {}, {"case test: TOML syntax error at line 2, column "}},
     {"syntax_duplicate_key",
      "[lattice]\nnx = 3\nnx = 4\n",

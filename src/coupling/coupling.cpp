@@ -1,0 +1,186 @@
+#include "coupling/coupling.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "membrane/shape.hpp"
+
+namespace coupling {
+
+Cell make_cell(membrane::Mesh mesh, std::vector<Vec3> x0, const membrane::Moduli& moduli) {
+  Cell c;
+  c.elasticity = membrane::make_elasticity(mesh, x0, moduli);
+  c.force.assign(x0.size(), Vec3{});
+  c.velocity.assign(x0.size(), Vec3{});
+  c.mesh = std::move(mesh);
+  c.x = std::move(x0);
+  return c;
+}
+
+ibm::Grid grid_of(const fluid::Box& box) {
+  ibm::Grid g;
+  g.nx = box.nx;
+  g.ny = box.ny;
+  g.nz = box.nz;
+  g.periodic[1] = box.y.face == fluid::Face::periodic;
+  g.periodic[2] = box.z.face == fluid::Face::periodic;
+  return g;
+}
+
+namespace {
+
+// The vertices of all cells as three coordinate arrays, cell after cell.
+void gather(const Membranes& m, std::vector<double> (&xyz)[3]) {
+  for (auto& v : xyz)
+    v.clear();
+  for (const Cell& c : m.cells)
+    for (const Vec3& p : c.x) {
+      xyz[0].push_back(p.x);
+      xyz[1].push_back(p.y);
+      xyz[2].push_back(p.z);
+    }
+}
+
+int wrap(int j, int n) {
+  return ((j % n) + n) % n;
+}
+
+}  // namespace
+
+void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
+  const fluid::Box& box = fluid.box;
+  std::vector<double> xyz[3], f[3];
+  gather(m, xyz);
+  for (Cell& c : m.cells) {
+    membrane::compute_forces(c.mesh, c.elasticity, c.x, c.force);  // Eq. 3
+    for (const Vec3& F : c.force) {
+      f[0].push_back(F.x);
+      f[1].push_back(F.y);
+      f[2].push_back(F.z);
+    }
+  }
+  m.stencil = ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear);
+  fluid::NodeForces& out = fluid.membrane;
+  out.nodes = m.stencil.nodes;
+  out.fx.resize(out.nodes.size());
+  out.fy.resize(out.nodes.size());
+  out.fz.resize(out.nodes.size());
+  ibm::spread(m.stencil, {{f[0].data(), f[1].data(), f[2].data()}},
+              {{out.fx.data(), out.fy.data(), out.fz.data()}});
+  // Every corner of a lattice cell that holds a vertex, also where a weight is zero.
+  out.flagged.clear();
+  for (std::size_t k = 0; k < xyz[0].size(); ++k) {
+    const int x0 = int(std::floor(xyz[0][k])), y0 = int(std::floor(xyz[1][k])),
+              z0 = int(std::floor(xyz[2][k]));
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          out.flagged.push_back(
+              box.index(wrap(x0 + dx, box.nx), wrap(y0 + dy, box.ny), wrap(z0 + dz, box.nz)));
+        }
+  }
+  std::sort(out.flagged.begin(), out.flagged.end());
+  out.flagged.erase(std::unique(out.flagged.begin(), out.flagged.end()), out.flagged.end());
+  out.viscosity = m.viscosity;
+}
+
+void interpolate_velocity(Membranes& m, const fluid::Fields& f) {
+  std::vector<double> u[3];
+  for (auto& c : u)
+    c.resize(m.stencil.points);
+  ibm::interpolate(m.stencil, {{f.ux.data(), f.uy.data(), f.uz.data()}},
+                   {{u[0].data(), u[1].data(), u[2].data()}});
+  std::size_t k = 0;
+  for (Cell& c : m.cells)
+    for (Vec3& v : c.velocity) {
+      v = {u[0][k], u[1][k], u[2][k]};
+      ++k;
+    }
+}
+
+void move_vertices(Membranes& m) {
+  for (Cell& c : m.cells)
+    for (std::size_t j = 0; j < c.x.size(); ++j)
+      c.x[j] += c.velocity[j];  // Eq. 25
+}
+
+namespace {
+
+// Twice the signed area of (a, b, p) in the (y, z) plane.
+double edge(const Vec3& a, const Vec3& b, double y, double z) {
+  return (b.y - a.y) * (z - a.z) - (b.z - a.z) * (y - a.y);
+}
+
+// Adds `weight` times the length of [x0, x1] inside each node's [i - 1/2, i + 1/2] to frac.
+void cover(double x0, double x1, double weight, const fluid::Box& box, int y, int z,
+           std::vector<double>& frac) {
+  for (int i = int(std::floor(x0 + 0.5)); i <= int(std::floor(x1 + 0.5)); ++i) {
+    const double len = std::min(x1, i + 0.5) - std::max(x0, i - 0.5);
+    if (len > 0) frac[box.index(wrap(i, box.nx), y, z)] += weight * len;
+  }
+}
+
+}  // namespace
+
+void initialise_phase(const Membranes& m, fluid::Fluid& fluid) {
+  const fluid::Box& box = fluid.box;
+  std::vector<double> frac(box.size(), 0.0);
+  // Sub-lines a quarter away from the node, nudged off the mesh's symmetry planes.
+  const double offsets[2] = {-0.25 + 1.234567e-7, 0.25 + 2.345678e-7};
+  for (const Cell& c : m.cells) {
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    for (const Vec3& p : c.x) {
+      lo[0] = std::min(lo[0], p.y);
+      hi[0] = std::max(hi[0], p.y);
+      lo[1] = std::min(lo[1], p.z);
+      hi[1] = std::max(hi[1], p.z);
+    }
+    const int y0 = std::max(0, int(std::floor(lo[0]))), y1 = std::min(box.ny - 1, int(hi[0]) + 1);
+    const int z0 = std::max(0, int(std::floor(lo[1]))), z1 = std::min(box.nz - 1, int(hi[1]) + 1);
+    std::vector<double> cross;
+    for (int z = z0; z <= z1; ++z)
+      for (int y = y0; y <= y1; ++y)
+        for (double oz : offsets)
+          for (double oy : offsets) {
+            const double ly = y + oy, lz = z + oz;
+            cross.clear();
+            for (const membrane::Triangle& t : c.mesh.triangles) {
+              const Vec3 &a = c.x[t[0]], &b = c.x[t[1]], &d = c.x[t[2]];
+              const double wa = edge(b, d, ly, lz), wb = edge(d, a, ly, lz),
+                           wd = edge(a, b, ly, lz);
+              if ((wa > 0 && wb > 0 && wd > 0) || (wa < 0 && wb < 0 && wd < 0)) {
+                cross.push_back((wa * a.x + wb * b.x + wd * d.x) / (wa + wb + wd));
+              }
+            }
+            if (cross.size() % 2 != 0) continue;  // a degenerate line: leave it out
+            std::sort(cross.begin(), cross.end());
+            for (std::size_t k = 0; k < cross.size(); k += 2)
+              cover(cross[k], cross[k + 1], 0.25, box, y, z, frac);
+          }
+  }
+  const fluid::Coexistence co = fluid.params.coexistence;
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    if (frac[n] > 0)
+      fluid.now.phi[n] = co.phi_min + std::min(frac[n], 1.0) * (co.phi_max - co.phi_min);
+  }
+}
+
+CellState measure(const Cell& cell) {
+  CellState s{};
+  s.centroid = membrane::centroid(cell.x);
+  Vec3 lo = cell.x[0], hi = cell.x[0];
+  for (const Vec3& p : cell.x) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  s.extent = hi - lo;
+  s.gamma = 2 * s.extent.x / (s.extent.y + s.extent.z);
+  for (const Vec3& v : cell.velocity)
+    s.velocity += v;
+  s.velocity = s.velocity / double(cell.velocity.size());
+  s.area = membrane::area(cell.mesh, cell.x) / cell.elasticity.area0;
+  s.volume = membrane::volume(cell.mesh, cell.x) / cell.elasticity.volume0;
+  return s;
+}
+
+}  // namespace coupling

@@ -1,0 +1,64 @@
+#pragma once
+// The membranes in the fluid (paper Section 3.3, model.md §5): membrane forces spread to the
+// lattice with trilinear weights, the fluid velocity interpolated at the vertices with the same
+// weights, the vertices moved with it (Eq. 25), the membrane flags, and phi from the meshes.
+#include <span>
+#include <vector>
+
+#include "fluid/two_phase.hpp"
+#include "ibm/kernels.hpp"
+#include "membrane/energy.hpp"
+#include "membrane/mesh.hpp"
+#include "membrane/vec3.hpp"
+
+namespace coupling {
+
+using membrane::Vec3;
+
+// One cell: its mesh and reference state, and the vertices. x is not wrapped into the periodic
+// box (a cell's centroid travels on along the pipe); the lattice sees x modulo nx.
+struct Cell {
+  membrane::Mesh mesh;
+  membrane::Elasticity elasticity;
+  std::vector<Vec3> x;
+  std::vector<Vec3> force;     // F_j(t) = -dE/dX_j at x (Eq. 3)
+  std::vector<Vec3> velocity;  // U_j(t), the fluid velocity at x (trilinear)
+};
+
+// The reference state is the shape x0 (Eq. 2).
+Cell make_cell(membrane::Mesh mesh, std::vector<Vec3> x0, const membrane::Moduli& moduli);
+
+// All cells of a run and the trilinear stencil of their vertices at the current step.
+struct Membranes {
+  std::vector<Cell> cells;
+  double viscosity = 0.0;  // mu_M of the flagged nodes
+  ibm::Stencil stencil;    // every vertex of every cell, cell after cell
+};
+
+// The lattice as the trilinear kernel sees it: x periodic, y and z periodic as the box.
+ibm::Grid grid_of(const fluid::Box& box);
+
+// Step 1 of model.md §5: F_j(t) at X(t) for every cell, spread to the 8 corners of the lattice
+// cell holding each vertex (fluid.membrane: the force conserved exactly), and those corners
+// flagged with mu_M. Builds m.stencil for step 2.
+void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid);
+// Step 2: U_j(t) = sum of u(t) with the same weights.
+void interpolate_velocity(Membranes& m, const fluid::Fields& f);
+// Step 4 (Eq. 25): X(t+1) = X(t) + U_j(t).
+void move_vertices(Membranes& m);
+
+// phi from the meshes: phi_min + (phi_max - phi_min) times the fraction of each node's unit
+// cube inside a cell (exact along x from the crossings of lines parallel to x with the
+// triangles, averaged over 2 x 2 lines in y and z), summed over cells and clipped to 1.
+void initialise_phase(const Membranes& m, fluid::Fluid& fluid);
+
+// What model.md §6 reports of a cell.
+struct CellState {
+  Vec3 centroid, velocity;  // velocity: the mean vertex velocity of the last move
+  Vec3 extent;              // Dx, Dy, Dz
+  double gamma;             // 2 Dx / (Dy + Dz)
+  double area, volume;      // relative to the reference state
+};
+CellState measure(const Cell& cell);
+
+}  // namespace coupling
