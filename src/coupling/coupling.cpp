@@ -67,16 +67,20 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   out.fz.resize(out.nodes.size());
   ibm::spread(m.stencil, {{f[0].data(), f[1].data(), f[2].data()}},
               {{out.fx.data(), out.fy.data(), out.fz.data()}});
-  // Every corner of a lattice cell that holds a vertex, also where a weight is zero.
+  // Every corner of a lattice cell that holds a vertex, also where a weight is zero. Beyond a
+  // wall face there is no node to flag; periodic faces wrap.
   out.flagged.clear();
+  const auto axis = [](int j, const fluid::Axis& a) {
+    return a.face == fluid::Face::periodic ? wrap(j, a.n) : (j >= 0 && j < a.n ? j : -1);
+  };
   for (std::size_t k = 0; k < xyz[0].size(); ++k) {
     const int x0 = int(std::floor(xyz[0][k])), y0 = int(std::floor(xyz[1][k])),
               z0 = int(std::floor(xyz[2][k]));
     for (int dz = 0; dz < 2; ++dz)
       for (int dy = 0; dy < 2; ++dy)
         for (int dx = 0; dx < 2; ++dx) {
-          out.flagged.push_back(
-              box.index(wrap(x0 + dx, box.nx), wrap(y0 + dy, box.ny), wrap(z0 + dz, box.nz)));
+          const int y = axis(y0 + dy, box.y), z = axis(z0 + dz, box.z);
+          if (y >= 0 && z >= 0) out.flagged.push_back(box.index(wrap(x0 + dx, box.nx), y, z));
         }
   }
   std::sort(out.flagged.begin(), out.flagged.end());
@@ -135,8 +139,14 @@ void initialise_phase(const Membranes& m, fluid::Fluid& fluid) {
       lo[1] = std::min(lo[1], p.z);
       hi[1] = std::max(hi[1], p.z);
     }
-    const int y0 = std::max(0, int(std::floor(lo[0]))), y1 = std::min(box.ny - 1, int(hi[0]) + 1);
-    const int z0 = std::max(0, int(std::floor(lo[1]))), z1 = std::min(box.nz - 1, int(hi[1]) + 1);
+    // The rows of nodes that the cell can reach (unwrapped; wrapped below on periodic faces).
+    const auto range = [](double l, double h, const fluid::Axis& a) {
+      const int j0 = int(std::floor(l)), j1 = int(std::floor(h)) + 1;
+      if (a.face == fluid::Face::periodic) return std::pair{j0, j1};
+      return std::pair{std::max(0, j0), std::min(a.n - 1, j1)};
+    };
+    const auto [y0, y1] = range(lo[0], hi[0], box.y);
+    const auto [z0, z1] = range(lo[1], hi[1], box.z);
     std::vector<double> cross;
     for (int z = z0; z <= z1; ++z)
       for (int y = y0; y <= y1; ++y)
@@ -155,7 +165,7 @@ void initialise_phase(const Membranes& m, fluid::Fluid& fluid) {
             if (cross.size() % 2 != 0) continue;  // a degenerate line: leave it out
             std::sort(cross.begin(), cross.end());
             for (std::size_t k = 0; k < cross.size(); k += 2)
-              cover(cross[k], cross[k + 1], 0.25, box, y, z, frac);
+              cover(cross[k], cross[k + 1], 0.25, box, wrap(y, box.ny), wrap(z, box.nz), frac);
           }
   }
   const fluid::Coexistence co = fluid.params.coexistence;

@@ -1,0 +1,252 @@
+// One cell in the fluid, end to end (model.md §5): rest, relaxation, a capsule carried along a
+// pipe, restart bit for bit, failure detection and interruption.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstring>
+#include <fstream>
+#include <thread>
+
+#include "app/simulation.hpp"
+#include "cli_run.hpp"
+#include "coupling/coupling.hpp"
+#include "fluid/analytic.hpp"
+#include "io/checkpoint.hpp"
+#include "io/csv.hpp"
+#include "io/files.hpp"
+#include "membrane/shape.hpp"
+#include "../fluid/steady.hpp"
+
+using cli_test::cli;
+using cli_test::scratch;
+
+namespace {
+
+// A periodic box of fluid at rest with one cell in the middle.
+std::string resting_cell(double modulus, double bending = 0.0, double viscosity = 0.1) {
+  const std::string mu = io::format_number(viscosity), k = io::format_number(modulus);
+  return "[lattice]\nnx = 24\nny = 24\nnz = 24\n[fluid]\nviscosity_outer = " + mu +
+         "\nviscosity_inner = " + mu + "\nviscosity_membrane = " + mu +
+         "\npressure_drop = 0.0\n[boundary]\ny = \"periodic\"\nz = \"periodic\"\n[[cell]]\n"
+         "diameter = 12.0\ncenter = [11.5, 11.5, 11.5]\nstretch_modulus = " + k +
+         "\nlocal_area_modulus = " + k + "\nglobal_area_modulus = " + k +
+         "\nvolume_modulus = " + k + "\nbending_modulus = " + io::format_number(bending) + "\n";
+}
+
+double max_vertex_speed(const coupling::Cell& c) {
+  double m = 0;
+  for (const membrane::Vec3& v : c.velocity)
+    m = std::max(m, membrane::norm(v));
+  return m;
+}
+
+// RMS distance of the vertices from the reference shape, centroids put together.
+double shape_error(const coupling::Cell& c, const std::vector<membrane::Vec3>& ref) {
+  const membrane::Vec3 a = membrane::centroid(c.x), b = membrane::centroid(ref);
+  double s = 0;
+  for (std::size_t j = 0; j < ref.size(); ++j) {
+    const membrane::Vec3 d = (c.x[j] - a) - (ref[j] - b);
+    s += membrane::dot(d, d);
+  }
+  return std::sqrt(s / double(ref.size()));
+}
+
+}  // namespace
+
+TEST(CellRuns, CellAtRestInFluidAtRestStaysAtRest) {
+  const io::Case c = io::parse_case(resting_cell(1e-3), "rest");
+  app::Simulation sim = app::make_simulation(c);
+  const membrane::Vec3 start = membrane::centroid(sim.membranes.cells[0].x);
+  double fastest = 0;
+  for (int n = 0; n < 300; ++n) {
+    app::time_step(sim);
+    fastest = std::max(fastest, max_vertex_speed(sim.membranes.cells[0]));
+  }
+  const double drift = membrane::norm(membrane::centroid(sim.membranes.cells[0].x) - start);
+  std::printf("cell at rest, 300 steps: centroid drift %.3e, fastest vertex %.3e, fluid %.3e\n",
+              drift, fastest, fluid::max_speed(sim.fluid));
+  EXPECT_LT(drift, 1e-6);
+  EXPECT_LT(fastest, 1e-9);
+}
+
+TEST(CellRuns, DeformedCellRelaxesTowardsItsReferenceShape) {
+  std::string text = resting_cell(getenv("RK") ? atof(getenv("RK")) : 5e-4, 0.0);
+  if (getenv("RSET")) text += getenv("RSET");
+  const io::Case c = io::parse_case(text, "relax");
+  app::Simulation sim = app::make_simulation(c);
+  coupling::Cell& cell = sim.membranes.cells[0];
+  const std::vector<membrane::Vec3> ref = cell.x;
+  const membrane::Vec3 mid = membrane::centroid(ref);
+  for (membrane::Vec3& v : cell.x) {  // stretched 15 % along y, squeezed along z: same volume
+    v.y = mid.y + 1.15 * (v.y - mid.y);
+    v.z = mid.z + (v.z - mid.z) / 1.15;
+  }
+  const double phi0 = fluid::total_phi(sim.fluid);
+  const double e0 = shape_error(cell, ref);
+  double worst_volume = 0;
+  std::vector<double> trend;
+  for (int n = 0; n < 4000; ++n) {
+    app::time_step(sim);
+    if (n % 100 == 99)
+      worst_volume = std::max(worst_volume, std::abs(coupling::measure(cell).volume - 1.0));
+    if (n % 500 == 499) trend.push_back(shape_error(cell, ref));
+    if (n % 500 == 499) std::printf("[V %.4e A %.4e E %.3e] ", coupling::measure(cell).volume, coupling::measure(cell).area, fluid::max_speed(sim.fluid));
+  }
+  for (double e : trend)
+    std::printf("%.4f ", e);
+  std::printf("\n");
+  const double e1 = shape_error(cell, ref);
+  const double phi_drift = std::abs(fluid::total_phi(sim.fluid) - phi0) / phi0;
+  std::printf(
+      "deformed cell, 2000 steps: shape error %.4f -> %.4f (%.1f %%), worst volume change %.3e, "
+      "sum phi drift %.2e\n",
+      e0, e1, 100 * e1 / e0, worst_volume, phi_drift);
+  EXPECT_LT(e1, 0.5 * e0);
+  EXPECT_LT(worst_volume, 0.01);
+  EXPECT_LT(phi_drift, 1e-10);
+}
+
+// A spherical capsule (D0/D = 0.4) on the axis of a straight pipe moves faster than the mean flow
+// and slower than the centreline of the flow without it, and stays on the axis.
+TEST(CellRuns, CapsuleOnThePipeAxisMovesBetweenMeanAndCentrelineVelocity) {
+  const std::string flow =
+      "[fluid]\nviscosity_outer = 0.1\nviscosity_inner = 0.1\nviscosity_membrane = 0.1\n"
+      "pressure_drop = PD\n[boundary]\ny = \"wall\"\nz = \"wall\"\n[pipe]\ndiameter = 20.4\n";
+  const auto with_drop = [&](double dp) {
+    std::string s = flow;
+    s.replace(s.find("PD"), 2, io::format_number(dp));
+    return s;
+  };
+  const double G = 1e-5;
+  // The pipe alone (a short periodic piece is the same flow) to steady state.
+  const io::Case pipe = io::parse_case("[lattice]\nnx = 4\nny = 26\nnz = 26\n" + with_drop(4 * G),
+                                       "pipe");
+  app::Simulation bare = app::make_simulation(pipe);
+  testing_support::run_to_steady(bare.fluid.now.ux, [&] { app::time_step(bare); }, 1e-7, 100000,
+                                 500);
+  const double u_centre = fluid::axis_velocity(bare.fluid.box, bare.fluid.now, 2, 12.5, 12.5);
+
+  const io::Case c = io::parse_case(
+      "[lattice]\nnx = 32\nny = 26\nnz = 26\n" + with_drop(32 * G) +
+          "[[cell]]\nshape = \"sphere\"\ndiameter = 8.0\ncenter = [10.0, 12.5, 12.5]\n"
+          "subdivisions = 2\nstretch_modulus = 1e-3\nlocal_area_modulus = 1e-3\n"
+          "global_area_modulus = 1e-3\nvolume_modulus = 1e-3\n",
+      "capsule");
+  app::Simulation sim = app::make_simulation(c);
+  double u = 0, previous = 0, off_axis = 0;
+  for (int block = 0; block < 40; ++block) {
+    const double x0 = membrane::centroid(sim.membranes.cells[0].x).x;
+    for (int n = 0; n < 100; ++n)
+      app::time_step(sim);
+    const membrane::Vec3 m = membrane::centroid(sim.membranes.cells[0].x);
+    previous = u;
+    u = (m.x - x0) / 100;
+    off_axis = std::max({off_axis, std::abs(m.y - 12.5), std::abs(m.z - 12.5)});
+    if (block > 10 && std::abs(u - previous) < 1e-4 * u) break;
+  }
+  std::printf(
+      "capsule D0/D = 0.39: velocity %.6e = %.4f of the centreline %.6e (change over the last "
+      "100 steps %.1e), largest distance from the axis %.2e\n",
+      u, u / u_centre, u_centre, std::abs(u - previous) / u, off_axis);
+  EXPECT_GT(u, 0.5 * u_centre);
+  EXPECT_LT(u, u_centre);
+  EXPECT_LT(std::abs(u - previous), 1e-3 * u);  // steady
+  EXPECT_LT(off_axis, 1e-8);
+}
+
+namespace {
+
+// A small pipe with a cell for the command-line runs.
+std::filesystem::path small_case(const std::filesystem::path& dir, double pressure_drop) {
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / "case.toml";
+  std::ofstream(file)
+      << "[lattice]\nnx = 24\nny = 18\nnz = 18\n[fluid]\nviscosity_outer = 0.1\n"
+         "viscosity_inner = 0.05\nviscosity_membrane = 0.05\npressure_drop = "
+      << io::format_number(pressure_drop)
+      << "\n[boundary]\ny = \"wall\"\nz = \"wall\"\n[pipe]\ndiameter = 13.0\n"
+         "[[cell]]\ndiameter = 7.0\ncenter = [6.0, 8.5, 8.5]\nsubdivisions = 2\n"
+         "stretch_modulus = 1e-3\nlocal_area_modulus = 1e-3\nglobal_area_modulus = 1e-3\n"
+         "volume_modulus = 1e-3\n[run]\nsteps = 60\noutput_every = 10\nsnapshot_every = 30\n"
+         "checkpoint_every = 20\n[output]\nprofiles = false\n";
+  return file;
+}
+
+}  // namespace
+
+TEST(CellRuns, RestartContinuesBitForBit) {
+  const std::filesystem::path dir = scratch("restart");
+  const std::filesystem::path file = small_case(dir, 2e-3);
+  const std::string a = (dir / "whole").string(), b = (dir / "split").string();
+  ASSERT_EQ(cli({"run", file.string(), "--out", a, "--quiet", "--threads", "2"}).code, 0);
+  ASSERT_EQ(cli({"run", file.string(), "--out", b, "--quiet", "--steps", "30", "--threads", "2"})
+                .code,
+            0);
+  const cli_test::Result r =
+      cli({"run", "--restart", b + "/checkpoint.bin", "--steps", "60", "--quiet"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(io::read_file(a + "/timeseries.csv"), io::read_file(b + "/timeseries.csv"));
+  const io::Checkpoint ca = io::read_checkpoint(a + "/checkpoint.bin");
+  const io::Checkpoint cb = io::read_checkpoint(b + "/checkpoint.bin");
+  EXPECT_EQ(ca.integer("step"), 60);
+  EXPECT_EQ(cb.integer("step"), 60);
+  for (const char* name : {"phi", "p", "ux", "uy", "uz", "cell0.x", "cell0.velocity"}) {
+    const std::vector<double>&u = ca.array(name), &v = cb.array(name);
+    ASSERT_EQ(u.size(), v.size());
+    EXPECT_EQ(0, std::memcmp(u.data(), v.data(), u.size() * sizeof(double))) << name;
+  }
+  // The rows of the first run and of its continuation, and the snapshots of both parts.
+  EXPECT_EQ(cli_test::lines(io::read_file(b + "/timeseries.csv")), 8u);  // header and 0..60
+  EXPECT_NE(io::read_file(b + "/series.pvd").find("cell_00000060.vtp"), std::string::npos);
+  // A checkpoint of another case is refused.
+  const cli_test::Result other = cli({"run", file.string(), "--restart", b + "/checkpoint.bin",
+                                      "--set", "fluid.pressure_drop=1e-3", "--steps", "90"});
+  EXPECT_EQ(other.code, 2);
+  EXPECT_NE(other.err.find("another case"), std::string::npos) << other.err;
+}
+
+TEST(CellRuns, UnstableRunStopsWithExitOneAndAReadableCheckpoint) {
+  const std::filesystem::path dir = scratch("unstable");
+  const std::filesystem::path file = small_case(dir, 5.0);  // far beyond the lattice's limit
+  const std::string out = (dir / "out").string();
+  const cli_test::Result r = cli({"run", file.string(), "--out", out, "--quiet", "--steps", "400"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(cli_test::lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("run failed"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("at step"), std::string::npos) << r.err;
+  const io::Checkpoint cp = io::read_checkpoint(out + "/checkpoint.bin");
+  double fastest = 0;
+  for (const char* c : {"ux", "uy", "uz"})
+    for (double v : cp.array(c))
+      fastest = std::max(fastest, std::abs(v));
+  EXPECT_LE(fastest, 0.1);  // the last good state
+  EXPECT_NE(io::read_file(out + "/summary.json").find("\"status\": \"failed\""),
+            std::string::npos);
+}
+
+TEST(CellRuns, SigtermWritesACheckpointAndTheRunContinues) {
+  const std::filesystem::path dir = scratch("sigterm");
+  const std::filesystem::path file = small_case(dir, 2e-3);
+  const std::string out = (dir / "out").string();
+  std::thread stopper([] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    std::raise(SIGTERM);
+  });
+  const cli_test::Result r = cli({"run", file.string(), "--out", out, "--quiet", "--steps",
+                                  "10000000", "--set", "run.checkpoint_every=0"});
+  stopper.join();
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("interrupted by SIGTERM"), std::string::npos) << r.err;
+  const io::Checkpoint cp = io::read_checkpoint(out + "/checkpoint.bin");
+  const long step = long(cp.integer("step"));
+  EXPECT_GT(step, 0);
+  EXPECT_NE(io::read_file(out + "/summary.json").find("\"status\": \"interrupted\""),
+            std::string::npos);
+  const cli_test::Result more =
+      cli({"run", "--restart", out + "/checkpoint.bin", "--steps", std::to_string(step + 5),
+           "--quiet"});
+  EXPECT_EQ(more.code, 0) << more.err;
+  EXPECT_EQ(io::read_checkpoint(out + "/checkpoint.bin").integer("step"), step + 5);
+}
