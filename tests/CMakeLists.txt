@@ -29,6 +29,10 @@ add_test(NAME cli.version COMMAND rbcflow --version)
 add_test(NAME cli.bad_case_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> check ${CMAKE_CURRENT_SOURCE_DIR}/app/bad-unknown-key.toml; test $? -eq 2")
 add_test(NAME cli.check_first_case COMMAND rbcflow check ${CMAKE_SOURCE_DIR}/cases/channel.toml)
+# The built-in default case is valid and says what it is.
+add_test(NAME cli.check_builtin_default COMMAND rbcflow check)
+set_tests_properties(cli.check_builtin_default PROPERTIES LABELS numerics
+                     PASS_REGULAR_EXPRESSION "similarity scaling x20")
 add_test(NAME cli.mesh_biconcave COMMAND rbcflow mesh --shape biconcave --diameter 22 --subdivisions 3)
 set_tests_properties(cli.mesh_biconcave PROPERTIES PASS_REGULAR_EXPRESSION "\"vertices\":258,")
 add_test(NAME cli.mesh_bad_shape_exit_2
@@ -51,11 +55,16 @@ if(DEBIAN_PYTHON)
            COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/plot_mesh.py --rbcflow
                    $<TARGET_FILE:rbcflow> --out ${CMAKE_CURRENT_BINARY_DIR}/biconcave-n3.png)
   set_tests_properties(membrane.plot_mesh_script PROPERTIES LABELS unit)
+  # A small cell run drawn by the script of the README's default-case figure.
+  add_test(NAME app.plot_cell_script
+           COMMAND sh -c "$<TARGET_FILE:rbcflow> run ${CMAKE_CURRENT_SOURCE_DIR}/app/small-cell.toml --quiet --threads 1 --out ${CMAKE_CURRENT_BINARY_DIR}/small-cell && ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/plot_cell.py ${CMAKE_CURRENT_BINARY_DIR}/small-cell --out ${CMAKE_CURRENT_BINARY_DIR}/small-cell.png && test -s ${CMAKE_CURRENT_BINARY_DIR}/small-cell.png")
+  set_tests_properties(app.plot_cell_script PROPERTIES LABELS numerics)
 endif()
 
 # Every shipped case is valid (check also times a few steps of it).
 foreach(case channel two-layer-channel straight-circular-pipe constricted-circular-pipe
-        constricted-square-pipe)
+        constricted-square-pipe paper-validation-straight-pipe paper-constricted-circular
+        paper-constricted-square)
   add_test(NAME cli.check_case.${case} COMMAND rbcflow check ${CMAKE_SOURCE_DIR}/cases/${case}.toml)
   set_tests_properties(cli.check_case.${case} PROPERTIES LABELS numerics)
 endforeach()

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <ostream>
 
 #include "app/mesh_command.hpp"
@@ -15,6 +16,7 @@
 #include "fluid/stability.hpp"
 #include "io/csv.hpp"
 #include "io/files.hpp"
+#include "membrane/shape.hpp"
 
 namespace app {
 
@@ -38,7 +40,7 @@ io::Case load(const Options& o, const io::Checkpoint* restart = nullptr) {
   if (o.threads >= 0) overrides.push_back("run.threads=" + std::to_string(o.threads));
   io::Case c = !o.case_file.empty() ? io::load_case(o.case_file, overrides)
                : restart            ? io::parse_case(restart->text("case"), o.restart, overrides)
-                                    : io::default_case_with(overrides);
+                                    : io::builtin_case_with(overrides);
   if (!o.out.empty()) c.output.directory = o.out;
   return c;
 }
@@ -108,6 +110,54 @@ std::string pipe_lines(const io::Case& c, const Derived& d) {
   return s;
 }
 
+// The cells: size, confinement, capillary and Reynolds numbers at U_max, and, in a constricted
+// pipe, the steps the first cell needs to pass the constriction.
+double p_square(double v) {
+  return v * v;
+}
+
+std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
+  if (c.cells.empty()) return "";
+  std::string s;
+  const io::Case sc = io::scaled(c);
+  if (c.similarity.factor != 1.0) s += "  " + similarity_line(c) + "\n";
+  for (std::size_t k = 0; k < c.cells.size(); ++k) {
+    const io::CellSection& cell = sc.cells[k];
+    const int vertices = int(std::pow(4, cell.subdivisions + 1)) + 2;
+    s += "  cell " + std::to_string(k) + "           " + std::string(membrane::to_string(cell.shape)) +
+         ", D0 " + fmt(cell.diameter) + ", " + std::to_string(vertices) + " vertices, at (" +
+         fmt(cell.center[0]) + ", " + fmt(cell.center[1]) + ", " + fmt(cell.center[2]) +
+         "); D0/D = " + fmt(cell.diameter / d.width, 4) +
+         ", Ca = mu_A U_max D0^2 / K = " + fmt(capillary_number(sc, k, d.u_max), 4) +
+         ", Re = U_max D0 / mu_B = " + fmt(d.u_max * cell.diameter / c.fluid.viscosity_inner, 4) +
+         ", viscosity ratio mu_B/mu_A = " +
+         fmt(c.fluid.viscosity_inner / c.fluid.viscosity_outer, 4) + "\n";
+  }
+  if (c.pipe && c.pipe->constriction) {
+    // The constriction carries most of the pressure drop: the flow is far below the straight
+    // pipe's U_max. Lubrication theory, Q = dp / int 128 mu / (pi D^4) dx, gives the centreline
+    // speed 2 Q / (pi R^2) of the wide section, which the cell roughly keeps there.
+    const geometry::Pipe pipe = io::make_pipe(sc);
+    double resistance = 0;
+    for (int i = 0; i < 10 * c.lattice.nx; ++i) {
+      const double dd = geometry::size_at(pipe, (i + 0.5) * 0.1);
+      resistance += 128 * c.fluid.viscosity_outer / (std::numbers::pi * std::pow(dd, 4)) * 0.1;
+    }
+    const double q = sc.fluid.pressure_drop / resistance;
+    const double u_wide = 2 * q / (std::numbers::pi * 0.25 * p_square(c.pipe->diameter));
+    const io::ConstrictionSection& k = *c.pipe->constriction;
+    const double end = k.start + 2 * k.half_length + sc.cells[0].diameter;
+    const double steps = (end - sc.cells[0].center[0]) / u_wide;
+    s += "  passage          lubrication theory: centreline " + fmt(u_wide, 3) +
+         " in the wide section (" + fmt(u_wide / d.u_max, 3) + " U_max); cell 0 from x = " +
+         fmt(sc.cells[0].center[0]) + " to x = " + fmt(end) +
+         " (one D0 past the constriction) in about " + fmt(steps, 3) + " steps, t* = " +
+         fmt(steps * d.u_max / d.length, 3) + ", " + fmt(d.nodes * steps / (mlups * 1e6) / 60, 3) +
+         " min here\n";
+  }
+  return s;
+}
+
 int check(const io::Case& c, const std::string& label, std::ostream& out) {
   apply_threads(c);
   Simulation sim = make_simulation(c);
@@ -134,8 +184,8 @@ int check(const io::Case& c, const std::string& label, std::ostream& out) {
       << (c.pipe ? "  inlet section    analytic centreline velocity U_max = "
                  : "  channel          analytic centreline velocity U_max = ")
       << fmt(d.u_max) << " (outer viscosity), width " << fmt(d.width) << "\n"
-      << pipe_lines(c, d) << "  run              " << c.run.steps
-      << " steps, t* = " << fmt(double(c.run.steps) * d.u_max / d.width) << " at the end; about "
+      << pipe_lines(c, d) << cell_lines(c, d, mlups) << "  run              " << c.run.steps
+      << " steps, t* = " << fmt(double(c.run.steps) * d.u_max / d.length) << " at the end; about "
       << fmt(seconds, 3) << " s here at " << fmt(mlups, 3) << " MLUPS with "
       << omp_get_max_threads() << " threads\n";
   return exit_ok;
@@ -149,7 +199,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   cli.require_subcommand(1);
   Options o;
 
-  CLI::App* run_cmd = cli.add_subcommand("run", "run a case (without CASE: the built-in channel)");
+  CLI::App* run_cmd = cli.add_subcommand("run", "run a case (without CASE: the built-in default case)");
   run_cmd->add_option("case", o.case_file, "case file (TOML)")->check(CLI::ExistingFile);
   run_cmd->add_option("--out", o.out, "output directory (default: output.directory)");
   run_cmd->add_option("--set", o.sets, "override a case key, e.g. fluid.pressure_drop=1e-5")
@@ -165,8 +215,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   run_cmd->add_flag("--quiet,-q", o.quiet, "no log and no progress line");
 
   CLI::App* check_cmd = cli.add_subcommand("check", "validate a case and print what it derives");
-  check_cmd->add_option("case", o.case_file, "case file (TOML)")
-      ->required()
+  check_cmd->add_option("case", o.case_file, "case file (TOML; without it: the built-in default)")
       ->check(CLI::ExistingFile);
   check_cmd->add_option("--set", o.sets, "override a case key")->type_name("KEY=VALUE");
 
@@ -200,14 +249,16 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     RunOptions ro;
     if (!o.restart.empty()) ro.restart = load_restart(o);
     const io::Case c = load(o, ro.restart ? &*ro.restart : nullptr);
-    if (check_cmd->parsed()) return check(c, o.case_file, out);
+    if (check_cmd->parsed()) return check(c, o.case_file.empty() ? "built-in default" : o.case_file, out);
     if (ro.restart) check_restart(c, *ro.restart, o.restart);
     apply_threads(c);
     ro.out_dir = c.output.directory;
     ro.quiet = o.quiet;
     ro.progress = stderr_is_terminal();
     ro.case_label = o.case_file.empty()
-                        ? "no case given: running the built-in pressure-driven channel"
+                        ? "no case given: running the built-in default case, the paper's "
+                          "constricted circular pipe with one cell at half resolution, "
+                          "similarity factor 4 (README: The default case)"
                         : "case " + o.case_file;
     return run(c, ro, out, err);
   } catch (const io::InputError& e) {

@@ -119,6 +119,18 @@ Simulation make_simulation(const io::Case& given) {
                                        c.pipe->flux_correction);
   }
   s.membranes.viscosity = c.fluid.viscosity_membrane;
+  // The share of V + F in the vertex velocity (coupling::interpolate_velocity).
+  switch (c.coupling.vertex_velocity) {
+    case io::VertexVelocity::time_centred:
+      s.membranes.velocity_alpha = 0.5;
+      break;
+    case io::VertexVelocity::streamed:
+      s.membranes.velocity_alpha = 1.0;
+      break;
+    case io::VertexVelocity::eq25:
+      s.membranes.velocity_alpha = 0.0;
+      break;
+  }
   for (const io::CellSection& k : c.cells) {
     membrane::Moduli m;
     m.stretch = k.stretch_modulus;
@@ -135,11 +147,14 @@ Simulation make_simulation(const io::Case& given) {
 
 void time_step(Simulation& s) {
   const bool cells = !s.membranes.cells.empty();
-  if (cells) coupling::spread_membrane_forces(s.membranes, s.fluid);    // 1. F_j(t) -> grid
-  if (cells) coupling::interpolate_velocity(s.membranes, s.fluid.now);  // 2. U_j(t)
-  fluid::step(s.fluid);                                                 // 3. Eqs. 5-16: u*
-  if (s.walls) fluid::apply_wall_forcing(*s.walls, s.fluid.now);        //    Eqs. 17-24: u
-  if (cells) coupling::move_vertices(s.membranes);                      // 4. Eq. 25
+  if (cells) coupling::spread_membrane_forces(s.membranes, s.fluid);  // 1. F_j(t) -> grid
+  fluid::step(s.fluid);                                               // 3. Eqs. 5-16 with F
+  if (cells) {                                                        // 2. U_j from u(t) (now in
+    coupling::interpolate_velocity(s.membranes, s.fluid.next, s.fluid.d,  // `next`) and V + F
+                                   s.fluid.params.body_force, s.membranes.velocity_alpha);
+  }
+  if (s.walls) fluid::apply_wall_forcing(*s.walls, s.fluid.now);  //    Eqs. 17-24: u(t+1)
+  if (cells) coupling::move_vertices(s.membranes);                // 4. Eq. 25
   ++s.step;
 }
 
@@ -425,6 +440,24 @@ std::vector<double> Runner::series_row() const {
   return row;
 }
 
+// Every vertex finite and inside the box (away from its wall faces): checked after every step,
+// since the next step's stencil needs it.
+std::string cells_in_box(const Simulation& sim) {
+  const fluid::Box& b = sim.fluid.box;
+  for (std::size_t k = 0; k < sim.membranes.cells.size(); ++k)
+    for (const membrane::Vec3& v : sim.membranes.cells[k].x) {
+      const bool inside = std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z) &&
+                          (b.y.face == fluid::Face::periodic || (v.y >= 0 && v.y <= b.ny - 1)) &&
+                          (b.z.face == fluid::Face::periodic || (v.z >= 0 && v.z <= b.nz - 1));
+      if (!inside) {
+        return "cell " + std::to_string(k) + " left the fluid at step " + std::to_string(sim.step) +
+               ": a vertex at (" + io::format_number(v.x) + ", " + io::format_number(v.y) + ", " +
+               io::format_number(v.z) + ")";
+      }
+    }
+  return "";
+}
+
 std::string Runner::health() const {
   const fluid::Fluid& fl = sim_.fluid;
   const std::string at = " at step " + std::to_string(sim_.step);
@@ -603,6 +636,8 @@ int Runner::run() {
   const auto every = [&](long n) { return n > 0 && sim_.step % n == 0; };
   while (sim_.step < c_.run.steps) {
     time_step(sim_);
+    failure = cells_in_box(sim_);
+    if (!failure.empty()) break;
     const bool output_step = every(c_.run.output_every) || sim_.step == c_.run.steps;
     const bool snapshot_step = every(c_.run.snapshot_every);
     const bool checkpoint_step = every(c_.run.checkpoint_every);
@@ -683,12 +718,15 @@ double capillary_number(const io::Case& scaled_case, std::size_t cell, double u_
 
 std::string similarity_line(const io::Case& c) {
   const io::Case s = io::scaled(c);
-  std::string line = "similarity scaling x" + io::format_number(c.similarity.factor) +
-                     ": pressure drop " + io::format_number(c.fluid.pressure_drop) + " -> " +
-                     io::format_number(s.fluid.pressure_drop);
+  const auto g = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return std::string(buf);
+  };
+  std::string line = "similarity scaling x" + g(c.similarity.factor) + ": pressure drop " +
+                     g(c.fluid.pressure_drop) + " -> " + g(s.fluid.pressure_drop);
   if (!c.cells.empty()) {
-    line += ", moduli " + io::format_number(c.cells[0].stretch_modulus) + " -> " +
-            io::format_number(s.cells[0].stretch_modulus) +
+    line += ", moduli " + g(c.cells[0].stretch_modulus) + " -> " + g(s.cells[0].stretch_modulus) +
             " (capillary number kept; Re and the speed grow by the factor)";
   }
   return line;

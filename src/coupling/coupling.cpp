@@ -102,6 +102,24 @@ void interpolate_velocity(Membranes& m, const fluid::Fields& f) {
     }
 }
 
+void interpolate_velocity(Membranes& m, const fluid::Fields& f, const fluid::Derived& d,
+                          const std::array<double, 3>& body_force, double alpha) {
+  interpolate_velocity(m, f);
+  if (alpha == 0.0) return;
+  const ibm::Stencil& s = m.stencil;
+  std::size_t k = 0;
+  for (Cell& c : m.cells)
+    for (Vec3& v : c.velocity) {
+      Vec3 push{body_force[0], body_force[1], body_force[2]};  // the weights sum to 1
+      for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e) {
+        const std::size_t n = s.point_node[e];
+        push += s.point_weight[e] * Vec3{d.vx[n], d.vy[n], d.vz[n]};
+      }
+      v += alpha * push;
+      ++k;
+    }
+}
+
 void move_vertices(Membranes& m) {
   for (Cell& c : m.cells)
     for (std::size_t j = 0; j < c.x.size(); ++j)

@@ -2,6 +2,7 @@
 // The membranes in the fluid (paper Section 3.3, model.md §5): membrane forces spread to the
 // lattice with trilinear weights, the fluid velocity interpolated at the vertices with the same
 // weights, the vertices moved with it (Eq. 25), the membrane flags, and phi from the meshes.
+#include <array>
 #include <span>
 #include <vector>
 
@@ -31,8 +32,9 @@ Cell make_cell(membrane::Mesh mesh, std::vector<Vec3> x0, const membrane::Moduli
 // All cells of a run and the trilinear stencil of their vertices at the current step.
 struct Membranes {
   std::vector<Cell> cells;
-  double viscosity = 0.0;  // mu_M of the flagged nodes
-  ibm::Stencil stencil;    // every vertex of every cell, cell after cell
+  double viscosity = 0.0;       // mu_M of the flagged nodes
+  double velocity_alpha = 0.5;  // see interpolate_velocity
+  ibm::Stencil stencil;         // every vertex of every cell, cell after cell
 };
 
 // The lattice as the trilinear kernel sees it: x periodic, y and z periodic as the box.
@@ -44,6 +46,15 @@ ibm::Grid grid_of(const fluid::Box& box);
 void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid);
 // Step 2: U_j(t) = sum of u(t) with the same weights.
 void interpolate_velocity(Membranes& m, const fluid::Fields& f);
+// Step 2, time-centred: U_j = sum of (u(t) + alpha (V + F + body force)) with the same weights,
+// where V + F (d.vx..) is what the collision adds to the momentum at t (Eq. 11): alpha = 1/2 is the
+// velocity half-way through the step, the average of the momentum before and after the collision
+// (the u + F/2 of forced lattice Boltzmann schemes). alpha = 0 is U_j(t) of Eq. 25. With
+// alpha = 0 the vertices are carried by a velocity that is not divergence-free next to the
+// membrane (the scheme's continuity holds for u + V + F), and a cell's volume grows without
+// bound (docs/validation.md, "Cells").
+void interpolate_velocity(Membranes& m, const fluid::Fields& f, const fluid::Derived& d,
+                          const std::array<double, 3>& body_force, double alpha);
 // Step 4 (Eq. 25): X(t+1) = X(t) + U_j(t).
 void move_vertices(Membranes& m);
 

@@ -44,6 +44,7 @@ const std::vector<SectionSpec>& section_specs() {
       {"cell",
        {"shape", "diameter", "center", "subdivisions", "axis", "stretch_modulus",
         "local_area_modulus", "global_area_modulus", "volume_modulus", "bending_modulus"}},
+      {"coupling", {"vertex_velocity"}},
       {"similarity", {"factor"}},
       {"run", {"steps", "output_every", "snapshot_every", "checkpoint_every", "threads"}},
       {"output", {"directory", "profiles"}},
@@ -66,6 +67,11 @@ constexpr std::array<std::pair<std::string_view, geometry::PipeShape>, 2> pipe_s
 constexpr std::array<std::pair<std::string_view, membrane::Shape>, 2> cell_shape_names = {{
     {"biconcave", membrane::Shape::biconcave},
     {"sphere", membrane::Shape::sphere},
+}};
+constexpr std::array<std::pair<std::string_view, VertexVelocity>, 3> vertex_velocity_names = {{
+    {"time_centred", VertexVelocity::time_centred},
+    {"streamed", VertexVelocity::streamed},
+    {"eq25", VertexVelocity::eq25},
 }};
 constexpr std::array<std::pair<std::string_view, InitialPhase>, 4> initial_phase_names = {{
     {"outer", InitialPhase::outer},
@@ -503,6 +509,9 @@ Case read_case(const toml::table& root) {
       c.cells.push_back(cs);
     }
   }
+  c.coupling.vertex_velocity =
+      section("coupling")
+          .get_choice("vertex_velocity", c.coupling.vertex_velocity, vertex_velocity_names);
   c.similarity.factor = section("similarity").get_double("factor", 1.0, positive);
 
   const SectionReader run = section("run");
@@ -738,6 +747,10 @@ toml::table to_table(const Case& c) {
     }
     root.insert("cell", std::move(cells));
   }
+  if (!c.cells.empty() || c.coupling != CouplingSection{}) {
+    root.insert("coupling", toml::table{{"vertex_velocity",
+                                         std::string(to_string(c.coupling.vertex_velocity))}});
+  }
   if (c.similarity.factor != 1.0)
     root.insert("similarity", toml::table{{"factor", c.similarity.factor}});
   return root;
@@ -867,6 +880,69 @@ Case default_case_with(const std::vector<std::string>& overrides) {
   return parse_case(to_toml(default_case()), "default", overrides);
 }
 
+std::string_view builtin_case_text() {
+  // Lengths are half the paper's (Lx 105 -> 52, Dmax 49.6 -> 24.8, Dmin 19.2 -> 9.6, Lp 40 -> 20,
+  // Ls 10 -> 5, D0 22 -> 11, start 0.1 Lx); the viscosities are 4 x the paper's (same ratio
+  // 0.2397), which lowers Re 4 x at equal speed. The unscaled drive gives U_max = 4.10e-4 (twice
+  // the paper's 2.05e-4, the paper's Re at half the D0, before the 4 x viscosity), the unscaled
+  // moduli keep the paper's capillary number Ca = mu_A U_max D0^2 / K = 171. The similarity
+  // factor 4 then runs it 4 x faster at the same Ca: U_max = 1.64e-3 and Re = U_max D0 / mu_B =
+  // 0.48, the Re of the paper's own numbers.
+  return R"(# The built-in default case: the paper's constricted circular pipe with one cell at half
+# resolution, viscosities x4, similarity factor 4 (see README, "The default case").
+[lattice]
+nx = 52
+ny = 32
+nz = 32
+
+[fluid]
+viscosity_outer = 0.1572
+viscosity_inner = 0.03768
+viscosity_membrane = 0.03768
+pressure_drop = 8.716e-5
+
+[boundary]
+y = "wall"
+z = "wall"
+
+[pipe]
+shape = "circular"
+diameter = 24.8
+point_spacing = 1.0
+
+[pipe.constriction]
+start = 20.0
+half_length = 5.0
+min_diameter = 9.6
+
+[[cell]]
+shape = "biconcave"
+diameter = 11.0
+center = [5.25, 15.5, 15.5]
+subdivisions = 3
+stretch_modulus = 4.56e-5
+local_area_modulus = 4.56e-5
+global_area_modulus = 4.56e-5
+volume_modulus = 4.56e-5
+
+[similarity]
+factor = 20.0
+
+[run]
+steps = 24000
+output_every = 100
+snapshot_every = 2000
+checkpoint_every = 8000
+
+[output]
+directory = "out/default"
+)";
+}
+
+Case builtin_case_with(const std::vector<std::string>& overrides) {
+  return parse_case(builtin_case_text(), "built-in default", overrides);
+}
+
 // The ranges are checked by reading the case back from its table, so they are written once.
 void validate(const Case& c) {
   check_cross_fields(read_case(to_table(c)));
@@ -974,6 +1050,13 @@ geometry::Pipe make_pipe(const Case& c) {
 std::string_view to_string(BoxFace f) {
   for (const auto& [name, value] : box_face_names) {
     if (value == f) return name;
+  }
+  return "?";
+}
+
+std::string_view to_string(VertexVelocity v) {
+  for (const auto& [name, value] : vertex_velocity_names) {
+    if (value == v) return name;
   }
   return "?";
 }

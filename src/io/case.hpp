@@ -115,6 +115,15 @@ struct CellSection {
   bool operator==(const CellSection&) const = default;
 };
 
+// How the vertices move (Eq. 25, X(t+1) = X(t) + U_j): with the fluid velocity half-way through
+// the step, u(t) + (V + F)/2 (time_centred, the default), or with u(t) itself (eq25, the paper's
+// literal form, whose cells inflate over long runs: docs/validation.md, "Cells").
+enum class VertexVelocity { time_centred, streamed, eq25 };
+struct CouplingSection {
+  VertexVelocity vertex_velocity = VertexVelocity::time_centred;
+  bool operator==(const CouplingSection&) const = default;
+};
+
 // Similarity scaling (model.md §7): the drive (pressure drop and body force) and the moduli are
 // multiplied by `factor`, so the flow is `factor` times faster at the same capillary number
 // Ca = mu_A U D0^2 / K; Re grows by the same factor. Applied when the run is set up, never
@@ -131,6 +140,7 @@ struct Case {
   BoundarySection boundary;
   std::optional<PipeSection> pipe;
   std::vector<CellSection> cells;
+  CouplingSection coupling;
   SimilaritySection similarity;
   RunSection run;
   OutputSection output;
@@ -151,6 +161,13 @@ Case load_case(const std::string& path, const std::vector<std::string>& override
 // The default case with overrides applied and validated.
 Case default_case_with(const std::vector<std::string>& overrides);
 
+// What `rbcflow run` runs without a case file: the paper's constricted circular pipe with one
+// cell (Section 4.2) at half the resolution, with the paper's dimensionless groups (D0/D, Dmin/D0,
+// Ls/D0, viscosity ratio, capillary number) and an explicit similarity factor, so that the cell
+// passes the constriction in minutes. builtin_case_text() is its TOML, with the reasoning.
+std::string_view builtin_case_text();
+Case builtin_case_with(const std::vector<std::string>& overrides);
+
 // Checks the whole case (ranges and cross-field conditions), throws InputError; its message
 // names the key, the value and what is allowed, without parse_case's "case NAME: " prefix.
 void validate(const Case& c);
@@ -159,6 +176,7 @@ void validate(const Case& c);
 std::string to_toml(const Case& c);
 
 std::string_view to_string(BoxFace f);
+std::string_view to_string(VertexVelocity v);
 std::string_view to_string(geometry::PipeShape s);
 // The case with the similarity factor applied (factor 1 afterwards): what the solver runs.
 Case scaled(const Case& c);

@@ -25,14 +25,14 @@ using cli_test::scratch;
 namespace {
 
 // A periodic box of fluid at rest with one cell in the middle.
-std::string resting_cell(double modulus, double bending = 0.0, double viscosity = 0.1) {
+std::string resting_cell(double modulus, double viscosity = 0.1) {
   const std::string mu = io::format_number(viscosity), k = io::format_number(modulus);
   return "[lattice]\nnx = 24\nny = 24\nnz = 24\n[fluid]\nviscosity_outer = " + mu +
          "\nviscosity_inner = " + mu + "\nviscosity_membrane = " + mu +
          "\npressure_drop = 0.0\n[boundary]\ny = \"periodic\"\nz = \"periodic\"\n[[cell]]\n"
          "diameter = 12.0\ncenter = [11.5, 11.5, 11.5]\nstretch_modulus = " + k +
          "\nlocal_area_modulus = " + k + "\nglobal_area_modulus = " + k +
-         "\nvolume_modulus = " + k + "\nbending_modulus = " + io::format_number(bending) + "\n";
+         "\nvolume_modulus = " + k + "\n";
 }
 
 double max_vertex_speed(const coupling::Cell& c) {
@@ -71,41 +71,56 @@ TEST(CellRuns, CellAtRestInFluidAtRestStaysAtRest) {
   EXPECT_LT(fastest, 1e-9);
 }
 
-TEST(CellRuns, DeformedCellRelaxesTowardsItsReferenceShape) {
-  std::string text = resting_cell(getenv("RK") ? atof(getenv("RK")) : 5e-4, 0.0);
-  if (getenv("RSET")) text += getenv("RSET");
-  const io::Case c = io::parse_case(text, "relax");
+namespace {
+
+struct Relaxation {
+  double start, end, worst_volume, phi_drift;
+};
+
+// A biconcave cell stretched 15 % along y and squeezed as much along z (same volume) in fluid at
+// rest, 2000 steps.
+Relaxation relax(const std::string& vertex_velocity) {
+  const io::Case c = io::parse_case(
+      resting_cell(2e-3) + "[coupling]\nvertex_velocity = \"" + vertex_velocity + "\"\n", "relax");
   app::Simulation sim = app::make_simulation(c);
   coupling::Cell& cell = sim.membranes.cells[0];
   const std::vector<membrane::Vec3> ref = cell.x;
   const membrane::Vec3 mid = membrane::centroid(ref);
-  for (membrane::Vec3& v : cell.x) {  // stretched 15 % along y, squeezed along z: same volume
+  for (membrane::Vec3& v : cell.x) {
     v.y = mid.y + 1.15 * (v.y - mid.y);
     v.z = mid.z + (v.z - mid.z) / 1.15;
   }
   const double phi0 = fluid::total_phi(sim.fluid);
-  const double e0 = shape_error(cell, ref);
-  double worst_volume = 0;
-  std::vector<double> trend;
-  for (int n = 0; n < 4000; ++n) {
+  Relaxation r{shape_error(cell, ref), 0, 0, 0};
+  for (int n = 0; n < 2000; ++n) {
     app::time_step(sim);
-    if (n % 100 == 99)
-      worst_volume = std::max(worst_volume, std::abs(coupling::measure(cell).volume - 1.0));
-    if (n % 500 == 499) trend.push_back(shape_error(cell, ref));
-    if (n % 500 == 499) std::printf("[V %.4e A %.4e E %.3e] ", coupling::measure(cell).volume, coupling::measure(cell).area, fluid::max_speed(sim.fluid));
+    if (n % 50 == 49)
+      r.worst_volume = std::max(r.worst_volume, std::abs(coupling::measure(cell).volume - 1.0));
   }
-  for (double e : trend)
-    std::printf("%.4f ", e);
-  std::printf("\n");
-  const double e1 = shape_error(cell, ref);
-  const double phi_drift = std::abs(fluid::total_phi(sim.fluid) - phi0) / phi0;
+  r.end = shape_error(cell, ref);
+  r.phi_drift = std::abs(fluid::total_phi(sim.fluid) - phi0) / phi0;
   std::printf(
-      "deformed cell, 2000 steps: shape error %.4f -> %.4f (%.1f %%), worst volume change %.3e, "
-      "sum phi drift %.2e\n",
-      e0, e1, 100 * e1 / e0, worst_volume, phi_drift);
-  EXPECT_LT(e1, 0.5 * e0);
-  EXPECT_LT(worst_volume, 0.01);
-  EXPECT_LT(phi_drift, 1e-10);
+      "deformed cell, vertex velocity %s, 2000 steps: shape error %.4f -> %.4f (%.1f %%), worst "
+      "volume change %.3e, sum phi drift %.2e\n",
+      vertex_velocity.c_str(), r.start, r.end, 100 * r.end / r.start, r.worst_volume, r.phi_drift);
+  return r;
+}
+
+}  // namespace
+
+TEST(CellRuns, DeformedCellRelaxesTowardsItsReferenceShape) {
+  const Relaxation r = relax("time_centred");
+  EXPECT_LT(r.end, 0.5 * r.start);
+  EXPECT_LT(r.worst_volume, 0.01);
+  EXPECT_LT(r.phi_drift, 1e-10);
+}
+
+// The paper's literal Eq. 25 (vertices carried by u(t)): the same cell inflates instead, because
+// u is not divergence-free next to the membrane (docs/validation.md, "Cells"). Pinned so that a
+// change of it is noticed.
+TEST(CellRuns, WithTheLiteralEq25TheCellInflates) {
+  const Relaxation r = relax("eq25");
+  EXPECT_GT(r.worst_volume, 0.01);
 }
 
 // A spherical capsule (D0/D = 0.4) on the axis of a straight pipe moves faster than the mean flow

@@ -142,7 +142,8 @@ TEST(Cli, RunWritesEveryOutputFile) {
 TEST(Cli, BlowUpStopsWithExitCode1AndAClearMessage) {
   const fs::path out = scratch("blowup");
   const Result r =
-      cli({"run", "--out", out.string(), "--quiet", "--set", "fluid.pressure_drop=0", "--set",
+      cli({"run", RBCFLOW_SOURCE_DIR "/cases/channel.toml", "--out", out.string(), "--quiet",
+           "--set", "fluid.pressure_drop=0", "--set",
            "fluid.body_force=[0.0075, 0.0, 0.0]", "--set", "boundary.y=periodic", "--set",
            "run.steps=100", "--set", "run.output_every=5"});
   EXPECT_EQ(r.code, 1);

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "io/csv.hpp"
@@ -66,4 +67,40 @@ TEST(Files, AtomicWriteReplacesAndLeavesNoTemporary) {
   EXPECT_TRUE(std::filesystem::is_directory(dir / "busy" / "inside"));
   EXPECT_FALSE(std::filesystem::exists(dir / "busy.tmp"));
   std::filesystem::remove_all(dir);
+}
+
+TEST(Csv, ResumeKeepsTheRowsUpToTheCheckpointAndAppends) {
+  const auto dir = std::filesystem::temp_directory_path() / "rbcflow_test_resume";
+  std::filesystem::remove_all(dir);
+  io::ensure_directory(dir);
+  const auto file = dir / "timeseries.csv";
+  {
+    io::CsvAppender a(file, {"step", "q"});
+    for (int s = 0; s <= 50; s += 10)
+      a.row({double(s), 0.5 * s});
+  }
+  // A row cut short by a crash at the end.
+  { std::ofstream(file, std::ios::app) << "60,3"; }
+  {
+    io::CsvAppender b = io::CsvAppender::resume(file, {"step", "q"}, 30);
+    b.row({40.0, 99.0});
+  }
+  EXPECT_EQ(io::read_file(file), "step,q\n0,0\n10,5\n20,10\n30,15\n40,99\n");
+  EXPECT_THROW(io::CsvAppender::resume(file, {"step", "other"}, 30), io::OutputError);
+  std::filesystem::remove(file);  // a missing table starts afresh
+  io::CsvAppender::resume(file, {"step", "q"}, 30).row({40.0, 1.0});
+  EXPECT_EQ(io::read_file(file), "step,q\n40,1\n");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Vtk, MembraneFlagAndCellPartsInTheSnapshots) {
+  const fluid::Box box(3, 2, 2, fluid::Face::wall, fluid::Face::periodic);
+  const fluid::Fields f(box.size());
+  const std::vector<std::size_t> flagged = {1, 4};
+  const std::string doc = io::image_data_vti(box, f, flagged);
+  EXPECT_NE(doc.find("Name=\"membrane\""), std::string::npos);
+  EXPECT_EQ(io::image_data_vti(box, f).find("membrane"), std::string::npos);
+  const std::string pvd =
+      io::collection_pvd({{100, "fluid_00000100.vti", 0}, {100, "cell_00000100.vtp", 1}});
+  EXPECT_NE(pvd.find("part=\"1\" file=\"cell_00000100.vtp\""), std::string::npos);
 }
