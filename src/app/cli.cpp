@@ -124,9 +124,10 @@ std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
   for (std::size_t k = 0; k < c.cells.size(); ++k) {
     const io::CellSection& cell = sc.cells[k];
     const int vertices = int(std::pow(4, cell.subdivisions + 1)) + 2;
-    s += "  cell " + std::to_string(k) + "           " + std::string(membrane::to_string(cell.shape)) +
-         ", D0 " + fmt(cell.diameter) + ", " + std::to_string(vertices) + " vertices, at (" +
-         fmt(cell.center[0]) + ", " + fmt(cell.center[1]) + ", " + fmt(cell.center[2]) +
+    s += "  cell " + std::to_string(k) + "           " +
+         std::string(membrane::to_string(cell.shape)) + ", D0 " + fmt(cell.diameter) + ", " +
+         std::to_string(vertices) + " vertices, at (" + fmt(cell.center[0]) + ", " +
+         fmt(cell.center[1]) + ", " + fmt(cell.center[2]) +
          "); D0/D = " + fmt(cell.diameter / d.width, 4) +
          ", Ca = mu_A U_max D0^2 / K = " + fmt(capillary_number(sc, k, d.u_max), 4) +
          ", Re = U_max D0 / mu_B = " + fmt(d.u_max * cell.diameter / c.fluid.viscosity_inner, 4) +
@@ -149,11 +150,11 @@ std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
     const double end = k.start + 2 * k.half_length + sc.cells[0].diameter;
     const double steps = (end - sc.cells[0].center[0]) / u_wide;
     s += "  passage          lubrication theory: centreline " + fmt(u_wide, 3) +
-         " in the wide section (" + fmt(u_wide / d.u_max, 3) + " U_max); cell 0 from x = " +
-         fmt(sc.cells[0].center[0]) + " to x = " + fmt(end) +
-         " (one D0 past the constriction) in about " + fmt(steps, 3) + " steps, t* = " +
-         fmt(steps * d.u_max / d.length, 3) + ", " + fmt(d.nodes * steps / (mlups * 1e6) / 60, 3) +
-         " min here\n";
+         " in the wide section (" + fmt(u_wide / d.u_max, 3) +
+         " U_max); cell 0 from x = " + fmt(sc.cells[0].center[0]) + " to x = " + fmt(end) +
+         " (one D0 past the constriction) in about " + fmt(steps, 3) +
+         " steps, t* = " + fmt(steps * d.u_max / d.length, 3) + ", " +
+         fmt(d.nodes * steps / (mlups * 1e6) / 60, 3) + " min here\n";
   }
   return s;
 }
@@ -199,11 +200,13 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   cli.require_subcommand(1);
   Options o;
 
-  CLI::App* run_cmd = cli.add_subcommand("run", "run a case (without CASE: the built-in default case)");
+  CLI::App* run_cmd =
+      cli.add_subcommand("run", "run a case (without CASE: the built-in default case)");
   run_cmd->add_option("case", o.case_file, "case file (TOML)")->check(CLI::ExistingFile);
   run_cmd->add_option("--out", o.out, "output directory (default: output.directory)");
   run_cmd->add_option("--set", o.sets, "override a case key, e.g. fluid.pressure_drop=1e-5")
-      ->type_name("KEY=VALUE");
+      ->type_name("KEY=VALUE")
+      ->allow_extra_args(false);  // one value per --set: a case file after it stays the case
   run_cmd->add_option("--steps", o.steps, "number of time steps (run.steps)")
       ->check(CLI::PositiveNumber);
   run_cmd->add_option("--threads", o.threads, "OpenMP threads, 0 = all cores (run.threads)")
@@ -217,7 +220,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   CLI::App* check_cmd = cli.add_subcommand("check", "validate a case and print what it derives");
   check_cmd->add_option("case", o.case_file, "case file (TOML; without it: the built-in default)")
       ->check(CLI::ExistingFile);
-  check_cmd->add_option("--set", o.sets, "override a case key")->type_name("KEY=VALUE");
+  check_cmd->add_option("--set", o.sets, "override a case key")
+      ->type_name("KEY=VALUE")
+      ->allow_extra_args(false);
 
   MeshOptions mesh_options;
   CLI::App* mesh_cmd = add_mesh_command(cli, mesh_options);
@@ -249,7 +254,8 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     RunOptions ro;
     if (!o.restart.empty()) ro.restart = load_restart(o);
     const io::Case c = load(o, ro.restart ? &*ro.restart : nullptr);
-    if (check_cmd->parsed()) return check(c, o.case_file.empty() ? "built-in default" : o.case_file, out);
+    if (check_cmd->parsed())
+      return check(c, o.case_file.empty() ? "built-in default" : o.case_file, out);
     if (ro.restart) check_restart(c, *ro.restart, o.restart);
     apply_threads(c);
     ro.out_dir = c.output.directory;
@@ -258,7 +264,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     ro.case_label = o.case_file.empty()
                         ? "no case given: running the built-in default case, the paper's "
                           "constricted circular pipe with one cell at half resolution, "
-                          "similarity factor 4 (README: The default case)"
+                          "similarity factor 20 (README: The default case)"
                         : "case " + o.case_file;
     return run(c, ro, out, err);
   } catch (const io::InputError& e) {
@@ -269,6 +275,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     return exit_bad_input;
   } catch (const io::OutputError& e) {
     err << "rbcflow: " << e.what() << "\n";
+    return exit_failed;
+  } catch (const std::exception& e) {  // nothing should get here; if it does, say so
+    err << "rbcflow: internal error: " << e.what() << "\n";
     return exit_failed;
   }
 }

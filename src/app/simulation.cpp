@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -308,7 +309,7 @@ namespace {
 constexpr double volume_drift_limit = 0.05;  // a cell losing 5 % of its volume has failed
 
 // SIGINT / SIGTERM: the run stops after the current step, with a checkpoint.
-volatile std::sig_atomic_t stop_signal = 0;
+std::atomic<int> stop_signal{0};  // lock-free: the handler may run on any thread
 extern "C" void on_stop_signal(int sig) {
   stop_signal = sig;
 }
@@ -348,12 +349,18 @@ void save_record(const Record& r, io::Checkpoint& cp) {
   cp.arrays["record.snapshots"] = r.snapshots;
 }
 
-Record restore_record(const io::Checkpoint& cp) {
+Record restore_record(const io::Checkpoint& cp, std::size_t cells) {
   Record r;
-  r.phi_initial = cp.array("record.phi_initial").at(0);
   r.max_gamma = cp.array("record.max_gamma");
   r.max_ux = cp.array("record.max_ux");
   r.snapshots = cp.array("record.snapshots");
+  const std::vector<double>& phi = cp.array("record.phi_initial");
+  if (phi.size() != 1 || r.max_gamma.size() != cells || r.max_ux.size() != cells) {
+    throw io::CheckpointError("checkpoint '" + cp.source.string() +
+                              "': its record does not fit the case's " + std::to_string(cells) +
+                              " cells");
+  }
+  r.phi_initial = phi[0];
   return r;
 }
 
@@ -425,7 +432,6 @@ class Runner {
   Derived der_;
   io::Case scaled_;
   Record rec_;
-  std::vector<double> volume0_;  // of each cell, for the drift check
 };
 
 std::vector<double> Runner::series_row() const {
@@ -446,8 +452,11 @@ std::string cells_in_box(const Simulation& sim) {
   const fluid::Box& b = sim.fluid.box;
   for (std::size_t k = 0; k < sim.membranes.cells.size(); ++k)
     for (const membrane::Vec3& v : sim.membranes.cells[k].x) {
-      const bool inside = std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z) &&
-                          (b.y.face == fluid::Face::periodic || (v.y >= 0 && v.y <= b.ny - 1)) &&
+      if (!(std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z))) {
+        return "non-finite vertex of cell " + std::to_string(k) + " at step " +
+               std::to_string(sim.step) + " (the flow blew up)";
+      }
+      const bool inside = (b.y.face == fluid::Face::periodic || (v.y >= 0 && v.y <= b.ny - 1)) &&
                           (b.z.face == fluid::Face::periodic || (v.z >= 0 && v.z <= b.nz - 1));
       if (!inside) {
         return "cell " + std::to_string(k) + " left the fluid at step " + std::to_string(sim.step) +
@@ -487,6 +496,8 @@ std::string Runner::health() const {
 
 void Runner::snapshot() {
   const long step = sim_.step;
+  // The forces and membrane flags of the vertices as they are now (the step recomputes both).
+  if (!sim_.membranes.cells.empty()) coupling::spread_membrane_forces(sim_.membranes, sim_.fluid);
   const std::string fluid_file = numbered("fluid", step, "vti");
   io::write_file_atomic(
       opt_.out_dir / fluid_file,
@@ -603,19 +614,20 @@ void Runner::write_summary(const std::string& status, const std::string& failure
 int Runner::run() {
   const fluid::Box& box = sim_.fluid.box;
   const std::size_t ncells = sim_.membranes.cells.size();
-  io::ensure_directory(opt_.out_dir);
-  io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
-  for (const coupling::Cell& cell : sim_.membranes.cells)
-    volume0_.push_back(cell.elasticity.volume0);
-
+  StopSignals signals;
   const std::vector<std::string> columns = series_columns(ncells);
   std::optional<io::CsvAppender> series;
-  if (opt_.restart) {
+  if (opt_.restart) {  // everything that can refuse the checkpoint comes before any write
     restore_state(*opt_.restart, sim_);
-    rec_ = restore_record(*opt_.restart);
-    series.emplace(
-        io::CsvAppender::resume(opt_.out_dir / "timeseries.csv", columns, double(sim_.step)));
+    rec_ = restore_record(*opt_.restart, ncells);
+    // Rows up to the checkpoint on the output grid: a last row off the grid (a run that ended
+    // there) is not one the uninterrupted run would have.
+    const long kept = sim_.step - sim_.step % c_.run.output_every;
+    series.emplace(io::CsvAppender::resume(opt_.out_dir / "timeseries.csv", columns, double(kept)));
+    io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
   } else {
+    io::ensure_directory(opt_.out_dir);
+    io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
     rec_.phi_initial = fluid::total_phi(sim_.fluid);
     rec_.max_gamma.assign(ncells, -std::numeric_limits<double>::infinity());
     rec_.max_ux = rec_.max_gamma;
@@ -627,39 +639,44 @@ int Runner::run() {
     if (c_.run.snapshot_every > 0) snapshot();
   }
 
-  StopSignals signals;
   io::Checkpoint last_good = checkpoint();
-  Progress progress(opt_.progress && !opt_.quiet, c_.run.steps, double(box.size()));
+  Progress progress(opt_.progress && !opt_.quiet, sim_.step, c_.run.steps, double(box.size()));
   std::string failure, status = "completed";
   const auto start = std::chrono::steady_clock::now();
   const long first = sim_.step;
   const auto every = [&](long n) { return n > 0 && sim_.step % n == 0; };
-  while (sim_.step < c_.run.steps) {
-    time_step(sim_);
-    failure = cells_in_box(sim_);
-    if (!failure.empty()) break;
-    const bool output_step = every(c_.run.output_every) || sim_.step == c_.run.steps;
-    const bool snapshot_step = every(c_.run.snapshot_every);
-    const bool checkpoint_step = every(c_.run.checkpoint_every);
-    const bool stop = stop_signal != 0;
-    if (output_step || snapshot_step || checkpoint_step || stop) {
-      failure = health();  // never write a bad state
+  try {
+    while (sim_.step < c_.run.steps) {
+      time_step(sim_);
+      failure = cells_in_box(sim_);
       if (!failure.empty()) break;
-      for (std::size_t k = 0; k < ncells; ++k) {
-        const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
-        rec_.max_gamma[k] = std::max(rec_.max_gamma[k], st.gamma);
-        rec_.max_ux[k] = std::max(rec_.max_ux[k], st.velocity.x);
+      const bool output_step = every(c_.run.output_every) || sim_.step == c_.run.steps;
+      const bool snapshot_step = every(c_.run.snapshot_every);
+      const bool checkpoint_step = every(c_.run.checkpoint_every);
+      const bool stop = stop_signal != 0;
+      if (output_step || snapshot_step || checkpoint_step || stop) {
+        failure = health();  // never write a bad state
+        if (!failure.empty()) break;
+        if (output_step) {  // the maxima of the rows, so that a restart samples the same steps
+          series->row(series_row());
+          for (std::size_t k = 0; k < ncells; ++k) {
+            const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
+            rec_.max_gamma[k] = std::max(rec_.max_gamma[k], st.gamma);
+            rec_.max_ux[k] = std::max(rec_.max_ux[k], st.velocity.x);
+          }
+        }
+        if (snapshot_step) snapshot();
+        last_good = checkpoint();
+        if (checkpoint_step) write_checkpoint(last_good);
       }
-      if (output_step) series->row(series_row());
-      if (snapshot_step) snapshot();
-      last_good = checkpoint();
-      if (checkpoint_step) write_checkpoint(last_good);
+      if (stop) {
+        status = "interrupted";
+        break;
+      }
+      progress.update(sim_.step);
     }
-    if (stop) {
-      status = "interrupted";
-      break;
-    }
-    progress.update(sim_.step);
+  } catch (const std::exception& e) {  // an I/O error, or a cell the kernels cannot hold
+    failure = std::string(e.what()) + " (at step " + std::to_string(sim_.step) + ")";
   }
   progress.finish();
   const double wall =

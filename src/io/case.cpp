@@ -487,7 +487,8 @@ Case read_case(const toml::table& root) {
       const SectionReader cell(cells->get(k)->as_table(), name);
       CellSection cs;
       cs.shape = cell.get_choice("shape", cs.shape, cell_shape_names);
-      cs.diameter = cell.get_double("diameter", cs.diameter, positive);
+      cs.diameter = cell.get_double("diameter", cs.diameter,
+                                    {2.0, false, infinity, ""});  // >= 2 lattice cells
       cell.require("center", "a cell needs its centre [x, y, z]");
       cs.center = cell.get_vec("center", cs.center, "(x, y, z)");
       cs.subdivisions = cell.get_int("subdivisions", cs.subdivisions, 0);
@@ -619,6 +620,23 @@ void check_cells(const Case& c) {
                    format_double(cell.diameter) + ", pipe size there " +
                    four_digits(geometry::size_at(*pipe, v.x)) + ")");
         }
+      }
+    }
+    if (c.boundary.y == BoxFace::periodic || c.boundary.z == BoxFace::periodic) {
+      double y_lo = infinity, y_hi = -infinity, z_lo = infinity, z_hi = -infinity;
+      for (const membrane::Vec3& v : shapes.back()) {
+        y_lo = std::min(y_lo, v.y);
+        y_hi = std::max(y_hi, v.y);
+        z_lo = std::min(z_lo, v.z);
+        z_hi = std::max(z_hi, v.z);
+      }
+      const bool too_wide =
+          (c.boundary.y == BoxFace::periodic && y_hi - y_lo > c.lattice.ny - 2.0) ||
+          (c.boundary.z == BoxFace::periodic && z_hi - z_lo > c.lattice.nz - 2.0);
+      if (too_wide) {
+        fail("cell[" + std::to_string(k) + "].diameter", format_double(cell.diameter),
+             "the cell must be shorter than n - 2 along a periodic y or z axis (it would touch "
+             "its own image)");
       }
     }
     if (x_hi - x_lo > c.lattice.nx - 2.0) {
@@ -812,11 +830,16 @@ void apply_override(toml::table& root, const std::string& text) {
       std::size_t n = 0;
       const auto [end, ec] = std::from_chars(index.data(), index.data() + index.size(), n);
       if (ec != std::errc() || end != index.data() + index.size() || n >= items->size()) {
-        throw InputError(where + ": '" + prefix + "' has " + std::to_string(items->size()) +
-                         " entries, numbered from 0; '" + index + "' is not one of them");
+        throw InputError(where + ": '" + prefix + "' holds " + std::to_string(items->size()) +
+                         " section(s), numbered from 0; '" + index + "' is not one of them");
       }
       prefix += "." + index;
       next = items->get(n);
+    }
+    if (next->is_array_of_tables()) {
+      throw InputError(where + ": '" + prefix + "' is a list of [[" + prefix +
+                       "]] sections: name one by its index, such as " + prefix + ".0." +
+                       path.back());
     }
     table = next->as_table();
     if (!table) throw InputError(where + ": '" + prefix + "' is a value, not a section");
@@ -885,11 +908,18 @@ std::string_view builtin_case_text() {
   // Ls 10 -> 5, D0 22 -> 11, start 0.1 Lx); the viscosities are 4 x the paper's (same ratio
   // 0.2397), which lowers Re 4 x at equal speed. The unscaled drive gives U_max = 4.10e-4 (twice
   // the paper's 2.05e-4, the paper's Re at half the D0, before the 4 x viscosity), the unscaled
-  // moduli keep the paper's capillary number Ca = mu_A U_max D0^2 / K = 171. The similarity
-  // factor 4 then runs it 4 x faster at the same Ca: U_max = 1.64e-3 and Re = U_max D0 / mu_B =
-  // 0.48, the Re of the paper's own numbers.
+  // moduli keep the paper's capillary number Ca = mu_A U_max D0^2 / K = 171 (U_max of the inlet
+  // section as if the pipe were straight; the constriction holds most of the pressure drop and the
+  // cell moves at about 0.15 U_max in the wide part). The similarity factor 20 then runs it 20 x
+  // faster at the same Ca: U_max = 8.2e-3, the cell at 1.2e-3 in the wide part, Re from the cell's
+  // velocity 0.28 (about 2.5 in the throat). Two choices beyond the paper keep the cell's volume
+  // within the 5 % limit through the passage at this coarse resolution: a bending modulus equal
+  // to the others (the 258-vertex mesh of a D0 = 11 cell folds at the poles of its thin axis
+  // without it) and the pipe's flux correction (without it the throat's wall force is not
+  // divergence-free and the cell inflates as it leaves the throat); with neither, or with only
+  // the bending, the run stops at a volume drift of 5 % near step 13300 or 15000.
   return R"(# The built-in default case: the paper's constricted circular pipe with one cell at half
-# resolution, viscosities x4, similarity factor 4 (see README, "The default case").
+# resolution, viscosities x4, similarity factor 20 (see README, "The default case").
 [lattice]
 nx = 52
 ny = 32
@@ -909,6 +939,7 @@ z = "wall"
 shape = "circular"
 diameter = 24.8
 point_spacing = 1.0
+flux_correction = true      # beyond the paper: the same flux through every section
 
 [pipe.constriction]
 start = 20.0
@@ -924,12 +955,13 @@ stretch_modulus = 4.56e-5
 local_area_modulus = 4.56e-5
 global_area_modulus = 4.56e-5
 volume_modulus = 4.56e-5
+bending_modulus = 4.56e-5   # beyond the paper: keeps the coarse mesh from folding at its poles
 
 [similarity]
 factor = 20.0
 
 [run]
-steps = 24000
+steps = 22000
 output_every = 100
 snapshot_every = 2000
 checkpoint_every = 8000

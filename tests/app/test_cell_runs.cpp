@@ -9,6 +9,7 @@
 #include <fstream>
 #include <thread>
 
+#include "../fluid/steady.hpp"
 #include "app/simulation.hpp"
 #include "cli_run.hpp"
 #include "coupling/coupling.hpp"
@@ -17,7 +18,6 @@
 #include "io/csv.hpp"
 #include "io/files.hpp"
 #include "membrane/shape.hpp"
-#include "../fluid/steady.hpp"
 
 using cli_test::cli;
 using cli_test::scratch;
@@ -30,8 +30,8 @@ std::string resting_cell(double modulus, double viscosity = 0.1) {
   return "[lattice]\nnx = 24\nny = 24\nnz = 24\n[fluid]\nviscosity_outer = " + mu +
          "\nviscosity_inner = " + mu + "\nviscosity_membrane = " + mu +
          "\npressure_drop = 0.0\n[boundary]\ny = \"periodic\"\nz = \"periodic\"\n[[cell]]\n"
-         "diameter = 12.0\ncenter = [11.5, 11.5, 11.5]\nstretch_modulus = " + k +
-         "\nlocal_area_modulus = " + k + "\nglobal_area_modulus = " + k +
+         "diameter = 12.0\ncenter = [11.5, 11.5, 11.5]\nstretch_modulus = " +
+         k + "\nlocal_area_modulus = " + k + "\nglobal_area_modulus = " + k +
          "\nvolume_modulus = " + k + "\n";
 }
 
@@ -136,11 +136,11 @@ TEST(CellRuns, CapsuleOnThePipeAxisMovesBetweenMeanAndCentrelineVelocity) {
   };
   const double G = 1e-5;
   // The pipe alone (a short periodic piece is the same flow) to steady state.
-  const io::Case pipe = io::parse_case("[lattice]\nnx = 4\nny = 26\nnz = 26\n" + with_drop(4 * G),
-                                       "pipe");
+  const io::Case pipe =
+      io::parse_case("[lattice]\nnx = 4\nny = 26\nnz = 26\n" + with_drop(4 * G), "pipe");
   app::Simulation bare = app::make_simulation(pipe);
-  testing_support::run_to_steady(bare.fluid.now.ux, [&] { app::time_step(bare); }, 1e-7, 100000,
-                                 500);
+  testing_support::run_to_steady(
+      bare.fluid.now.ux, [&] { app::time_step(bare); }, 1e-7, 100000, 500);
   const double u_centre = fluid::axis_velocity(bare.fluid.box, bare.fluid.now, 2, 12.5, 12.5);
 
   const io::Case c = io::parse_case(
@@ -171,9 +171,45 @@ TEST(CellRuns, CapsuleOnThePipeAxisMovesBetweenMeanAndCentrelineVelocity) {
   EXPECT_LT(off_axis, 1e-8);
 }
 
+// A scaled-down Fig. 8 case: a biconcave cell facing the flow on the axis of a straight pipe
+// becomes a parachute: Gamma rises well above the disk's 0.33 and the rear face turns concave
+// (the rim trails behind the centre of the rear face).
+TEST(CellRuns, BiconcaveCellInAStraightPipeBecomesAParachute) {
+  const io::Case c = io::parse_case(
+      "[lattice]\nnx = 48\nny = 30\nnz = 30\n[fluid]\nviscosity_outer = 0.1\n"
+      "viscosity_inner = 0.1\nviscosity_membrane = 0.1\npressure_drop = 2.4e-3\n"
+      "[boundary]\ny = \"wall\"\nz = \"wall\"\n[pipe]\ndiameter = 24.0\n[[cell]]\n"
+      "diameter = 12.0\ncenter = [12.0, 14.5, 14.5]\nstretch_modulus = 1e-3\n"
+      "local_area_modulus = 1e-3\nglobal_area_modulus = 1e-3\nvolume_modulus = 1e-3\n",
+      "parachute");
+  app::Simulation sim = app::make_simulation(c);
+  const coupling::Cell& cell = sim.membranes.cells[0];
+  const double gamma0 = coupling::measure(cell).gamma;
+  for (int n = 0; n < 1500; ++n)
+    app::time_step(sim);
+  const coupling::CellState st = coupling::measure(cell);
+  // The rear face: the upstream-most vertex near the axis (r < 0.15 D0) against the upstream-most
+  // vertex of the rim (r > 0.4 D0).
+  double centre_rear = 1e300, rim_rear = 1e300;
+  for (const membrane::Vec3& v : cell.x) {
+    const double r = std::hypot(v.y - st.centroid.y, v.z - st.centroid.z);
+    if (r < 0.15 * 12) centre_rear = std::min(centre_rear, v.x);
+    if (r > 0.4 * 12) rim_rear = std::min(rim_rear, v.x);
+  }
+  std::printf(
+      "parachute, 1500 steps: Gamma %.4f -> %.4f, rear face centre at x = %.3f, rim at %.3f "
+      "(trails by %.3f), u = %.4e, volume %.5f, area %.5f\n",
+      gamma0, st.gamma, centre_rear, rim_rear, centre_rear - rim_rear, st.velocity.x, st.volume,
+      st.area);
+  EXPECT_NEAR(gamma0, 0.33, 0.01);
+  EXPECT_GT(st.gamma, 1.3 * gamma0);
+  EXPECT_GT(centre_rear - rim_rear, 1.0);  // concave rear: the rim at least a lattice unit behind
+  EXPECT_NEAR(st.volume, 1.0, 0.05);
+}
+
 namespace {
 
-// A small pipe with a cell for the command-line runs.
+// A small pipe with one cell for the command-line runs.
 std::filesystem::path small_case(const std::filesystem::path& dir, double pressure_drop) {
   std::filesystem::create_directories(dir);
   const std::filesystem::path file = dir / "case.toml";
@@ -196,9 +232,9 @@ TEST(CellRuns, RestartContinuesBitForBit) {
   const std::filesystem::path file = small_case(dir, 2e-3);
   const std::string a = (dir / "whole").string(), b = (dir / "split").string();
   ASSERT_EQ(cli({"run", file.string(), "--out", a, "--quiet", "--threads", "2"}).code, 0);
-  ASSERT_EQ(cli({"run", file.string(), "--out", b, "--quiet", "--steps", "30", "--threads", "2"})
-                .code,
-            0);
+  ASSERT_EQ(
+      cli({"run", file.string(), "--out", b, "--quiet", "--steps", "30", "--threads", "2"}).code,
+      0);
   const cli_test::Result r =
       cli({"run", "--restart", b + "/checkpoint.bin", "--steps", "60", "--quiet"});
   ASSERT_EQ(r.code, 0) << r.err;
@@ -215,6 +251,19 @@ TEST(CellRuns, RestartContinuesBitForBit) {
   // The rows of the first run and of its continuation, and the snapshots of both parts.
   EXPECT_EQ(cli_test::lines(io::read_file(b + "/timeseries.csv")), 8u);  // header and 0..60
   EXPECT_NE(io::read_file(b + "/series.pvd").find("cell_00000060.vtp"), std::string::npos);
+  // A split off the output grid (25, output_every = 10): the same rows and maxima again.
+  const std::string c25 = (dir / "split25").string();
+  ASSERT_EQ(
+      cli({"run", file.string(), "--out", c25, "--quiet", "--steps", "25", "--threads", "2"}).code,
+      0);
+  ASSERT_EQ(cli({"run", "--restart", c25 + "/checkpoint.bin", "--steps", "60", "--quiet"}).code, 0);
+  EXPECT_EQ(io::read_file(a + "/timeseries.csv"), io::read_file(c25 + "/timeseries.csv"));
+  const auto summary_cell = [](const std::string& dir) {
+    const std::string j = io::read_file(dir + "/summary.json");
+    return j.substr(j.find("\"cells\""), j.find("\"channel_width\"") - j.find("\"cells\""));
+  };
+  EXPECT_EQ(summary_cell(a), summary_cell(c25));
+  EXPECT_EQ(io::read_file(a + "/series.pvd"), io::read_file(c25 + "/series.pvd"));
   // A checkpoint of another case is refused.
   const cli_test::Result other = cli({"run", file.string(), "--restart", b + "/checkpoint.bin",
                                       "--set", "fluid.pressure_drop=1e-3", "--steps", "90"});
@@ -224,29 +273,43 @@ TEST(CellRuns, RestartContinuesBitForBit) {
 
 TEST(CellRuns, UnstableRunStopsWithExitOneAndAReadableCheckpoint) {
   const std::filesystem::path dir = scratch("unstable");
-  const std::filesystem::path file = small_case(dir, 5.0);  // far beyond the lattice's limit
+  // The drive accelerates the flow by about 2e-3 per step: past the limit 0.1 after some checks.
+  const std::filesystem::path file = small_case(dir, 0.05);
   const std::string out = (dir / "out").string();
-  const cli_test::Result r = cli({"run", file.string(), "--out", out, "--quiet", "--steps", "400"});
+  const cli_test::Result r = cli({"run", file.string(), "--out", out, "--quiet", "--steps", "400",
+                                  "--set", "run.checkpoint_every=0"});
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(cli_test::lines(r.err), 1u) << r.err;
   EXPECT_NE(r.err.find("run failed"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("at step"), std::string::npos) << r.err;
+  // The volume check or the velocity limit, whichever fires first.
+  EXPECT_TRUE(r.err.find("volume changed") != std::string::npos ||
+              r.err.find("velocity above the lattice limit") != std::string::npos)
+      << r.err;
   const io::Checkpoint cp = io::read_checkpoint(out + "/checkpoint.bin");
+  EXPECT_GE(cp.integer("step"), 10);  // a state after some good checks, not the start
+  std::printf("unstable run: %s  last good checkpoint at step %lld\n", r.err.c_str(),
+              static_cast<long long>(cp.integer("step")));
+  // The rows of the good steps are kept: header, step 0 and one per check passed.
+  EXPECT_EQ(cli_test::lines(io::read_file(out + "/timeseries.csv")),
+            std::size_t(cp.integer("step") / 10 + 2));
   double fastest = 0;
   for (const char* c : {"ux", "uy", "uz"})
     for (double v : cp.array(c))
       fastest = std::max(fastest, std::abs(v));
   EXPECT_LE(fastest, 0.1);  // the last good state
-  EXPECT_NE(io::read_file(out + "/summary.json").find("\"status\": \"failed\""),
-            std::string::npos);
+  EXPECT_NE(io::read_file(out + "/summary.json").find("\"status\": \"failed\""), std::string::npos);
 }
 
 TEST(CellRuns, SigtermWritesACheckpointAndTheRunContinues) {
   const std::filesystem::path dir = scratch("sigterm");
   const std::filesystem::path file = small_case(dir, 2e-3);
   const std::string out = (dir / "out").string();
-  std::thread stopper([] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  std::thread stopper([&out] {  // once the run writes its rows, its handlers are installed
+    const std::filesystem::path rows = std::filesystem::path(out) / "timeseries.csv";
+    for (int i = 0; i < 600 && !std::filesystem::exists(rows); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
     std::raise(SIGTERM);
   });
   const cli_test::Result r = cli({"run", file.string(), "--out", out, "--quiet", "--steps",
@@ -259,9 +322,8 @@ TEST(CellRuns, SigtermWritesACheckpointAndTheRunContinues) {
   EXPECT_GT(step, 0);
   EXPECT_NE(io::read_file(out + "/summary.json").find("\"status\": \"interrupted\""),
             std::string::npos);
-  const cli_test::Result more =
-      cli({"run", "--restart", out + "/checkpoint.bin", "--steps", std::to_string(step + 5),
-           "--quiet"});
+  const cli_test::Result more = cli({"run", "--restart", out + "/checkpoint.bin", "--steps",
+                                     std::to_string(step + 5), "--quiet"});
   EXPECT_EQ(more.code, 0) << more.err;
   EXPECT_EQ(io::read_checkpoint(out + "/checkpoint.bin").integer("step"), step + 5);
 }

@@ -74,10 +74,12 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{{"run", "--steps", "many"}, "--steps"},
         BadInput{{"run", "--threads", "-2"}, "--threads"},
         BadInput{{"run", "/nonexistent/case.toml"}, "/nonexistent/case.toml"},
-        BadInput{{"check"}, "case"}, BadInput{{"run", "--set", "novalue"}, "novalue"},
+        BadInput{{"check", "--bogus"}, "--bogus"}, BadInput{{"run", "--set", "novalue"}, "novalue"},
         BadInput{{"run", "--set", "fluid.viscosity_outer=-1"}, "fluid.viscosity_outer"},
         BadInput{{"run", "--set", "fluid.viscosity_inner=2"}, "fluid.viscosity_inner"},
-        BadInput{{"run", "--set", "pipe.diameter=20"}, "pipe"},
+        BadInput{{"run", "--set", "pipe.diameter=40"}, "pipe.diameter"},
+        BadInput{{"run", "--set", "cell.0.center=[20.0, 4.0, 15.5]"}, "cell[0].center"},
+        BadInput{{"run", "--restart", "/nonexistent/checkpoint.bin"}, "--restart"},
         BadInput{{"run", "--set", "lattice.ny=abc"}, "lattice.ny"},
         BadInput{{"run", "--set", "boundary.z=open"}, "boundary.z"},
         BadInput{{"check", "--set", "run.output_every=0", RBCFLOW_SOURCE_DIR "/cases/channel.toml"},
@@ -141,11 +143,10 @@ TEST(Cli, RunWritesEveryOutputFile) {
 
 TEST(Cli, BlowUpStopsWithExitCode1AndAClearMessage) {
   const fs::path out = scratch("blowup");
-  const Result r =
-      cli({"run", RBCFLOW_SOURCE_DIR "/cases/channel.toml", "--out", out.string(), "--quiet",
-           "--set", "fluid.pressure_drop=0", "--set",
-           "fluid.body_force=[0.0075, 0.0, 0.0]", "--set", "boundary.y=periodic", "--set",
-           "run.steps=100", "--set", "run.output_every=5"});
+  const Result r = cli({"run", RBCFLOW_SOURCE_DIR "/cases/channel.toml", "--out", out.string(),
+                        "--quiet", "--set", "fluid.pressure_drop=0", "--set",
+                        "fluid.body_force=[0.0075, 0.0, 0.0]", "--set", "boundary.y=periodic",
+                        "--set", "run.steps=100", "--set", "run.output_every=5"});
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(lines(r.err), 1u);
   EXPECT_NE(r.err.find("velocity above the lattice limit"), std::string::npos) << r.err;

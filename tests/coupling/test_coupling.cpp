@@ -429,3 +429,29 @@ TEST(Coupling, MembraneFlagsDoNotWrapAcrossAWall) {
     at_y0 += (n / box.nx) % box.ny == 0;
   EXPECT_EQ(at_y0, 0);
 }
+
+// The time-centred vertex velocity of the run: U_j = u + alpha (V + F + body force) interpolated,
+// here with uniform fields, so U_j is exactly that sum; alpha = 0 is U_j = u (Eq. 25).
+TEST(Coupling, TimeCentredVelocityAddsHalfTheCollisionsMomentum) {
+  const fluid::Box box(24, 20, 20, fluid::Face::periodic, fluid::Face::periodic);
+  fluid::Fluid fl(box, fluid::FluidParams{});
+  Membranes m;
+  m.cells.push_back(make_test_cell(Shape::biconcave, 10.0, {12.3, 9.7, 10.1}));
+  coupling::spread_membrane_forces(m, fl);
+  const Vec3 a{0.0123, -0.0047, 0.0031}, v{2e-4, -3e-4, 5e-5};
+  const std::array<double, 3> body = {1e-5, 0.0, -2e-5};
+  std::fill(fl.now.ux.begin(), fl.now.ux.end(), a.x);
+  std::fill(fl.now.uy.begin(), fl.now.uy.end(), a.y);
+  std::fill(fl.now.uz.begin(), fl.now.uz.end(), a.z);
+  std::fill(fl.d.vx.begin(), fl.d.vx.end(), v.x);
+  std::fill(fl.d.vy.begin(), fl.d.vy.end(), v.y);
+  std::fill(fl.d.vz.begin(), fl.d.vz.end(), v.z);
+  for (double alpha : {0.0, 0.5, 1.0}) {
+    coupling::interpolate_velocity(m, fl.now, fl.d, body, alpha);
+    const Vec3 expected = a + alpha * (v + Vec3{body[0], body[1], body[2]});
+    double worst = 0;
+    for (const Vec3& u : m.cells[0].velocity)
+      worst = std::max(worst, membrane::norm(u - expected));
+    EXPECT_LT(worst, 1e-17) << "alpha " << alpha;
+  }
+}
