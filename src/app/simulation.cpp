@@ -70,8 +70,10 @@ constexpr double phi_drift_limit = 1e-8;  // sum(phi) is conserved to round-off 
 }  // namespace
 
 double memory_per_node() {
-  // Fields now + next (5 each) and the 14 derived fields, in double precision.
-  return (2 * 5 + 14) * sizeof(double);
+  // Fields now + next (5 each), the 14 derived fields, and the last good state that the run keeps
+  // for a failure (5, as a checkpoint in memory), in double precision. Writing a checkpoint
+  // briefly needs 5 more for its file image.
+  return (2 * 5 + 14 + 5) * sizeof(double);
 }
 
 Derived derive(const io::Case& given, const fluid::Box& box) {
