@@ -13,9 +13,11 @@
 #include "app/progress.hpp"
 #include "app/simulation.hpp"
 #include "app/version.hpp"
+#include "fluid/analytic.hpp"
 #include "fluid/stability.hpp"
 #include "io/csv.hpp"
 #include "io/files.hpp"
+#include "membrane/mesh.hpp"
 #include "membrane/shape.hpp"
 
 namespace app {
@@ -112,10 +114,6 @@ std::string pipe_lines(const io::Case& c, const Derived& d) {
 
 // The cells: size, confinement, capillary and Reynolds numbers at U_max, and, in a constricted
 // pipe, the steps the first cell needs to pass the constriction.
-double p_square(double v) {
-  return v * v;
-}
-
 std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
   if (c.cells.empty()) return "";
   std::string s;
@@ -123,7 +121,7 @@ std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
   if (c.similarity.factor != 1.0) s += "  " + similarity_line(c) + "\n";
   for (std::size_t k = 0; k < c.cells.size(); ++k) {
     const io::CellSection& cell = sc.cells[k];
-    const int vertices = int(std::pow(4, cell.subdivisions + 1)) + 2;
+    const int vertices = membrane::octahedron_sphere(cell.subdivisions).vertex_count();
     s += "  cell " + std::to_string(k) + "           " +
          std::string(membrane::to_string(cell.shape)) + ", D0 " + fmt(cell.diameter) + ", " +
          std::to_string(vertices) + " vertices, at (" + fmt(cell.center[0]) + ", " +
@@ -138,14 +136,10 @@ std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
     // The constriction carries most of the pressure drop: the flow is far below the straight
     // pipe's U_max. Lubrication theory, Q = dp / int 128 mu / (pi D^4) dx, gives the centreline
     // speed 2 Q / (pi R^2) of the wide section, which the cell roughly keeps there.
-    const geometry::Pipe pipe = io::make_pipe(sc);
-    double resistance = 0;
-    for (int i = 0; i < 10 * c.lattice.nx; ++i) {
-      const double dd = geometry::size_at(pipe, (i + 0.5) * 0.1);
-      resistance += 128 * c.fluid.viscosity_outer / (std::numbers::pi * std::pow(dd, 4)) * 0.1;
-    }
-    const double q = sc.fluid.pressure_drop / resistance;
-    const double u_wide = 2 * q / (std::numbers::pi * 0.25 * p_square(c.pipe->diameter));
+    const double q = fluid::lubrication_flow_rate(io::make_pipe(sc), sc.fluid.pressure_drop,
+                                                  c.fluid.viscosity_outer);
+    const double dmax = c.pipe->diameter;
+    const double u_wide = 2 * q / (std::numbers::pi * 0.25 * dmax * dmax);
     const io::ConstrictionSection& k = *c.pipe->constriction;
     const double end = k.start + 2 * k.half_length + sc.cells[0].diameter;
     const double steps = (end - sc.cells[0].center[0]) / u_wide;

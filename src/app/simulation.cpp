@@ -416,8 +416,10 @@ class Runner {
 
  private:
   double t_star(long step) const { return double(step) * der_.u_max / der_.length; }
-  std::vector<double> series_row() const;
-  std::string health() const;  // empty when the state is good
+  std::vector<coupling::CellState> cell_states() const;
+  std::vector<double> series_row(const std::vector<coupling::CellState>& cells) const;
+  // Empty when the state is good.
+  std::string health(const std::vector<coupling::CellState>& cells) const;
   void snapshot();
   io::Checkpoint checkpoint() const;
   void write_checkpoint(const io::Checkpoint& cp) const {
@@ -436,11 +438,17 @@ class Runner {
   Record rec_;
 };
 
-std::vector<double> Runner::series_row() const {
+std::vector<coupling::CellState> Runner::cell_states() const {
+  std::vector<coupling::CellState> out;
+  for (const coupling::Cell& cell : sim_.membranes.cells)
+    out.push_back(coupling::measure(cell));
+  return out;
+}
+
+std::vector<double> Runner::series_row(const std::vector<coupling::CellState>& cells) const {
   std::vector<double> row = {double(sim_.step), t_star(sim_.step),
                              fluid::flow_rate(sim_.fluid, sim_.fluid.box.nx / 2)};
-  for (const coupling::Cell& cell : sim_.membranes.cells) {
-    const coupling::CellState st = coupling::measure(cell);
+  for (const coupling::CellState& st : cells) {
     row.insert(row.end(), {st.centroid.x, st.centroid.y, st.centroid.z, st.velocity.x,
                            st.velocity.y, st.velocity.z, st.extent.x, st.extent.y, st.extent.z,
                            st.gamma, st.area, st.volume});
@@ -469,7 +477,7 @@ std::string cells_in_box(const Simulation& sim) {
   return "";
 }
 
-std::string Runner::health() const {
+std::string Runner::health(const std::vector<coupling::CellState>& cells) const {
   const fluid::Fluid& fl = sim_.fluid;
   const std::string at = " at step " + std::to_string(sim_.step);
   const double umax = fluid::max_speed(fl);
@@ -483,8 +491,8 @@ std::string Runner::health() const {
     return "sum of phi drifted by " + io::format_number(drift) + " (relative)" + at +
            ", conservation is broken";
   }
-  for (std::size_t k = 0; k < sim_.membranes.cells.size(); ++k) {
-    const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    const coupling::CellState& st = cells[k];
     const double dv = std::abs(st.volume - 1.0);
     if (!(dv <= volume_drift_limit)) {
       return "cell " + std::to_string(k) + " volume changed by " +
@@ -637,7 +645,7 @@ int Runner::run() {
   }
   if (!opt_.quiet) log_start();
   if (!opt_.restart) {
-    series->row(series_row());
+    series->row(series_row(cell_states()));
     if (c_.run.snapshot_every > 0) snapshot();
   }
 
@@ -657,14 +665,14 @@ int Runner::run() {
       const bool checkpoint_step = every(c_.run.checkpoint_every);
       const bool stop = stop_signal != 0;
       if (output_step || snapshot_step || checkpoint_step || stop) {
-        failure = health();  // never write a bad state
+        const std::vector<coupling::CellState> cells = cell_states();
+        failure = health(cells);  // never write a bad state
         if (!failure.empty()) break;
         if (output_step) {  // the maxima of the rows, so that a restart samples the same steps
-          series->row(series_row());
+          series->row(series_row(cells));
           for (std::size_t k = 0; k < ncells; ++k) {
-            const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
-            rec_.max_gamma[k] = std::max(rec_.max_gamma[k], st.gamma);
-            rec_.max_ux[k] = std::max(rec_.max_ux[k], st.velocity.x);
+            rec_.max_gamma[k] = std::max(rec_.max_gamma[k], cells[k].gamma);
+            rec_.max_ux[k] = std::max(rec_.max_ux[k], cells[k].velocity.x);
           }
         }
         if (snapshot_step) snapshot();

@@ -49,8 +49,11 @@ int wrap(int j, int n) {
 
 void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   const fluid::Box& box = fluid.box;
-  std::vector<double> xyz[3], f[3];
+  std::vector<double>(&xyz)[3] = m.work_x;
+  std::vector<double>(&f)[3] = m.work_f;
   gather(m, xyz);
+  for (std::vector<double>& v : f)
+    v.clear();
   for (Cell& c : m.cells) {
     membrane::compute_forces(c.mesh, c.elasticity, c.x, c.force);  // Eq. 3
     for (const Vec3& F : c.force) {
@@ -89,7 +92,7 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
 }
 
 void interpolate_velocity(Membranes& m, const fluid::Fields& f) {
-  std::vector<double> u[3];
+  std::vector<double>(&u)[3] = m.work_u;
   for (auto& c : u)
     c.resize(m.stencil.points);
   ibm::interpolate(m.stencil, {{f.ux.data(), f.uy.data(), f.uz.data()}},

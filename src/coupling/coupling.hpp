@@ -35,6 +35,9 @@ struct Membranes {
   double viscosity = 0.0;       // mu_M of the flagged nodes
   double velocity_alpha = 0.5;  // see interpolate_velocity
   ibm::Stencil stencil;         // every vertex of every cell, cell after cell
+  // Work arrays of the step (positions, forces and velocities of all vertices), kept so that
+  // their storage is reused.
+  std::vector<double> work_x[3], work_f[3], work_u[3];
 };
 
 // The lattice as the trilinear kernel sees it: x periodic, y and z periodic as the box.

@@ -61,6 +61,17 @@ double pipe_centreline(const geometry::Pipe& pipe, double G, double mu) {
   return duct_centreline(G, mu, d, d);
 }
 
+double lubrication_flow_rate(const geometry::Pipe& pipe, double dp, double mu, double offset) {
+  const int samples = int(std::ceil(10 * pipe.period));
+  const double h = pipe.period / samples;
+  double resistance = 0;
+  for (int i = 0; i < samples; ++i) {
+    const double dh = geometry::size_at(pipe, (i + 0.5) * h) - offset;
+    resistance += 128 * mu / (std::numbers::pi * dh * dh * dh * dh) * h;
+  }
+  return dp / resistance;
+}
+
 ParabolaFit fit_parabola(const std::vector<double>& s, const std::vector<double>& u, double centre,
                          double half_width) {
   // Normal equations of u = a + k q, q = (s - centre)^2.

@@ -30,6 +30,11 @@ double channel_width(const Box& box);
 // G R^2 / (4 mu) for a circle, the duct series (0.07367 G L^2 / mu) for a square.
 double pipe_centreline(const geometry::Pipe& pipe, double G, double mu);
 
+// Lubrication theory of a slowly varying circular pipe: Q = dp / int_0^period 128 mu /
+// (pi (D(x) - offset)^4) dx (midpoint rule, 10 samples per lattice unit), with D - offset the
+// hydraulic diameter (offset: twice the wall's hydraulic-radius shortfall; 0 for the nominal D).
+double lubrication_flow_rate(const geometry::Pipe& pipe, double dp, double mu, double offset = 0.0);
+
 // Least-squares fit u = u0 + k (s - centre)^2 to the samples with |s - centre| <= half_width;
 // radius is where the parabola reaches zero, sqrt(-u0 / k).
 struct ParabolaFit {

@@ -593,10 +593,10 @@ void check_cells(const Case& c) {
     const std::string key = "cell[" + std::to_string(k) + "].center";
     meshes.push_back(membrane::octahedron_sphere(cell.subdivisions));
     shapes.push_back(initial_vertices(cell));
-    double x_lo = infinity, x_hi = -infinity;
+    membrane::Vec3 lo{infinity, infinity, infinity}, hi{-infinity, -infinity, -infinity};
     for (const membrane::Vec3& v : shapes.back()) {
-      x_lo = std::min(x_lo, v.x);
-      x_hi = std::max(x_hi, v.x);
+      lo = {std::min(lo.x, v.x), std::min(lo.y, v.y), std::min(lo.z, v.z)};
+      hi = {std::max(hi.x, v.x), std::max(hi.y, v.y), std::max(hi.z, v.z)};
       const double gap[2][2] = {{v.y + 0.5, c.lattice.ny - 0.5 - v.y},
                                 {v.z + 0.5, c.lattice.nz - 0.5 - v.z}};
       const bool wall[2] = {c.boundary.y == BoxFace::wall, c.boundary.z == BoxFace::wall};
@@ -622,26 +622,16 @@ void check_cells(const Case& c) {
         }
       }
     }
-    if (c.boundary.y == BoxFace::periodic || c.boundary.z == BoxFace::periodic) {
-      double y_lo = infinity, y_hi = -infinity, z_lo = infinity, z_hi = -infinity;
-      for (const membrane::Vec3& v : shapes.back()) {
-        y_lo = std::min(y_lo, v.y);
-        y_hi = std::max(y_hi, v.y);
-        z_lo = std::min(z_lo, v.z);
-        z_hi = std::max(z_hi, v.z);
-      }
-      const bool too_wide =
-          (c.boundary.y == BoxFace::periodic && y_hi - y_lo > c.lattice.ny - 2.0) ||
-          (c.boundary.z == BoxFace::periodic && z_hi - z_lo > c.lattice.nz - 2.0);
-      if (too_wide) {
-        fail("cell[" + std::to_string(k) + "].diameter", format_double(cell.diameter),
-             "the cell must be shorter than n - 2 along a periodic y or z axis (it would touch "
-             "its own image)");
-      }
-    }
-    if (x_hi - x_lo > c.lattice.nx - 2.0) {
+    const bool too_wide = (c.boundary.y == BoxFace::periodic && hi.y - lo.y > c.lattice.ny - 2.0) ||
+                          (c.boundary.z == BoxFace::periodic && hi.z - lo.z > c.lattice.nz - 2.0);
+    if (too_wide) {
       fail("cell[" + std::to_string(k) + "].diameter", format_double(cell.diameter),
-           "the cell spans " + four_digits(x_hi - x_lo) +
+           "the cell must be shorter than n - 2 along a periodic y or z axis (it would touch "
+           "its own image)");
+    }
+    if (hi.x - lo.x > c.lattice.nx - 2.0) {
+      fail("cell[" + std::to_string(k) + "].diameter", format_double(cell.diameter),
+           "the cell spans " + four_digits(hi.x - lo.x) +
                " along x: it must be shorter than nx - 2 = " + std::to_string(c.lattice.nx - 2) +
                " (the periodic box)");
     }

@@ -258,8 +258,8 @@ TEST(CellRuns, RestartContinuesBitForBit) {
       0);
   ASSERT_EQ(cli({"run", "--restart", c25 + "/checkpoint.bin", "--steps", "60", "--quiet"}).code, 0);
   EXPECT_EQ(io::read_file(a + "/timeseries.csv"), io::read_file(c25 + "/timeseries.csv"));
-  const auto summary_cell = [](const std::string& dir) {
-    const std::string j = io::read_file(dir + "/summary.json");
+  const auto summary_cell = [](const std::string& folder) {
+    const std::string j = io::read_file(folder + "/summary.json");
     return j.substr(j.find("\"cells\""), j.find("\"channel_width\"") - j.find("\"cells\""));
   };
   EXPECT_EQ(summary_cell(a), summary_cell(c25));

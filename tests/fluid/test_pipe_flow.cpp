@@ -14,8 +14,6 @@ using testing_support::run_to_steady;
 
 namespace {
 
-constexpr double pi = std::numbers::pi;
-
 struct PipeRun {
   io::Case c;
   app::Simulation sim;
@@ -121,18 +119,14 @@ ConstrictionFlow gentle_constriction(bool flux_correction) {
                                                      // by 5e-6 per 250 steps: close enough
   const fluid::Fluid& fl = r.sim.fluid;
   const geometry::Pipe pipe = io::make_pipe(r.c);
-  // Q = dp / int 128 mu / (pi D_h^4) dx with the hydraulic diameter D_h = D - 1.1.
-  double resistance = 0;
-  for (int i = 0; i < 800; ++i) {
-    const double dh = geometry::size_at(pipe, (i + 0.5) * 0.1) - 1.1;
-    resistance += 128 * mu / (pi * dh * dh * dh * dh) * 0.1;
-  }
   double q_min = 1e300, q_max = -1e300;
   for (int x = 0; x < fl.box.nx; ++x) {
     q_min = std::min(q_min, fluid::flow_rate(fl, x));
     q_max = std::max(q_max, fluid::flow_rate(fl, x));
   }
-  ConstrictionFlow out{fluid::flow_rate(fl, 40), dp / resistance, 0, 0};
+  // Q = dp / int 128 mu / (pi D_h^4) dx with the hydraulic diameter D_h = D - 1.1.
+  ConstrictionFlow out{fluid::flow_rate(fl, 40), fluid::lubrication_flow_rate(pipe, dp, mu, 1.1), 0,
+                       0};
   out.spread = (q_max - q_min) / out.q;
   // Symmetry about the axis: u_x mirrored in y and in z at the throat.
   double asym = 0, peak = 0;
