@@ -55,6 +55,7 @@ add_library(rbcflow_fluid STATIC
   src/fluid/grid.cpp
   src/fluid/phase_field.cpp
   src/fluid/two_phase.cpp
+  src/fluid/kernel_fast.cpp
   src/fluid/analytic.cpp)
 target_link_libraries(rbcflow_fluid PUBLIC rbcflow_lattice rbcflow_geometry rbcflow_ibm OpenMP::OpenMP_CXX)
 

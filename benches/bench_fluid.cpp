@@ -32,21 +32,21 @@ void BM_FluidStep(benchmark::State& state) {
 void BM_Derivatives(benchmark::State& state) {
   fluid::Fluid fl = make(int(state.range(0)));
   for (auto _ : state)
-    fluid::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
+    fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
   report(state, fl);
 }
 
 void BM_ViscousForce(benchmark::State& state) {
   fluid::Fluid fl = make(int(state.range(0)));
   for (auto _ : state)
-    fluid::compute_viscous_force(fl.box, fl.d);
+    fluid::fast::compute_viscous_force(fl.box, fl.d);
   report(state, fl);
 }
 
 void BM_CollideStream(benchmark::State& state) {
   fluid::Fluid fl = make(int(state.range(0)));
   for (auto _ : state)
-    fluid::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
+    fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
   report(state, fl);
 }
 
@@ -55,5 +55,5 @@ void BM_CollideStream(benchmark::State& state) {
 BENCHMARK(BM_FluidStep)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Derivatives)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ViscousForce)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_CollideStream)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CollideStream)->Arg(64)->Arg(65)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

@@ -227,7 +227,7 @@ void save_state(const Simulation& s, io::Checkpoint& cp) {
   cp.integers["nz"] = s.fluid.box.nz;
   cp.integers["cells"] = std::int64_t(s.membranes.cells.size());
   for (int k = 0; k < 5; ++k)
-    cp.arrays[field_names[k]] = *field(s.fluid.now, k);
+    cp.arrays[field_names[k]].assign(field(s.fluid.now, k)->begin(), field(s.fluid.now, k)->end());
   for (std::size_t k = 0; k < s.membranes.cells.size(); ++k) {
     const coupling::Cell& c = s.membranes.cells[k];
     cp.arrays["cell" + std::to_string(k) + ".x"] = flatten(c.x);
@@ -250,7 +250,7 @@ void restore_state(const io::Checkpoint& cp, Simulation& s) {
   for (int k = 0; k < 5; ++k) {
     const std::vector<double>& a = cp.array(field_names[k]);
     if (a.size() != b.size()) throw io::CheckpointError(where + "field sizes do not match");
-    *field(s.fluid.now, k) = a;
+    field(s.fluid.now, k)->assign(a.begin(), a.end());
   }
   for (std::size_t k = 0; k < s.membranes.cells.size(); ++k) {
     coupling::Cell& c = s.membranes.cells[k];

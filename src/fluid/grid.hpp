@@ -1,6 +1,9 @@
 #pragma once
 // The lattice box, its neighbour tables and the macroscopic fields (structure of arrays).
+#include <atomic>
 #include <cstddef>
+#include <cstdint>
+#include <new>
 #include <utility>
 #include <vector>
 
@@ -71,20 +74,47 @@ inline Neighbour fd_neighbour(const Box& box, int x, int y, int z, int i) {
   return {m, box.y.sign(y, lattice::cy[i]) * box.z.sign(z, lattice::cz[i])};
 }
 
+// Allocates every field at another offset within a page (64-byte aligned, 5 cache lines further
+// than the last). The kernels read 10-20 fields at the same index in one loop; fields that all
+// start at the same page offset (as large allocations do) fall into the same set of the L1 cache
+// and evict each other (measured: the collide pass 2x slower at 64^3, docs/performance.md).
+template <class T>
+struct StaggeredAllocator {
+  using value_type = T;
+  StaggeredAllocator() = default;
+  template <class U>
+  StaggeredAllocator(const StaggeredAllocator<U>&) {}
+  T* allocate(std::size_t n) {
+    static std::atomic<unsigned> count{0};
+    const std::size_t offset = 64 * ((5 * count++) % 64);
+    char* raw = static_cast<char*>(::operator new(n * sizeof(T) + 4096 + 64));
+    const auto start = (reinterpret_cast<std::uintptr_t>(raw) + 64 + 63) / 64 * 64 + offset;
+    char* p = reinterpret_cast<char*>(start);
+    reinterpret_cast<char**>(p)[-1] = raw;
+    return reinterpret_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t) { ::operator delete(reinterpret_cast<char**>(p)[-1]); }
+  template <class U>
+  bool operator==(const StaggeredAllocator<U>&) const {
+    return true;
+  }
+};
+using Field = std::vector<double, StaggeredAllocator<double>>;
+
 // The state of the fluid: order parameter, pressure, velocity.
 struct Fields {
-  std::vector<double> phi, p, ux, uy, uz;
+  Field phi, p, ux, uy, uz;
   Fields() = default;
   explicit Fields(std::size_t n) : phi(n), p(n), ux(n), uy(n), uz(n) {}
 };
 
 // Per-node quantities derived from the fields each step (Eqs. 13-16).
 struct Derived {
-  std::vector<double> chem;        // p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2
-  std::vector<double> gx, gy, gz;  // grad phi (Eq. 15)
-  std::vector<double> sxx, syy, szz, sxy, sxz, syz;  // S = grad u + grad u^T (Eq. 15)
-  std::vector<double> mu;                            // viscosity from phi
-  std::vector<double> vx, vy, vz;                    // V = div(mu S)
+  Field chem;        // p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2
+  Field gx, gy, gz;  // grad phi (Eq. 15)
+  Field sxx, syy, szz, sxy, sxz, syz;  // S = grad u + grad u^T (Eq. 15)
+  Field mu;                            // viscosity from phi
+  Field vx, vy, vz;                    // V = div(mu S)
   Derived() = default;
   explicit Derived(std::size_t n);
 };

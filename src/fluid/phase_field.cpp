@@ -5,9 +5,6 @@
 
 namespace fluid {
 
-double p0(const PhaseFieldParams& pf, double phi) {
-  return phi * pf.temperature / (1.0 - pf.b * phi) - pf.a * phi * phi;  // Eq. 13
-}
 
 static double dp0(const PhaseFieldParams& pf, double phi) {
   const double d = 1.0 - pf.b * phi;

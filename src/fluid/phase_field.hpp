@@ -16,8 +16,10 @@ struct Coexistence {
   double phi_max;  // inner fluid B (cytoplasm)
 };
 
-// p0(phi) = phi T / (1 - b phi) - a phi^2 (Eq. 13).
-double p0(const PhaseFieldParams& pf, double phi);
+// p0(phi) = phi T / (1 - b phi) - a phi^2 (Eq. 13); inline, for the fluid kernels' inner loops.
+inline double p0(const PhaseFieldParams& pf, double phi) {
+  return phi * pf.temperature / (1.0 - pf.b * phi) - pf.a * phi * phi;
+}
 // Chemical potential with d(mu)/d(phi) = p0'(phi) / phi (the equal-area rule in p against 1/phi).
 double chemical_potential(const PhaseFieldParams& pf, double phi);
 

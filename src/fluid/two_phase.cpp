@@ -18,12 +18,6 @@ Fluid::Fluid(const Box& b, const FluidParams& p)
   std::fill(now.phi.begin(), now.phi.end(), p.coexistence.phi_min);
 }
 
-double viscosity(const FluidParams& p, double phi) {
-  const Coexistence& c = p.coexistence;
-  const double s = std::clamp((phi - c.phi_min) / (c.phi_max - c.phi_min), 0.0, 1.0);
-  return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
-}
-
 namespace {
 
 // Calls fn(x, m, jump) for every node x of the run [a, b) of a row along x, with m = base +
@@ -41,6 +35,8 @@ inline void along_run(int a, int b, int nx, std::size_t base, int sx, Fn&& fn) {
 }
 
 }  // namespace
+
+namespace reference {
 
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d) {
   const double kappa = p.phase.kappa;
@@ -269,27 +265,42 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
   }
 }
 
+}  // namespace reference
+
 void step(Fluid& fluid) {
+  const bool fast = fluid.kernel == Kernel::fast;
   const NodeForces& m = fluid.membrane;
   Derived& d = fluid.d;
-  compute_derivatives(fluid.box, fluid.params, fluid.now, d);
+  (fast ? fast::compute_derivatives : reference::compute_derivatives)(fluid.box, fluid.params,
+                                                                      fluid.now, d);
   for (std::size_t n : m.flagged)
     d.mu[n] = m.viscosity;
-  compute_viscous_force(fluid.box, d);
+  (fast ? fast::compute_viscous_force : reference::compute_viscous_force)(fluid.box, d);
   for (std::size_t k = 0; k < m.nodes.size(); ++k) {
     d.vx[m.nodes[k]] += m.fx[k];
     d.vy[m.nodes[k]] += m.fy[k];
     d.vz[m.nodes[k]] += m.fz[k];
   }
-  collide_and_stream(fluid.box, fluid.params, fluid.now, fluid.d, fluid.next);
+  (fast ? fast::collide_and_stream : reference::collide_and_stream)(fluid.box, fluid.params,
+                                                                    fluid.now, fluid.d, fluid.next);
   std::swap(fluid.now, fluid.next);
 }
 
 double total_phi(const Fluid& fluid) {
+  // One partial sum per plane z, then the planes in order: the same bits for any thread count.
+  const Box& b = fluid.box;
+  const std::size_t plane = std::size_t(b.nx) * b.ny;
+  std::vector<double> partial(std::size_t(b.nz), 0.0);
+#pragma omp parallel for schedule(static)
+  for (int z = 0; z < b.nz; ++z) {
+    double s = 0;
+    for (std::size_t n = plane * z; n < plane * (z + 1); ++n)
+      s += fluid.now.phi[n];
+    partial[std::size_t(z)] = s;
+  }
   double s = 0;
-#pragma omp parallel for reduction(+ : s) schedule(static)
-  for (std::size_t n = 0; n < fluid.box.size(); ++n)
-    s += fluid.now.phi[n];
+  for (double v : partial)
+    s += v;
   return s;
 }
 

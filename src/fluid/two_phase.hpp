@@ -2,6 +2,7 @@
 // Inamuro's two-phase lattice kinetic scheme (Eqs. 5-16) in the distribution-free form of
 // model.md §2: the populations f^c_i, g^c_i are functions of the macroscopic fields, so one
 // step is  derivatives -> viscous force -> pull-stream of f^c, g^c -> new phi, p, u.
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -33,6 +34,12 @@ struct NodeForces {
   double viscosity = 0.0;  // mu_M
 };
 
+// The three passes of a step. Two implementations with the same results to round-off:
+// reference (two_phase.cpp: plain loops, one direction at a time, easy to check against the
+// equations) and fast (kernel_fast.cpp: all directions of a node at once, unrolled, vectorised;
+// the default). tests/fluid/test_kernel.cpp holds them together.
+enum class Kernel { fast, reference };
+
 // The fluid: box, current fields, the buffer of the next step and the derived fields.
 struct Fluid {
   Box box;
@@ -40,13 +47,19 @@ struct Fluid {
   Fields now, next;
   Derived d;
   NodeForces membrane;  // empty without cells
+  Kernel kernel = Kernel::fast;
 
   Fluid(const Box& b, const FluidParams& p);
 };
 
 // Viscosity from phi: mu_A + (mu_B - mu_A) clip((phi - phi_min)/(phi_max - phi_min), 0, 1).
-double viscosity(const FluidParams& p, double phi);
+inline double viscosity(const FluidParams& p, double phi) {
+  const Coexistence& c = p.coexistence;
+  const double s = std::clamp((phi - c.phi_min) / (c.phi_max - c.phi_min), 0.0, 1.0);
+  return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
+}
 
+namespace reference {
 // Eqs. 13-16: chem = p0 - kappa phi lap(phi) - kappa/6 |grad phi|^2, grad phi, S, mu.
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d);
 // V_a = d_b (mu S_ab) by Eq. 15 (the explicit viscous term of Eq. 11).
@@ -55,8 +68,16 @@ void compute_viscous_force(const Box& box, Derived& d);
 // from x - c_i (periodic x with the pressure jump, bounce-back or periodic y and z).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
                         Fields& next);
-// One full time step of the fluid: the three passes above (with fluid.membrane applied between
-// them), then now <-> next.
+}  // namespace reference
+namespace fast {  // the same three passes, the same contracts
+void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d);
+void compute_viscous_force(const Box& box, Derived& d);
+void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
+                        Fields& next);
+}  // namespace fast
+
+// One full time step of the fluid: the three passes above of fluid.kernel (with fluid.membrane
+// applied between them), then now <-> next.
 void step(Fluid& fluid);
 
 // Diagnostics.

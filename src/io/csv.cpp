@@ -84,7 +84,7 @@ void CsvAppender::row(const std::vector<double>& values) {
 std::string profile_csv(const fluid::Box& box, const fluid::Fields& f, char axis, int x, double cy,
                         double cz) {
   std::vector<double> cols[5];
-  const std::vector<double>* fields[5] = {&f.ux, &f.uy, &f.uz, &f.p, &f.phi};
+  const fluid::Field* fields[5] = {&f.ux, &f.uy, &f.uz, &f.p, &f.phi};
   for (int k = 0; k < 5; ++k)
     cols[k] = fluid::line_through(box, *fields[k], x, cy, cz, axis);
   std::string s = std::string(1, axis) + ",ux,uy,uz,p,phi\n";

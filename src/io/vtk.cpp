@@ -19,10 +19,10 @@ std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f,
   }
   std::string data;
   std::ostringstream arrays;
-  auto array = [&](const char* name, int components, const std::vector<double>& values) {
+  auto array = [&](const char* name, int components, std::span<const double> values) {
     arrays << "        <DataArray type=\"Float64\" Name=\"" << name << "\" NumberOfComponents=\""
            << components << "\" format=\"appended\" offset=\"" << data.size() << "\"/>\n";
-    append_block(data, std::span<const double>(values));
+    append_block(data, values);
   };
   array("phi", 1, f.phi);
   array("p", 1, f.p);

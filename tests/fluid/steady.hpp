@@ -11,9 +11,9 @@ namespace testing_support {
 // Calls step() in blocks of `block` until u_x (a field that step() updates) changes by less
 // than tol relative to max |u_x| over a block; returns the number of steps taken.
 template <class Step>
-long run_to_steady(const std::vector<double>& ux, Step&& step, double tol, long max_steps,
+long run_to_steady(const fluid::Field& ux, Step&& step, double tol, long max_steps,
                    long block = 500) {
-  std::vector<double> before = ux;
+  std::vector<double> before(ux.begin(), ux.end());
   long steps = 0;
   while (steps < max_steps) {
     for (long i = 0; i < block; ++i)
@@ -25,7 +25,7 @@ long run_to_steady(const std::vector<double>& ux, Step&& step, double tol, long 
       scale = std::max(scale, std::abs(ux[n]));
     }
     if (change <= tol * scale) break;
-    before = ux;
+    before.assign(ux.begin(), ux.end());
   }
   return steps;
 }

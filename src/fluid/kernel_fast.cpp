@@ -1,0 +1,422 @@
+// The fast form of the three fluid passes (Eqs. 5-16), the same arithmetic as the plain ones in
+// two_phase.cpp (the reference), arranged for speed:
+//  * each node gathers all of its 14 (or 15) neighbours at once, the accumulators in registers,
+//    instead of one sweep of the row per direction;
+//  * the directions are unrolled at compile time, so that every c_i component is a constant and
+//    the products with 0 and +-1 vanish;
+//  * the bulk of a row is one branch-free loop along x that the compiler vectorises; walls of the
+//    box only change per-row constants (the neighbour row, the mirror sign, bounce-back), and the
+//    few nodes next to a dead node or across the periodic x boundary take the same node functions
+//    with a general neighbour lookup.
+// tests/fluid/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
+#include <cstddef>
+#include <utility>
+
+#include "fluid/two_phase.hpp"
+#include "lattice/d3q15.hpp"
+
+// Everything below is inlined into the loops along x, so that they vectorise.
+#define RBCFLOW_INLINE __attribute__((always_inline)) inline
+
+namespace fluid::fast {
+
+namespace {
+
+using lattice::Q;
+
+// Calls fn(std::integral_constant<int, I>) for I = First .. Q-1, unrolled.
+template <int First, class Fn, int... I>
+RBCFLOW_INLINE void unroll_impl(Fn&& fn, std::integer_sequence<int, I...>) {
+  (fn(std::integral_constant<int, First + I>{}), ...);
+}
+template <int First, class Fn>
+RBCFLOW_INLINE void for_directions(Fn&& fn) {
+  unroll_impl<First>(fn, std::make_integer_sequence<int, Q - First>{});
+}
+
+// a += c v for a lattice component c in {-1, 0, 1} known at compile time.
+template <int C>
+RBCFLOW_INLINE void add_c(double& a, double v) {
+  if constexpr (C == 1) a += v;
+  if constexpr (C == -1) a -= v;
+}
+// c . (wx, wy, wz) for the constant c_I.
+template <int I>
+RBCFLOW_INLINE double dot_c(double wx, double wy, double wz) {
+  double s = 0.0;
+  add_c<lattice::cx[I]>(s, wx);
+  add_c<lattice::cy[I]>(s, wy);
+  add_c<lattice::cz[I]>(s, wz);
+  return s;
+}
+
+// The fields as plain pointers, read once per pass, so that the loops keep them in registers
+// and know that what they write does not alias what they read.
+struct In {
+  const double* __restrict phi;
+  const double* __restrict p;
+  const double* __restrict ux;
+  const double* __restrict uy;
+  const double* __restrict uz;
+  explicit In(const Fields& f) : phi(f.phi.data()), p(f.p.data()), ux(f.ux.data()), uy(f.uy.data()), uz(f.uz.data()) {}
+};
+struct Out {
+  double* __restrict phi;
+  double* __restrict p;
+  double* __restrict ux;
+  double* __restrict uy;
+  double* __restrict uz;
+  explicit Out(Fields& f) : phi(f.phi.data()), p(f.p.data()), ux(f.ux.data()), uy(f.uy.data()), uz(f.uz.data()) {}
+};
+template <class T>
+struct DerivedView {
+  T* __restrict chem;
+  T* __restrict gx;
+  T* __restrict gy;
+  T* __restrict gz;
+  T* __restrict sxx;
+  T* __restrict syy;
+  T* __restrict szz;
+  T* __restrict sxy;
+  T* __restrict sxz;
+  T* __restrict syz;
+  T* __restrict mu;
+  T* __restrict vx;
+  T* __restrict vy;
+  T* __restrict vz;
+  template <class D>
+  explicit DerivedView(D& d)
+      : chem(d.chem.data()), gx(d.gx.data()), gy(d.gy.data()), gz(d.gz.data()),
+        sxx(d.sxx.data()), syy(d.syy.data()), szz(d.szz.data()), sxy(d.sxy.data()),
+        sxz(d.sxz.data()), syz(d.syz.data()), mu(d.mu.data()), vx(d.vx.data()),
+        vy(d.vy.data()), vz(d.vz.data()) {}
+};
+
+// A neighbour for a finite difference: its index and the sign u takes there (model.md §3).
+struct FdNeighbour {
+  std::size_t m;
+  double sign;
+};
+
+// Eqs. 13-16 at node n, from its 14 neighbours nb(I) (I = 1..14).
+template <class Nb>
+RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const DerivedView<double> d,
+                                   std::size_t n, Nb&& nb) {
+  double sum = 0, gx = 0, gy = 0, gz = 0, sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
+  for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+    const FdNeighbour k = nb(I);
+    const double ph = f.phi[k.m], ux = k.sign * f.ux[k.m], uy = k.sign * f.uy[k.m],
+                 uz = k.sign * f.uz[k.m];
+    sum += ph;
+    add_c<ex>(gx, ph);  // Eq. 15 (times 10)
+    add_c<ey>(gy, ph);
+    add_c<ez>(gz, ph);
+    add_c<ex>(sxx, 2 * ux);  // S_ab = d_b u_a + d_a u_b (times 10)
+    add_c<ey>(syy, 2 * uy);
+    add_c<ez>(szz, 2 * uz);
+    add_c<ey>(sxy, ux);
+    add_c<ex>(sxy, uy);
+    add_c<ez>(sxz, ux);
+    add_c<ex>(sxz, uz);
+    add_c<ez>(syz, uy);
+    add_c<ey>(syz, uz);
+  });
+  const double phi = f.phi[n];
+  gx /= 10.0;
+  gy /= 10.0;
+  gz /= 10.0;
+  const double lap = (sum - 14.0 * phi) / 5.0;  // Eq. 16
+  const double grad2 = gx * gx + gy * gy + gz * gz;
+  d.gx[n] = gx;
+  d.gy[n] = gy;
+  d.gz[n] = gz;
+  d.sxx[n] = sxx / 10.0;
+  d.syy[n] = syy / 10.0;
+  d.szz[n] = szz / 10.0;
+  d.sxy[n] = sxy / 10.0;
+  d.sxz[n] = sxz / 10.0;
+  d.syz[n] = syz / 10.0;
+  // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
+  d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2;
+  d.mu[n] = viscosity(p, phi);
+}
+
+// V_a = d_b (mu S_ab) by Eq. 15 at node n from its 14 neighbours nb(I).
+template <class Nb>
+RBCFLOW_INLINE void viscous_force_at(const DerivedView<double> d, std::size_t n, Nb&& nb) {
+  double vx = 0, vy = 0, vz = 0;
+  for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    const std::size_t m = nb(I).m;
+    const double mu = d.mu[m];
+    vx += mu * dot_c<I>(d.sxx[m], d.sxy[m], d.sxz[m]);
+    vy += mu * dot_c<I>(d.sxy[m], d.syy[m], d.syz[m]);
+    vz += mu * dot_c<I>(d.sxz[m], d.syz[m], d.szz[m]);
+  });
+  d.vx[n] = vx / 10.0;
+  d.vy[n] = vy / 10.0;
+  d.vz[n] = vz / 10.0;
+}
+
+// Where the population arriving along c_I comes from: node m with direction sign * c_I (sign -1:
+// bounced back at its own node), body force included (body = 1) or not, and the pressure jump
+// of the periodic x boundary added to g.
+struct Source {
+  std::size_t m;
+  double sign, body, jump_g;
+};
+
+struct StreamConstants {
+  double kappa, rest_trace;
+  double cb[Q];  // 3 E_i c_i . body_force
+};
+
+// f^c_I and g^c_I (Eqs. 10-11) of the population that arrives along c_I from s.
+struct Pair {
+  double f, g;
+};
+template <int I>
+RBCFLOW_INLINE Pair population(const StreamConstants& k, const In f,
+                               const DerivedView<const double> d, const Source s) {
+  constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+  constexpr double E = lattice::E[I], c2 = double(ex * ex + ey * ey + ez * ez);
+  const std::size_t m = s.m;
+  const double ux = f.ux[m], uy = f.uy[m], uz = f.uz[m];
+  const double cu = s.sign * dot_c<I>(ux, uy, uz);
+  const double uu = ux * ux + uy * uy + uz * uz;
+  const double gx = d.gx[m], gy = d.gy[m], gz = d.gz[m];
+  const double cg = dot_c<I>(gx, gy, gz);
+  const double Gcc = 4.5 * cg * cg - 1.5 * (gx * gx + gy * gy + gz * gz) * c2;  // Eq. 14
+  // S_ab c_a c_b.
+  double Scc = 0.0;
+  if constexpr (ex != 0) Scc += d.sxx[m];
+  if constexpr (ey != 0) Scc += d.syy[m];
+  if constexpr (ez != 0) Scc += d.szz[m];
+  double off = 0.0;
+  add_c<ex * ey>(off, d.sxy[m]);
+  add_c<ex * ez>(off, d.sxz[m]);
+  add_c<ey * ez>(off, d.syz[m]);
+  Scc += 2.0 * off;
+  const double cv = s.sign * dot_c<I>(d.vx[m], d.vy[m], d.vz[m]);
+  // Eq. 10.
+  double fi = 3.0 * E * f.phi[m] * cu + E * k.kappa * Gcc + lattice::F[I] * d.chem[m];
+  if constexpr (I == 0) fi += f.phi[m];  // H_i
+  // Eq. 11.
+  double gi = E * (3.0 * f.p[m] + 3.0 * cu - 1.5 * uu + 4.5 * cu * cu + 0.75 * Scc) +
+              3.0 * E * cv + s.body * k.cb[I] + s.jump_g;
+  if constexpr (I == 0) gi -= k.rest_trace * (d.sxx[m] + d.syy[m] + d.szz[m]);
+  return {fi, gi};
+}
+
+// Adds the population arriving along c_I to the moments at node n (Eqs. 7-9, p times 3).
+template <int I>
+RBCFLOW_INLINE void arrive(const Out next, std::size_t n, const Pair q) {
+  next.phi[n] += q.f;
+  next.p[n] += q.g;
+  add_c<lattice::cx[I]>(next.ux[n], q.g);
+  add_c<lattice::cy[I]>(next.uy[n], q.g);
+  add_c<lattice::cz[I]>(next.uz[n], q.g);
+}
+
+RBCFLOW_INLINE void clear(const Out next, std::size_t n) {
+  next.phi[n] = next.p[n] = next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
+}
+
+// Eqs. 5-11 at one node n: the moments of the 15 populations pulled from src(I).
+template <class Src>
+RBCFLOW_INLINE void stream_at(const StreamConstants& k, const In f,
+                              const DerivedView<const double> d, const Out next, std::size_t n,
+                              Src&& src) {
+  clear(next, n);
+  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    arrive<I>(next, n, population<I>(k, f, d, src(I)));
+  });
+  next.p[n] /= 3.0;
+}
+
+// Where the populations of a row come from, per direction (see collide_and_stream).
+struct StreamRow {
+  std::size_t base[Q];
+  int shift[Q];
+  double sign[Q], body[Q];
+};
+
+// The bulk [x0, x1) of a row: one vectorised sweep per direction, the moments accumulated in
+// the row of next (in L1), so that each sweep reads only the fields its direction needs.
+RBCFLOW_INLINE void stream_bulk(const StreamConstants& k, const In f,
+                                const DerivedView<const double> d, const Out next,
+                                std::size_t row, int x0, int x1, const StreamRow& r) {
+#pragma omp simd
+  for (int x = x0; x < x1; ++x)
+    clear(next, row + std::size_t(x));
+  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    const std::size_t b = r.base[I];
+    const int sh = r.shift[I];
+    const double sg = r.sign[I], bd = r.body[I];
+#pragma omp simd
+    for (int x = x0; x < x1; ++x)
+      arrive<I>(next, row + std::size_t(x),
+                population<I>(k, f, d, Source{b + std::size_t(x + sh), sg, bd, 0.0}));
+  });
+#pragma omp simd
+  for (int x = x0; x < x1; ++x)
+    next.p[row + std::size_t(x)] /= 3.0;
+}
+
+// The finite-difference neighbours of every node of row (y, z) that has no dead neighbour:
+// the neighbour row and the sign of u there, per direction.
+struct FdRow {
+  std::size_t base[Q];
+  double sign[Q];
+  FdRow(const Box& box, int y, int z) {
+    for (int i = 0; i < Q; ++i) {
+      base[i] = box.index(0, box.y.neighbour(y, lattice::cy[i]), box.z.neighbour(z, lattice::cz[i]));
+      sign[i] = box.y.sign(y, lattice::cy[i]) * box.z.sign(z, lattice::cz[i]);
+    }
+  }
+};
+
+// bulk(x0, x1) for the interior [x0, x1) of every run of a row (no periodic wrap), general(x) for
+// the ends of a run at x = 0 and nx - 1 and for the nodes next to a dead node.
+template <class Bulk, class General>
+RBCFLOW_INLINE void over_row(const Box& box, const Row& r, Bulk&& bulk, General&& general) {
+  for (const auto& [a, b] : r.runs) {
+    bulk(a == 0 ? 1 : a, b == box.nx ? box.nx - 1 : b);
+    if (a == 0) general(0);
+    if (b == box.nx && box.nx > 1) general(box.nx - 1);
+  }
+  for (int x : r.edge)
+    general(x);
+}
+
+}  // namespace
+
+void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fields,
+                         Derived& derived) {
+  const In f(fields);
+  const DerivedView<double> d(derived);
+#pragma omp parallel for collapse(2) schedule(static)
+  for (int z = 0; z < box.nz; ++z) {
+    for (int y = 0; y < box.ny; ++y) {
+      const FdRow t(box, y, z);
+      const std::size_t row = box.index(0, y, z);
+      over_row(
+          box, box.row(y, z),
+          [&](int x0, int x1) __attribute__((always_inline)) {
+#pragma omp simd
+            for (int x = x0; x < x1; ++x)
+              derivatives_at(p, f, d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+                return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), t.sign[i]};
+              });
+          },
+          [&](int x) __attribute__((always_inline)) {
+            derivatives_at(p, f, d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+              const Neighbour nb = fd_neighbour(box, x, y, z, i);
+              return FdNeighbour{nb.m, nb.sign};
+            });
+          });
+      for (int x : box.row(y, z).dead) {  // as the reference leaves them: no neighbours summed
+        const std::size_t n = row + std::size_t(x);
+        const double phi = f.phi[n];
+        d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
+        d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
+        d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
+        d.mu[n] = viscosity(p, phi);
+      }
+    }
+  }
+}
+
+void compute_viscous_force(const Box& box, Derived& derived) {
+  const DerivedView<double> d(derived);
+#pragma omp parallel for collapse(2) schedule(static)
+  for (int z = 0; z < box.nz; ++z) {
+    for (int y = 0; y < box.ny; ++y) {
+      const FdRow t(box, y, z);
+      const std::size_t row = box.index(0, y, z);
+      over_row(
+          box, box.row(y, z),
+          [&](int x0, int x1) __attribute__((always_inline)) {
+#pragma omp simd
+            for (int x = x0; x < x1; ++x)
+              viscous_force_at(d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+                return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), 1.0};
+              });
+          },
+          [&](int x) __attribute__((always_inline)) {
+            viscous_force_at(d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+              return FdNeighbour{fd_neighbour(box, x, y, z, i).m, 1.0};
+            });
+          });
+      for (int x : box.row(y, z).dead) {
+        const std::size_t n = row + std::size_t(x);
+        d.vx[n] = d.vy[n] = d.vz[n] = 0.0;
+      }
+    }
+  }
+}
+
+void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fields,
+                        const Derived& derived, Fields& next_fields) {
+  const In f(fields);
+  const DerivedView<const double> d(derived);
+  const Out next(next_fields);
+  StreamConstants k{p.phase.kappa, p.exact_pressure_moment ? 0.25 : 0.0, {}};
+  for (int i = 0; i < Q; ++i)
+    k.cb[i] = 3.0 * lattice::E[i] *
+              (lattice::cx[i] * p.body_force[0] + lattice::cy[i] * p.body_force[1] +
+               lattice::cz[i] * p.body_force[2]);
+  const double dp = p.pressure_drop;
+  const int nx = box.nx;
+#pragma omp parallel for collapse(2) schedule(static)
+  for (int z = 0; z < box.nz; ++z) {
+    for (int y = 0; y < box.ny; ++y) {
+      const std::size_t row = box.index(0, y, z);
+      // Per direction: the row the population comes from, or its own row when it is bounced back
+      // at a wall of the box (half-way bounce-back, no body force; model.md §3).
+      StreamRow t;
+      for (int i = 0; i < Q; ++i) {
+        const bool wall = box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]);
+        t.base[i] = wall ? row
+                         : box.index(0, box.y.neighbour(y, -lattice::cy[i]),
+                                     box.z.neighbour(z, -lattice::cz[i]));
+        t.shift[i] = wall ? 0 : -lattice::cx[i];
+        t.sign[i] = wall ? -1.0 : 1.0;
+        t.body[i] = wall ? 0.0 : 1.0;
+      }
+      over_row(
+          box, box.row(y, z),
+          [&](int x0, int x1) __attribute__((always_inline)) {
+            stream_bulk(k, f, d, next, row, x0, x1, t);
+          },
+          [&](int x) __attribute__((always_inline)) {
+            stream_at(k, f, d, next, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+              const int xs = x - lattice::cx[i];
+              const std::size_t m = box.index(box.wrap_x(xs), box.y.neighbour(y, -lattice::cy[i]),
+                                              box.z.neighbour(z, -lattice::cz[i]));
+              if (box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]) ||
+                  box.is_dead(m)) {
+                return Source{row + std::size_t(x), -1.0, 0.0, 0.0};
+              }
+              // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
+              const double jump = xs < 0 ? 1.0 : (xs >= nx ? -1.0 : 0.0);
+              return Source{m, 1.0, 1.0, jump * 3.0 * lattice::E[i] * dp};
+            });
+          });
+      for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
+        const std::size_t n = row + std::size_t(x);
+        next.phi[n] = f.phi[n];
+        next.p[n] = f.p[n];
+        next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
+      }
+    }
+  }
+}
+
+}  // namespace fluid::fast
+
+#undef RBCFLOW_INLINE

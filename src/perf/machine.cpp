@@ -1,0 +1,143 @@
+#include "perf/machine.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#if defined(__AVX512F__) || defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
+namespace perf {
+
+namespace {
+
+volatile double g_sink;  // the probes' results land here, so that no pass can be dropped or moved
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+Bandwidth measure_bandwidth(std::size_t bytes_per_array, int repeats) {
+  const std::size_t n = bytes_per_array / sizeof(double);
+  std::unique_ptr<double[]> a(new double[n]), b(new double[n]), c(new double[n]);
+  double* const pa = a.get();
+  double* const pb = b.get();
+  double* const pc = c.get();
+  const auto len = static_cast<std::ptrdiff_t>(n);
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < len; ++i) {  // first touch by the threads that use the pages
+    pa[i] = 0.0;
+    pb[i] = 1.0;
+    pc[i] = 2.0;
+  }
+  double best_copy = 1e300, best_triad = 1e300;
+  for (int r = 0; r < repeats; ++r) {
+    double t = now();
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t i = 0; i < len; ++i)
+      pa[i] = pb[i];
+    best_copy = std::min(best_copy, now() - t);
+    t = now();
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t i = 0; i < len; ++i)
+      pa[i] = pb[i] + 0.5 * pc[i];
+    best_triad = std::min(best_triad, now() - t);
+  }
+  g_sink = pa[n / 2];
+  return {16.0 * double(n) / best_copy / 1e9, 24.0 * double(n) / best_triad / 1e9};
+}
+
+#if defined(__AVX512F__)
+int fma_vector_doubles() { return 8; }
+namespace {
+// 16 independent chains of 8-wide FMAs: enough to cover 2 FMA units x 4 cycles of latency.
+__attribute__((noinline)) void fma_chains(long iterations) {
+  __m512d acc[16];
+  for (int k = 0; k < 16; ++k)
+    acc[k] = _mm512_set1_pd(1.0 + 1e-3 * k);
+  const __m512d m = _mm512_set1_pd(0.999999), s = _mm512_set1_pd(1e-7);
+  for (long it = 0; it < iterations; ++it)
+    for (int k = 0; k < 16; ++k)
+      acc[k] = _mm512_fmadd_pd(acc[k], m, s);
+  __m512d sum = acc[0];
+  for (int k = 1; k < 16; ++k)
+    sum = _mm512_add_pd(sum, acc[k]);
+  g_sink = _mm512_reduce_add_pd(sum);
+}
+constexpr double flops_per_iteration = 16 * 8 * 2;
+}  // namespace
+#elif defined(__AVX2__)
+int fma_vector_doubles() { return 4; }
+namespace {
+__attribute__((noinline)) void fma_chains(long iterations) {
+  __m256d acc[16];
+  for (int k = 0; k < 16; ++k)
+    acc[k] = _mm256_set1_pd(1.0 + 1e-3 * k);
+  const __m256d m = _mm256_set1_pd(0.999999), s = _mm256_set1_pd(1e-7);
+  for (long it = 0; it < iterations; ++it)
+    for (int k = 0; k < 16; ++k)
+      acc[k] = _mm256_fmadd_pd(acc[k], m, s);
+  alignas(32) double out[4];
+  __m256d sum = acc[0];
+  for (int k = 1; k < 16; ++k)
+    sum = _mm256_add_pd(sum, acc[k]);
+  _mm256_store_pd(out, sum);
+  g_sink = out[0] + out[1] + out[2] + out[3];
+}
+constexpr double flops_per_iteration = 16 * 4 * 2;
+}  // namespace
+#else
+int fma_vector_doubles() { return 1; }
+namespace {
+__attribute__((noinline)) void fma_chains(long iterations) {
+  double acc[16];
+  for (int k = 0; k < 16; ++k)
+    acc[k] = 1.0 + 1e-3 * k;
+  for (long it = 0; it < iterations; ++it)
+    for (int k = 0; k < 16; ++k)
+      acc[k] = acc[k] * 0.999999 + 1e-7;
+  double sum = 0;
+  for (double a : acc)
+    sum += a;
+  g_sink = sum;
+}
+constexpr double flops_per_iteration = 16 * 2;
+}  // namespace
+#endif
+
+double measure_fma_gflops(double seconds) {
+  // Calibrate the iteration count on one thread, then run it on every thread at once.
+  long iterations = 1 << 16;
+  for (;;) {
+    const double t = now();
+    fma_chains(iterations);
+    if (now() - t > 0.02) break;
+    iterations *= 2;
+  }
+  const double t_cal = [&] {
+    const double t = now();
+    fma_chains(iterations);
+    return now() - t;
+  }();
+  iterations = std::max(1L, long(double(iterations) * seconds / t_cal / 3.0));
+  double best = 1e300;
+  int threads = 1;
+  for (int rep = 0; rep < 3; ++rep) {
+    const double t = now();
+#pragma omp parallel
+    {
+      fma_chains(iterations);
+#pragma omp single
+      threads = omp_get_num_threads();
+    }
+    best = std::min(best, now() - t);
+  }
+  return flops_per_iteration * double(iterations) * threads / best / 1e9;
+}
+
+}  // namespace perf

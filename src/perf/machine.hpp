@@ -1,0 +1,24 @@
+#pragma once
+// What this machine can do: memory bandwidth (STREAM-like copy and triad) and the double-precision
+// FMA peak, measured on the spot, so that a kernel's speed can be set against its bound.
+#include <cstddef>
+
+namespace perf {
+
+struct Bandwidth {
+  double copy_gbs = 0;   // a[i] = b[i]: 16 bytes per element (write-allocate not counted)
+  double triad_gbs = 0;  // a[i] = b[i] + s c[i]: 24 bytes per element (write-allocate not counted)
+};
+
+// Best of `repeats` passes over arrays of `bytes_per_array` bytes each (large enough to leave
+// every cache), with the threads OpenMP has now (static schedule, first touch by the same threads).
+Bandwidth measure_bandwidth(std::size_t bytes_per_array = std::size_t(1) << 28, int repeats = 5);
+
+// Double-precision GFLOP/s of independent fused multiply-adds (2 flops each) from registers, with
+// the widest vectors this build targets (AVX-512 with -march=native on this machine), every thread.
+double measure_fma_gflops(double seconds = 0.2);
+
+// The vector width in doubles the FMA probe used (8: AVX-512, 4: AVX2, 1: scalar).
+int fma_vector_doubles();
+
+}  // namespace perf

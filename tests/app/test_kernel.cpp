@@ -1,0 +1,182 @@
+// The fast fluid kernel (src/fluid/kernel_fast.cpp) against the plain reference kernel
+// (src/fluid/two_phase.cpp): the same results to round-off, pass by pass and over 100 whole steps
+// with an interface, the pipe's immersed wall and dead nodes, box walls and a cell; and the same
+// results, bit for bit, for any number of threads.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "app/simulation.hpp"
+#include "fluid/phase_field.hpp"
+#include "fluid/two_phase.hpp"
+#include "io/case.hpp"
+#include "membrane/vec3.hpp"
+
+namespace {
+
+// Largest |a - b| over the largest |b|, of one field.
+template <class A>
+double relative_difference(const A& a, const A& b) {
+  double diff = 0, scale = 0;
+  for (std::size_t n = 0; n < a.size(); ++n) {
+    diff = std::max(diff, std::abs(a[n] - b[n]));
+    scale = std::max(scale, std::abs(b[n]));
+  }
+  return scale > 0 ? diff / scale : diff;
+}
+
+double fields_difference(const fluid::Fields& a, const fluid::Fields& b) {
+  return std::max({relative_difference(a.phi, b.phi), relative_difference(a.p, b.p),
+                   relative_difference(a.ux, b.ux), relative_difference(a.uy, b.uy),
+                   relative_difference(a.uz, b.uz)});
+}
+
+// The paper's constricted circular pipe, small: immersed wall with dead nodes outside it, box
+// walls in y and z, the pressure drop across periodic x, one cell (its interface in phi, its
+// forces and flagged viscosity), the flux correction on.
+const char* const kPipeWithCell = R"(
+[lattice]
+nx = 28
+ny = 20
+nz = 20
+[fluid]
+viscosity_outer = 0.1
+viscosity_inner = 0.03
+viscosity_membrane = 0.05
+pressure_drop = 4e-3
+[boundary]
+y = "wall"
+z = "wall"
+[pipe]
+diameter = 14.0
+flux_correction = true
+[pipe.constriction]
+start = 12.0
+half_length = 5.0
+min_diameter = 10.0
+[[cell]]
+diameter = 8.0
+center = [6.0, 9.5, 9.3]
+subdivisions = 2
+stretch_modulus = 1e-3
+local_area_modulus = 1e-3
+global_area_modulus = 1e-3
+volume_modulus = 1e-3
+[run]
+steps = 100
+)";
+
+// A drop in a channel: box walls in y, periodic z, a body force with the pressure drop, the
+// exact pressure moment: the rows where populations bounce back with the body force dropped.
+fluid::Fluid drop_in_channel() {
+  const fluid::Box box(20, 12, 10, fluid::Face::wall, fluid::Face::periodic);
+  fluid::FluidParams p;
+  p.mu_outer = 0.12;
+  p.mu_inner = 0.04;
+  p.pressure_drop = 2e-3;
+  p.body_force = {1e-5, -2e-5, 3e-5};
+  p.exact_pressure_moment = true;
+  p.coexistence = fluid::maxwell_construction(p.phase);
+  fluid::Fluid fl(box, p);
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)
+      for (int x = 0; x < box.nx; ++x) {
+        const double r = std::hypot(x - 9.3, y - 5.6, z - 4.2);
+        const std::size_t n = box.index(x, y, z);
+        fl.now.phi[n] = fluid::interface_profile(p.coexistence, r - 3.5);
+        fl.now.ux[n] = 1e-3 * std::sin(0.3 * x + 0.2 * z) * (y + 0.5) * (box.ny - 0.5 - y) / 36;
+        fl.now.uy[n] = 5e-4 * std::cos(0.4 * z);
+        fl.now.uz[n] = 2e-4 * std::sin(0.5 * y);
+        fl.now.p[n] = 0.1 + 1e-4 * std::cos(0.2 * x);
+      }
+  return fl;
+}
+
+}  // namespace
+
+TEST(FastKernel, EachPassAgreesWithTheReference) {
+  fluid::Fluid fl = drop_in_channel();
+  const fluid::Box& box = fl.box;
+  fluid::Derived a(box.size()), b(box.size());
+  fluid::reference::compute_derivatives(box, fl.params, fl.now, a);
+  fluid::fast::compute_derivatives(box, fl.params, fl.now, b);
+  EXPECT_LE(relative_difference(b.chem, a.chem), 1e-14);
+  EXPECT_LE(relative_difference(b.gx, a.gx), 1e-14);
+  EXPECT_LE(relative_difference(b.gz, a.gz), 1e-14);
+  EXPECT_LE(relative_difference(b.sxy, a.sxy), 1e-14);
+  EXPECT_LE(relative_difference(b.szz, a.szz), 1e-14);
+  EXPECT_EQ(b.mu, a.mu);
+  fluid::reference::compute_viscous_force(box, a);
+  fluid::fast::compute_viscous_force(box, b);
+  EXPECT_LE(relative_difference(b.vx, a.vx), 1e-14);
+  EXPECT_LE(relative_difference(b.vy, a.vy), 1e-14);
+  EXPECT_LE(relative_difference(b.vz, a.vz), 1e-14);
+  fluid::Fields ra(box.size()), rb(box.size());
+  fluid::reference::collide_and_stream(box, fl.params, fl.now, a, ra);
+  fluid::fast::collide_and_stream(box, fl.params, fl.now, a, rb);
+  // u is a sum of 15 populations of order E p (0.1) that cancels to order 1e-3: round-off of
+  // 1e-17 in the populations is 1e-14 relative in u.
+  EXPECT_LE(fields_difference(rb, ra), 1e-13);
+  EXPECT_GT(relative_difference(ra.ux, fl.now.ux), 1e-6);  // the pass did change the fields
+}
+
+TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
+  fluid::Fluid a = drop_in_channel(), b = drop_in_channel();
+  a.kernel = fluid::Kernel::reference;
+  b.kernel = fluid::Kernel::fast;
+  for (int s = 0; s < 100; ++s) {
+    fluid::step(a);
+    fluid::step(b);
+  }
+  EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
+  EXPECT_NEAR(fluid::total_phi(b), fluid::total_phi(a), 1e-12 * fluid::total_phi(a));
+}
+
+TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
+  const io::Case c = io::parse_case(kPipeWithCell, "kernel");
+  app::Simulation a = app::make_simulation(c), b = app::make_simulation(c);
+  ASSERT_TRUE(a.walls.has_value());
+  ASSERT_FALSE(a.fluid.box.dead.empty());
+  a.fluid.kernel = fluid::Kernel::reference;
+  b.fluid.kernel = fluid::Kernel::fast;
+  for (int s = 0; s < 100; ++s) {
+    app::time_step(a);
+    app::time_step(b);
+  }
+  const double d = fields_difference(b.fluid.now, a.fluid.now);
+  RecordProperty("relative_difference", std::to_string(d));
+  EXPECT_LE(d, 1e-12);
+  double dx = 0;
+  for (std::size_t j = 0; j < a.membranes.cells[0].x.size(); ++j)
+    dx = std::max(dx, membrane::norm(b.membranes.cells[0].x[j] - a.membranes.cells[0].x[j]));
+  EXPECT_LE(dx, 1e-12);
+  // The cell moved: the comparison is of a flow, not of a fluid at rest.
+  EXPECT_GT(std::abs(a.fluid.now.ux[a.fluid.box.index(6, 10, 10)]), 1e-4);
+}
+
+TEST(FastKernel, ResultsAreTheSameForAnyNumberOfThreads) {
+  const io::Case c = io::parse_case(kPipeWithCell, "kernel");
+  app::Simulation one = app::make_simulation(c), two = app::make_simulation(c);
+  const int threads = omp_get_max_threads();
+  for (int s = 0; s < 20; ++s) {
+    omp_set_num_threads(1);
+    app::time_step(one);
+    omp_set_num_threads(2);
+    app::time_step(two);
+  }
+  omp_set_num_threads(threads);
+  EXPECT_EQ(one.fluid.now.phi, two.fluid.now.phi);
+  EXPECT_EQ(one.fluid.now.p, two.fluid.now.p);
+  EXPECT_EQ(one.fluid.now.ux, two.fluid.now.ux);
+  EXPECT_EQ(one.fluid.now.uz, two.fluid.now.uz);
+  EXPECT_EQ(one.membranes.cells[0].x, two.membranes.cells[0].x);
+  omp_set_num_threads(1);
+  const double s1 = fluid::total_phi(two.fluid);
+  omp_set_num_threads(2);
+  const double s2 = fluid::total_phi(two.fluid);
+  omp_set_num_threads(threads);
+  EXPECT_EQ(s1, s2);  // sums in a fixed order
+}
