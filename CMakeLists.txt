@@ -75,13 +75,19 @@ add_library(rbcflow_io STATIC
 target_link_libraries(rbcflow_io PUBLIC rbcflow_fluid rbcflow_geometry rbcflow_membrane
                       tomlplusplus::tomlplusplus)
 
+# What this machine can do (memory bandwidth, FMA peak), for rbcflow bench.
+add_library(rbcflow_perf STATIC src/perf/machine.cpp)
+target_include_directories(rbcflow_perf PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(rbcflow_perf PUBLIC OpenMP::OpenMP_CXX)
+
 add_library(rbcflow_app STATIC
+  src/app/bench.cpp
   src/app/cli.cpp
   src/app/simulation.cpp
   src/app/progress.cpp
   src/app/mesh_command.cpp)
 target_include_directories(rbcflow_app PUBLIC ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(rbcflow_app PUBLIC rbcflow_io rbcflow_coupling CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(rbcflow_app PUBLIC rbcflow_io rbcflow_coupling rbcflow_perf CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(rbcflow src/app/main.cpp)
 target_link_libraries(rbcflow PRIVATE rbcflow_app)

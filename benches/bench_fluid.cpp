@@ -6,8 +6,9 @@
 
 namespace {
 
-fluid::Fluid make(int n) {
-  const fluid::Box box(n, n, n, fluid::Face::wall, fluid::Face::wall);
+fluid::Fluid make(const benchmark::State& state) {
+  const fluid::Box box(int(state.range(0)), int(state.range(1)), int(state.range(2)),
+                       fluid::Face::wall, fluid::Face::wall);
   fluid::FluidParams p;
   p.pressure_drop = 1e-5;
   p.coexistence = fluid::maxwell_construction(p.phase);
@@ -23,28 +24,28 @@ void report(benchmark::State& state, const fluid::Fluid& fl) {
 }
 
 void BM_FluidStep(benchmark::State& state) {
-  fluid::Fluid fl = make(int(state.range(0)));
+  fluid::Fluid fl = make(state);
   for (auto _ : state)
     fluid::step(fl);
   report(state, fl);
 }
 
 void BM_Derivatives(benchmark::State& state) {
-  fluid::Fluid fl = make(int(state.range(0)));
+  fluid::Fluid fl = make(state);
   for (auto _ : state)
     fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
   report(state, fl);
 }
 
 void BM_ViscousForce(benchmark::State& state) {
-  fluid::Fluid fl = make(int(state.range(0)));
+  fluid::Fluid fl = make(state);
   for (auto _ : state)
     fluid::fast::compute_viscous_force(fl.box, fl.d);
   report(state, fl);
 }
 
 void BM_CollideStream(benchmark::State& state) {
-  fluid::Fluid fl = make(int(state.range(0)));
+  fluid::Fluid fl = make(state);
   for (auto _ : state)
     fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
   report(state, fl);
@@ -52,8 +53,8 @@ void BM_CollideStream(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_FluidStep)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Derivatives)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ViscousForce)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_CollideStream)->Arg(64)->Arg(65)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_FluidStep)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Derivatives)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ViscousForce)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CollideStream)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

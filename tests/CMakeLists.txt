@@ -40,6 +40,13 @@ add_test(NAME cli.mesh_bad_shape_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> mesh --shape cube --diameter 1 --subdivisions 1; test $? -eq 2")
 set_tests_properties(cli.version cli.bad_case_exit_2 cli.check_first_case cli.mesh_biconcave
                      cli.mesh_bad_shape_exit_2 PROPERTIES LABELS unit)
+# rbcflow bench on a small box: the table and the JSON line last; a bad size is bad input.
+add_test(NAME cli.bench_small COMMAND rbcflow bench --size 32,24,24 --steps 2 --threads 1)
+set_tests_properties(cli.bench_small PROPERTIES LABELS unit
+                     PASS_REGULAR_EXPRESSION "\"mlups_fluid\":[0-9.e+]+,.*\"mlups_total\":[0-9.e+]+,.*\"threads\":1")
+add_test(NAME cli.bench_bad_size_exit_2
+         COMMAND sh -c "$<TARGET_FILE:rbcflow> bench --size 32,24; test $? -eq 2")
+set_tests_properties(cli.bench_bad_size_exit_2 PROPERTIES LABELS unit)
 # The membrane stays a pure mesh-and-energy library (docs/style.md): no lattice or fluid headers.
 add_test(NAME membrane.includes_no_lattice_or_fluid_header
          COMMAND sh -c "! grep -rnE '#include [<\"](lattice|fluid|ibm|geometry|io|app)/' ${CMAKE_SOURCE_DIR}/src/membrane")

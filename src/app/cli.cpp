@@ -5,10 +5,12 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <numbers>
 #include <ostream>
 
+#include "app/bench.hpp"
 #include "app/mesh_command.hpp"
 #include "app/progress.hpp"
 #include "app/simulation.hpp"
@@ -221,10 +223,22 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   MeshOptions mesh_options;
   CLI::App* mesh_cmd = add_mesh_command(cli, mesh_options);
 
+  BenchOptions bench_options;
+  std::string bench_size = "128,64,64";
+  int bench_threads = 0;
+  CLI::App* bench_cmd = cli.add_subcommand(
+      "bench", "time the phases of a step against this machine's bandwidth and FMA peak");
+  bench_cmd->add_option("--size", bench_size, "box NX,NY,NZ (default 128,64,64)")
+      ->type_name("NX,NY,NZ");
+  bench_cmd->add_option("--steps", bench_options.steps, "steps per phase (default 20)")
+      ->check(CLI::PositiveNumber);
+  bench_cmd->add_option("--threads", bench_threads, "OpenMP threads, 0 = all cores")
+      ->check(CLI::NonNegativeNumber);
+
   if (!args.empty() && !args[0].empty() && args[0][0] != '-' && args[0] != "run" &&
-      args[0] != "check" && args[0] != "mesh") {
+      args[0] != "check" && args[0] != "mesh" && args[0] != "bench") {
     err << "rbcflow: unknown command '" << args[0]
-        << "': allowed are run, check, mesh (see rbcflow --help)\n";
+        << "': allowed are run, check, mesh, bench (see rbcflow --help)\n";
     return exit_bad_input;
   }
   std::vector<std::string> argv_store = {"rbcflow"};
@@ -244,6 +258,23 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   }
 
   if (mesh_cmd->parsed()) return run_mesh_command(mesh_options, out, err);
+  if (bench_cmd->parsed()) {
+    int n[3] = {0, 0, 0};
+    char tail = 0;
+    if (std::sscanf(bench_size.c_str(), "%d,%d,%d%c", &n[0], &n[1], &n[2], &tail) != 3 ||
+        n[0] < 16 || n[1] < 24 || n[2] < 24 || n[0] > 4096 || n[1] > 4096 || n[2] > 4096) {
+      err << "rbcflow: option --size '" << bench_size
+          << "': allowed are three integers NX,NY,NZ with 16 <= NX <= 4096 and "
+             "24 <= NY, NZ <= 4096\n";
+      return exit_bad_input;
+    }
+    bench_options.nx = n[0];
+    bench_options.ny = n[1];
+    bench_options.nz = n[2];
+    if (bench_threads > 0) omp_set_num_threads(bench_threads);
+    run_bench(bench_options, out);
+    return exit_ok;
+  }
   try {
     RunOptions ro;
     if (!o.restart.empty()) ro.restart = load_restart(o);

@@ -148,16 +148,29 @@ Simulation make_simulation(const io::Case& given) {
   return s;
 }
 
-void time_step(Simulation& s) {
+void time_step(Simulation& s, StepTimes* times) {
+  using clock = std::chrono::steady_clock;
+  auto t = clock::now();
+  auto lap = [&](double StepTimes::*phase) {  // adds the time since the last lap to a phase
+    if (!times) return;
+    const auto now = clock::now();
+    times->*phase += std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
   const bool cells = !s.membranes.cells.empty();
   if (cells) coupling::spread_membrane_forces(s.membranes, s.fluid);  // 1. F_j(t) -> grid
-  fluid::step(s.fluid);                                               // 3. Eqs. 5-16 with F
-  if (cells) {                                                        // 2. U_j from u(t) (now in
-    coupling::interpolate_velocity(s.membranes, s.fluid.next, s.fluid.d,  // `next`) and V + F
+  lap(&StepTimes::cells);
+  fluid::step(s.fluid);  // 3. Eqs. 5-16 with F
+  lap(&StepTimes::fluid);
+  if (cells) {  // 2. U_j from u(t) (now in `next`) and V + F
+    coupling::interpolate_velocity(s.membranes, s.fluid.next, s.fluid.d,
                                    s.fluid.params.body_force, s.membranes.velocity_alpha);
   }
+  lap(&StepTimes::cells);
   if (s.walls) fluid::apply_wall_forcing(*s.walls, s.fluid.now);  //    Eqs. 17-24: u(t+1)
-  if (cells) coupling::move_vertices(s.membranes);                // 4. Eq. 25
+  lap(&StepTimes::walls);
+  if (cells) coupling::move_vertices(s.membranes);  // 4. Eq. 25
+  lap(&StepTimes::cells);
   ++s.step;
 }
 

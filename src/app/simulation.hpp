@@ -41,7 +41,13 @@ struct Simulation {
 // The case as given; the similarity factor is applied here (io::scaled).
 Simulation make_simulation(const io::Case& c);
 // One time step, in the order of model.md §5.
-void time_step(Simulation& s);
+// Seconds spent in each phase of time_step, summed over the steps it was passed to.
+struct StepTimes {
+  double fluid = 0;  // Eqs. 5-16 (fluid::step)
+  double walls = 0;  // the pipe's multi-direct forcing, Eqs. 17-24
+  double cells = 0;  // membrane forces (Eq. 3), spreading, interpolation, moving the vertices
+};
+void time_step(Simulation& s, StepTimes* times = nullptr);
 
 fluid::Fluid make_fluid(const io::Case& c);
 // Initial phi from [phase_field] initial (fluid::interface_profile for the two-layer starts).

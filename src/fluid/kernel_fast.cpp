@@ -9,6 +9,7 @@
 //    few nodes next to a dead node or across the periodic x boundary take the same node functions
 //    with a general neighbour lookup.
 // tests/fluid/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
+#include <algorithm>
 #include <cstddef>
 #include <utility>
 
@@ -177,18 +178,41 @@ struct StreamConstants {
 struct Pair {
   double f, g;
 };
+// The three parts of a population, each read by its own sweep in the bulk so that a loop holds
+// few streams (17 fields in one loop leave x86's 16 address registers short): f^c_I (Eq. 10); the
+// part of g^c_I (Eq. 11) from p, u, V and the body force; the part from S.
 template <int I>
-RBCFLOW_INLINE Pair population(const StreamConstants& k, const In f,
-                               const DerivedView<const double> d, const Source s) {
+RBCFLOW_INLINE double f_part(const StreamConstants& k, const In f,
+                             const DerivedView<const double> d, const Source s) {
   constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
   constexpr double E = lattice::E[I], c2 = double(ex * ex + ey * ey + ez * ez);
+  const std::size_t m = s.m;
+  const double cu = s.sign * dot_c<I>(f.ux[m], f.uy[m], f.uz[m]);
+  const double gx = d.gx[m], gy = d.gy[m], gz = d.gz[m];
+  const double cg = dot_c<I>(gx, gy, gz);
+  const double Gcc = 4.5 * cg * cg - 1.5 * (gx * gx + gy * gy + gz * gz) * c2;  // Eq. 14
+  double fi = 3.0 * E * f.phi[m] * cu + E * k.kappa * Gcc + lattice::F[I] * d.chem[m];
+  if constexpr (I == 0) fi += f.phi[m];  // H_i
+  return fi;
+}
+template <int I>
+RBCFLOW_INLINE double g_flow_part(const StreamConstants& k, const In f,
+                                  const DerivedView<const double> d, const Source s) {
+  constexpr double E = lattice::E[I];
   const std::size_t m = s.m;
   const double ux = f.ux[m], uy = f.uy[m], uz = f.uz[m];
   const double cu = s.sign * dot_c<I>(ux, uy, uz);
   const double uu = ux * ux + uy * uy + uz * uz;
-  const double gx = d.gx[m], gy = d.gy[m], gz = d.gz[m];
-  const double cg = dot_c<I>(gx, gy, gz);
-  const double Gcc = 4.5 * cg * cg - 1.5 * (gx * gx + gy * gy + gz * gz) * c2;  // Eq. 14
+  const double cv = s.sign * dot_c<I>(d.vx[m], d.vy[m], d.vz[m]);
+  return E * (3.0 * f.p[m] + 3.0 * cu - 1.5 * uu + 4.5 * cu * cu) + 3.0 * E * cv +
+         s.body * k.cb[I] + s.jump_g;
+}
+template <int I>
+RBCFLOW_INLINE double g_stress_part(const StreamConstants& k, const DerivedView<const double> d,
+                                    const Source s) {
+  constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+  constexpr double E = lattice::E[I];
+  const std::size_t m = s.m;
   // S_ab c_a c_b.
   double Scc = 0.0;
   if constexpr (ex != 0) Scc += d.sxx[m];
@@ -199,25 +223,28 @@ RBCFLOW_INLINE Pair population(const StreamConstants& k, const In f,
   add_c<ex * ez>(off, d.sxz[m]);
   add_c<ey * ez>(off, d.syz[m]);
   Scc += 2.0 * off;
-  const double cv = s.sign * dot_c<I>(d.vx[m], d.vy[m], d.vz[m]);
-  // Eq. 10.
-  double fi = 3.0 * E * f.phi[m] * cu + E * k.kappa * Gcc + lattice::F[I] * d.chem[m];
-  if constexpr (I == 0) fi += f.phi[m];  // H_i
-  // Eq. 11.
-  double gi = E * (3.0 * f.p[m] + 3.0 * cu - 1.5 * uu + 4.5 * cu * cu + 0.75 * Scc) +
-              3.0 * E * cv + s.body * k.cb[I] + s.jump_g;
+  double gi = 0.75 * E * Scc;
   if constexpr (I == 0) gi -= k.rest_trace * (d.sxx[m] + d.syy[m] + d.szz[m]);
-  return {fi, gi};
+  return gi;
+}
+template <int I>
+RBCFLOW_INLINE Pair population(const StreamConstants& k, const In f,
+                               const DerivedView<const double> d, const Source s) {
+  return {f_part<I>(k, f, d, s), g_flow_part<I>(k, f, d, s) + g_stress_part<I>(k, d, s)};
 }
 
 // Adds the population arriving along c_I to the moments at node n (Eqs. 7-9, p times 3).
 template <int I>
+RBCFLOW_INLINE void arrive_g(const Out next, std::size_t n, double g) {
+  next.p[n] += g;
+  add_c<lattice::cx[I]>(next.ux[n], g);
+  add_c<lattice::cy[I]>(next.uy[n], g);
+  add_c<lattice::cz[I]>(next.uz[n], g);
+}
+template <int I>
 RBCFLOW_INLINE void arrive(const Out next, std::size_t n, const Pair q) {
   next.phi[n] += q.f;
-  next.p[n] += q.g;
-  add_c<lattice::cx[I]>(next.ux[n], q.g);
-  add_c<lattice::cy[I]>(next.uy[n], q.g);
-  add_c<lattice::cz[I]>(next.uz[n], q.g);
+  arrive_g<I>(next, n, q.g);
 }
 
 RBCFLOW_INLINE void clear(const Out next, std::size_t n) {
@@ -257,10 +284,18 @@ RBCFLOW_INLINE void stream_bulk(const StreamConstants& k, const In f,
     const std::size_t b = r.base[I];
     const int sh = r.shift[I];
     const double sg = r.sign[I], bd = r.body[I];
+    auto source = [&](int x) __attribute__((always_inline)) {
+      return Source{b + std::size_t(x + sh), sg, bd, 0.0};
+    };
 #pragma omp simd
     for (int x = x0; x < x1; ++x)
-      arrive<I>(next, row + std::size_t(x),
-                population<I>(k, f, d, Source{b + std::size_t(x + sh), sg, bd, 0.0}));
+      next.phi[row + std::size_t(x)] += f_part<I>(k, f, d, source(x));
+#pragma omp simd
+    for (int x = x0; x < x1; ++x)
+      arrive_g<I>(next, row + std::size_t(x), g_flow_part<I>(k, f, d, source(x)));
+#pragma omp simd
+    for (int x = x0; x < x1; ++x)
+      arrive_g<I>(next, row + std::size_t(x), g_stress_part<I>(k, d, source(x)));
   });
 #pragma omp simd
   for (int x = x0; x < x1; ++x)
@@ -293,71 +328,82 @@ RBCFLOW_INLINE void over_row(const Box& box, const Row& r, Bulk&& bulk, General&
     general(x);
 }
 
+// fn(y, z) for every row of the box, in tiles of rows along y that are swept along z, each tile by
+// one thread: the planes z - 1, z, z + 1 of a tile stay in the core's L2 cache while the stencils
+// read them (without tiles a plane of 64 rows of 128 nodes already fills it). Each node is
+// computed on its own, so the order changes no result.
+template <class Fn>
+void for_rows(const Box& box, Fn&& fn) {
+  constexpr double cache = 1.0e6;        // bytes of L2 for one tile's three planes
+  constexpr double bytes_per_node = 22 * 8;  // the fields one pass touches per node, at most
+  const int tile = std::clamp(int(cache / (3 * bytes_per_node * box.nx)) - 2, 2, box.ny);
+  const int tiles = (box.ny + tile - 1) / tile;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int t = 0; t < tiles; ++t)
+    for (int z = 0; z < box.nz; ++z)
+      for (int y = t * tile; y < std::min(box.ny, (t + 1) * tile); ++y)
+        fn(y, z);
+}
+
 }  // namespace
 
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fields,
                          Derived& derived) {
   const In f(fields);
   const DerivedView<double> d(derived);
-#pragma omp parallel for collapse(2) schedule(static)
-  for (int z = 0; z < box.nz; ++z) {
-    for (int y = 0; y < box.ny; ++y) {
-      const FdRow t(box, y, z);
-      const std::size_t row = box.index(0, y, z);
-      over_row(
-          box, box.row(y, z),
-          [&](int x0, int x1) __attribute__((always_inline)) {
+  for_rows(box, [&](int y, int z) {
+    const FdRow t(box, y, z);
+    const std::size_t row = box.index(0, y, z);
+    over_row(
+        box, box.row(y, z),
+        [&](int x0, int x1) __attribute__((always_inline)) {
 #pragma omp simd
-            for (int x = x0; x < x1; ++x)
-              derivatives_at(p, f, d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-                return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), t.sign[i]};
-              });
-          },
-          [&](int x) __attribute__((always_inline)) {
+          for (int x = x0; x < x1; ++x)
             derivatives_at(p, f, d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-              const Neighbour nb = fd_neighbour(box, x, y, z, i);
-              return FdNeighbour{nb.m, nb.sign};
+              return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), t.sign[i]};
             });
+        },
+        [&](int x) __attribute__((always_inline)) {
+          derivatives_at(p, f, d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+            const Neighbour nb = fd_neighbour(box, x, y, z, i);
+            return FdNeighbour{nb.m, nb.sign};
           });
-      for (int x : box.row(y, z).dead) {  // as the reference leaves them: no neighbours summed
-        const std::size_t n = row + std::size_t(x);
-        const double phi = f.phi[n];
-        d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
-        d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
-        d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
-        d.mu[n] = viscosity(p, phi);
-      }
+        });
+    for (int x : box.row(y, z).dead) {  // as the reference leaves them: no neighbours summed
+      const std::size_t n = row + std::size_t(x);
+      const double phi = f.phi[n];
+      d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
+      d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
+      d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
+      d.mu[n] = viscosity(p, phi);
     }
-  }
+  });
 }
 
 void compute_viscous_force(const Box& box, Derived& derived) {
   const DerivedView<double> d(derived);
-#pragma omp parallel for collapse(2) schedule(static)
-  for (int z = 0; z < box.nz; ++z) {
-    for (int y = 0; y < box.ny; ++y) {
-      const FdRow t(box, y, z);
-      const std::size_t row = box.index(0, y, z);
-      over_row(
-          box, box.row(y, z),
-          [&](int x0, int x1) __attribute__((always_inline)) {
+  for_rows(box, [&](int y, int z) {
+    const FdRow t(box, y, z);
+    const std::size_t row = box.index(0, y, z);
+    over_row(
+        box, box.row(y, z),
+        [&](int x0, int x1) __attribute__((always_inline)) {
 #pragma omp simd
-            for (int x = x0; x < x1; ++x)
-              viscous_force_at(d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-                return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), 1.0};
-              });
-          },
-          [&](int x) __attribute__((always_inline)) {
+          for (int x = x0; x < x1; ++x)
             viscous_force_at(d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-              return FdNeighbour{fd_neighbour(box, x, y, z, i).m, 1.0};
+              return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), 1.0};
             });
+        },
+        [&](int x) __attribute__((always_inline)) {
+          viscous_force_at(d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+            return FdNeighbour{fd_neighbour(box, x, y, z, i).m, 1.0};
           });
-      for (int x : box.row(y, z).dead) {
-        const std::size_t n = row + std::size_t(x);
-        d.vx[n] = d.vy[n] = d.vz[n] = 0.0;
-      }
+        });
+    for (int x : box.row(y, z).dead) {
+      const std::size_t n = row + std::size_t(x);
+      d.vx[n] = d.vy[n] = d.vz[n] = 0.0;
     }
-  }
+  });
 }
 
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fields,
@@ -372,49 +418,46 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
                lattice::cz[i] * p.body_force[2]);
   const double dp = p.pressure_drop;
   const int nx = box.nx;
-#pragma omp parallel for collapse(2) schedule(static)
-  for (int z = 0; z < box.nz; ++z) {
-    for (int y = 0; y < box.ny; ++y) {
-      const std::size_t row = box.index(0, y, z);
-      // Per direction: the row the population comes from, or its own row when it is bounced back
-      // at a wall of the box (half-way bounce-back, no body force; model.md §3).
-      StreamRow t;
-      for (int i = 0; i < Q; ++i) {
-        const bool wall = box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]);
-        t.base[i] = wall ? row
-                         : box.index(0, box.y.neighbour(y, -lattice::cy[i]),
-                                     box.z.neighbour(z, -lattice::cz[i]));
-        t.shift[i] = wall ? 0 : -lattice::cx[i];
-        t.sign[i] = wall ? -1.0 : 1.0;
-        t.body[i] = wall ? 0.0 : 1.0;
-      }
-      over_row(
-          box, box.row(y, z),
-          [&](int x0, int x1) __attribute__((always_inline)) {
-            stream_bulk(k, f, d, next, row, x0, x1, t);
-          },
-          [&](int x) __attribute__((always_inline)) {
-            stream_at(k, f, d, next, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-              const int xs = x - lattice::cx[i];
-              const std::size_t m = box.index(box.wrap_x(xs), box.y.neighbour(y, -lattice::cy[i]),
-                                              box.z.neighbour(z, -lattice::cz[i]));
-              if (box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]) ||
-                  box.is_dead(m)) {
-                return Source{row + std::size_t(x), -1.0, 0.0, 0.0};
-              }
-              // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
-              const double jump = xs < 0 ? 1.0 : (xs >= nx ? -1.0 : 0.0);
-              return Source{m, 1.0, 1.0, jump * 3.0 * lattice::E[i] * dp};
-            });
-          });
-      for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
-        const std::size_t n = row + std::size_t(x);
-        next.phi[n] = f.phi[n];
-        next.p[n] = f.p[n];
-        next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
-      }
+  for_rows(box, [&](int y, int z) {
+    const std::size_t row = box.index(0, y, z);
+    // Per direction: the row the population comes from, or its own row when it is bounced back
+    // at a wall of the box (half-way bounce-back, no body force; model.md §3).
+    StreamRow t;
+    for (int i = 0; i < Q; ++i) {
+      const bool wall = box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]);
+      t.base[i] = wall ? row
+                       : box.index(0, box.y.neighbour(y, -lattice::cy[i]),
+                                   box.z.neighbour(z, -lattice::cz[i]));
+      t.shift[i] = wall ? 0 : -lattice::cx[i];
+      t.sign[i] = wall ? -1.0 : 1.0;
+      t.body[i] = wall ? 0.0 : 1.0;
     }
-  }
+    over_row(
+        box, box.row(y, z),
+        [&](int x0, int x1) __attribute__((always_inline)) {
+          stream_bulk(k, f, d, next, row, x0, x1, t);
+        },
+        [&](int x) __attribute__((always_inline)) {
+          stream_at(k, f, d, next, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+            const int xs = x - lattice::cx[i];
+            const std::size_t m = box.index(box.wrap_x(xs), box.y.neighbour(y, -lattice::cy[i]),
+                                            box.z.neighbour(z, -lattice::cz[i]));
+            if (box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]) ||
+                box.is_dead(m)) {
+              return Source{row + std::size_t(x), -1.0, 0.0, 0.0};
+            }
+            // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
+            const double jump = xs < 0 ? 1.0 : (xs >= nx ? -1.0 : 0.0);
+            return Source{m, 1.0, 1.0, jump * 3.0 * lattice::E[i] * dp};
+          });
+        });
+    for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
+      const std::size_t n = row + std::size_t(x);
+      next.phi[n] = f.phi[n];
+      next.p[n] = f.p[n];
+      next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
+    }
+  });
 }
 
 }  // namespace fluid::fast

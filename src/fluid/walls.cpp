@@ -66,6 +66,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
   grid.dead = box.dead.empty() ? nullptr : box.dead.data();
   WallForcing w;
   w.stencil = ibm::build_stencil(grid, points.x, points.y, points.z, ibm::Kernel::peskin4);
+  w.separable = ibm::build_separable_stencil(grid, points.x, points.y, points.z);
   w.iterations = iterations;
   for (int a = 0; a < 3; ++a) {
     w.u_star[a].resize(w.stencil.nodes.size());
@@ -110,13 +111,13 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   for (int a = 0; a < 3; ++a)
     for (std::size_t m = 0; m < nodes.size(); ++m)
       w.u_star[a][m] = u[a][nodes[m]];
-  ibm::interpolate(w.stencil, velocity(f), of(w.u_points));  // Eq. 17
+  ibm::interpolate(w.separable, velocity(f), of(w.u_points));  // Eq. 17
   for (int a = 0; a < 3; ++a)
     for (std::size_t k = 0; k < w.stencil.points; ++k)
       w.g_points[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   for (int l = 0; l < w.iterations; ++l) {
     correct(w, f);                                             // Eqs. 21-22 with G_l
-    ibm::interpolate(w.stencil, velocity(f), of(w.u_points));  // Eq. 23
+    ibm::interpolate(w.separable, velocity(f), of(w.u_points));  // Eq. 23
     for (int a = 0; a < 3; ++a)
       for (std::size_t k = 0; k < w.stencil.points; ++k)
         w.g_points[a][k] -= w.u_points[a][k];  // Eq. 24
@@ -137,7 +138,7 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
 }
 
 double wall_slip(WallForcing& w, const Fields& f) {
-  ibm::interpolate(w.stencil, velocity(f), of(w.u_points));
+  ibm::interpolate(w.separable, velocity(f), of(w.u_points));
   double worst = 0;
   for (std::size_t k = 0; k < w.stencil.points; ++k) {
     worst = std::max(

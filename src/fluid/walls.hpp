@@ -19,6 +19,7 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
 
 struct WallForcing {
   ibm::Stencil stencil;  // Peskin weights of every wall point, computed once (the wall is fixed)
+  ibm::SeparableStencil separable;  // the same weights for the interpolations (less to read)
   int iterations = 6;    // the paper's L
   // Work arrays: velocity before the forcing at the reached nodes, the force at the points and
   // its spread onto the nodes, the interpolated velocity at the points.

@@ -114,6 +114,68 @@ void interpolate(const Stencil& s, ConstVector3 field, Vector3 at_points) {
   }
 }
 
+SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<double>& x,
+                                         const std::vector<double>& y,
+                                         const std::vector<double>& z) {
+  SeparableStencil s;
+  s.points.resize(x.size());
+  const int n[3] = {grid.nx, grid.ny, grid.nz};
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    const Axis1D a[3] = {axis_weights(x[k], Kernel::peskin4), axis_weights(y[k], Kernel::peskin4),
+                         axis_weights(z[k], Kernel::peskin4)};
+    SeparableStencil::Point& p = s.points[k];
+    int j[3][4];
+    for (int ax = 0; ax < 3; ++ax)
+      for (int q = 0; q < 4; ++q)
+        j[ax][q] = wrap_or_throw(a[ax].first + q, n[ax], grid.periodic[ax], ax);
+    for (int q = 0; q < 4; ++q) {
+      p.x[q] = std::uint32_t(j[0][q]);
+      p.y[q] = std::uint64_t(grid.nx) * std::uint64_t(j[1][q]);
+      p.z[q] = std::uint64_t(grid.nx) * std::uint64_t(grid.ny) * std::uint64_t(j[2][q]);
+      p.wx[q] = a[0].w[q];
+      p.wy[q] = a[1].w[q];
+      p.wz[q] = a[2].w[q];
+    }
+    p.live = 0;
+    for (int kz = 0; kz < 4; ++kz)
+      for (int ky = 0; ky < 4; ++ky)
+        for (int kx = 0; kx < 4; ++kx) {
+          const std::size_t node = grid.index(j[0][kx], j[1][ky], j[2][kz]);
+          const bool live = a[0].w[kx] * a[1].w[ky] * a[2].w[kz] != 0.0 &&
+                            !(grid.dead && grid.dead[node]);
+          if (live) p.live |= std::uint64_t(1) << (kx + 4 * ky + 16 * kz);
+        }
+  }
+  return s;
+}
+
+void interpolate(const SeparableStencil& s, ConstVector3 field, Vector3 at_points) {
+  const double* const f0 = field.c[0];
+  const double* const f1 = field.c[1];
+  const double* const f2 = field.c[2];
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < s.points.size(); ++k) {
+    const SeparableStencil::Point& p = s.points[k];
+    double u0 = 0, u1 = 0, u2 = 0;
+    for (int kz = 0; kz < 4; ++kz)
+      for (int ky = 0; ky < 4; ++ky) {
+        const std::uint64_t row = p.y[ky] + p.z[kz];
+        for (int kx = 0; kx < 4; ++kx) {
+          const int bit = kx + 4 * ky + 16 * kz;
+          if (!((p.live >> bit) & 1)) continue;
+          const std::size_t n = row + p.x[kx];
+          const double w = p.wx[kx] * p.wy[ky] * p.wz[kz];  // Eq. 18, as build_stencil
+          u0 += f0[n] * w;
+          u1 += f1[n] * w;
+          u2 += f2[n] * w;
+        }
+      }
+    at_points.c[0][k] = u0;
+    at_points.c[1][k] = u1;
+    at_points.c[2][k] = u2;
+  }
+}
+
 void spread(const Stencil& s, ConstVector3 at_points, Vector3 at_nodes) {
 #pragma omp parallel for schedule(static)
   for (std::size_t m = 0; m < s.nodes.size(); ++m) {

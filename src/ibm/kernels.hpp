@@ -38,6 +38,22 @@ struct Stencil {
   std::vector<double> node_weight;
 };
 
+// The same weights of Peskin's kernel in separable form, for interpolation: per point the 4
+// nodes along each axis (x wrapped, y and z as offsets into the field) and their 1-D weights;
+// 152 bytes per point where the Stencil streams 16 per weight (64 per point). Which of the 64
+// nodes count (a nonzero weight on a live node) is one bit each. interpolate() with it gives the
+// Stencil's sums to round-off: the same products (w_x w_y) w_z in the same order (the compiler may
+// fuse other multiply-adds), on any number of threads the same bits.
+struct SeparableStencil {
+  struct Point {
+    std::uint32_t x[4];
+    std::uint64_t y[4], z[4];
+    double wx[4], wy[4], wz[4];
+    std::uint64_t live;  // bit kx + 4 ky + 16 kz
+  };
+  std::vector<Point> points;
+};
+
 // Throws std::invalid_argument when a point's support leaves a non-periodic side of the grid.
 Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
                       const std::vector<double>& z, Kernel kernel);
@@ -51,6 +67,11 @@ struct ConstVector3 {
   const double* c[3];
 };
 void interpolate(const Stencil& s, ConstVector3 field, Vector3 at_points);
+// Peskin's kernel only (the wall's points); same contract as build_stencil.
+SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<double>& x,
+                                         const std::vector<double>& y,
+                                         const std::vector<double>& z);
+void interpolate(const SeparableStencil& s, ConstVector3 field, Vector3 at_points);
 void spread(const Stencil& s, ConstVector3 at_points, Vector3 at_nodes);
 
 }  // namespace ibm

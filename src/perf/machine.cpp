@@ -67,7 +67,9 @@ __attribute__((noinline)) void fma_chains(long iterations) {
   __m512d sum = acc[0];
   for (int k = 1; k < 16; ++k)
     sum = _mm512_add_pd(sum, acc[k]);
-  g_sink = _mm512_reduce_add_pd(sum);
+  alignas(64) double out[8];
+  _mm512_store_pd(out, sum);
+  g_sink = out[0] + out[1] + out[2] + out[3] + out[4] + out[5] + out[6] + out[7];
 }
 constexpr double flops_per_iteration = 16 * 8 * 2;
 }  // namespace

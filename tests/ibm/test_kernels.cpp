@@ -165,3 +165,30 @@ TEST(Stencil, OneAndTwoThreadsSpreadIdentically) {
     for (std::size_t m = 0; m < s.nodes.size(); ++m)
       ASSERT_EQ(one.v[a][m], two.v[a][m]);
 }
+
+TEST(SeparableStencil, InterpolatesAsTheStencil) {
+  // Points across the periodic x boundary and next to dead nodes; a field that is not zero at the
+  // dead nodes, so that a dead node counted by mistake would show.
+  Grid g = grid(16);
+  std::vector<unsigned char> dead(16 * 16 * 16, 0);
+  for (std::size_t n = 0; n < dead.size(); n += 7)
+    dead[n] = 1;
+  g.dead = dead.data();
+  Points p = random_points(300, 2.0, 13.0, 23);
+  p.x.push_back(0.3);  // reaches x = -1 -> 15
+  p.y.push_back(6.0);  // an integer coordinate: zero weights at distance 2
+  p.z.push_back(7.5);
+  const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
+  const SeparableStencil sep = build_separable_stencil(g, p.x, p.y, p.z);
+  Three field(dead.size());
+  for (std::size_t n = 0; n < dead.size(); ++n)
+    for (int a = 0; a < 3; ++a)
+      field.v[a][n] = std::cos(0.37 * double(n) + a);
+  Three u(p.x.size()), v(p.x.size());
+  interpolate(s, field.in(), u.out());
+  interpolate(sep, field.in(), v.out());
+  for (int a = 0; a < 3; ++a)
+    for (std::size_t k = 0; k < p.x.size(); ++k)
+      ASSERT_NEAR(u.v[a][k], v.v[a][k], 1e-15) << "point " << k;  // round-off (FMA or not)
+  EXPECT_THROW(build_separable_stencil(g, {4.0}, {0.5}, {4.0}), std::invalid_argument);
+}

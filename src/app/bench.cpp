@@ -1,0 +1,227 @@
+#include "app/bench.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "app/simulation.hpp"
+#include "fluid/two_phase.hpp"
+#include "io/case.hpp"
+#include "io/csv.hpp"
+#include "perf/machine.hpp"
+
+namespace app {
+
+namespace {
+
+// Work per node of the fast fluid passes, counted from src/fluid/kernel_fast.cpp (adds,
+// multiplies and divides; an FMA counts 2). Bytes: every field a pass reads or writes, once per
+// node (neighbours from cache), write-allocate not counted (as the triad's bandwidth).
+constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * 8;  // reads phi, u; writes 11
+constexpr double kViscousFlops = 135, kViscousBytes = 10 * 8;          // reads mu, S; writes V
+constexpr double kCollideFlops = 770, kCollideBytes = 22 * 8;          // reads 17, writes 5
+// The wall's forcing: per (point, node) weight and pass, 3 multiply-adds; 8 bytes of index,
+// 8 of weight and 3 x 8 of the velocity or force gathered; 7 interpolations and 7 spreads.
+constexpr double kWallPasses = 14, kWallFlopsPerWeight = 6, kWallBytesPerWeight = 40;
+
+using clock_type = std::chrono::steady_clock;
+double seconds_since(clock_type::time_point t) {
+  return std::chrono::duration<double>(clock_type::now() - t).count();
+}
+
+struct Machine {
+  perf::Bandwidth bandwidth;
+  double fma_gflops;
+};
+
+struct Phase {
+  std::string name;
+  double seconds = 0;  // per step
+  double nodes = 0;    // for MLUPS: every node of the box
+  double bytes = 0;    // per step (0: not modelled)
+  double flops = 0;    // per step
+  double mlups() const { return nodes / seconds / 1e6; }
+  double bound_seconds(const Machine& m) const {
+    return std::max(bytes / (m.bandwidth.triad_gbs * 1e9), flops / (m.fma_gflops * 1e9));
+  }
+};
+
+// A drop of the inner fluid in a channel with walls in y and z, driven by a pressure drop.
+fluid::Fluid drop_in_channel(const BenchOptions& o) {
+  const fluid::Box box(o.nx, o.ny, o.nz, fluid::Face::wall, fluid::Face::wall);
+  fluid::FluidParams p;
+  p.mu_outer = 3.93e-2;
+  p.mu_inner = 9.42e-3;
+  p.pressure_drop = 1e-4;
+  p.coexistence = fluid::maxwell_construction(p.phase);
+  fluid::Fluid fl(box, p);
+  const double r = 0.3 * std::min(o.ny, o.nz);
+  for (int z = 0; z < o.nz; ++z)
+    for (int y = 0; y < o.ny; ++y)
+      for (int x = 0; x < o.nx; ++x) {
+        const double d =
+            std::hypot(x - 0.5 * (o.nx - 1), y - 0.5 * (o.ny - 1), z - 0.5 * (o.nz - 1)) - r;
+        fl.now.phi[box.index(x, y, z)] = fluid::interface_profile(p.coexistence, d);
+      }
+  return fl;
+}
+
+// The three passes of the fast kernel, timed one by one.
+std::vector<Phase> time_fluid(const BenchOptions& o) {
+  fluid::Fluid fl = drop_in_channel(o);
+  for (int s = 0; s < 2; ++s)
+    fluid::step(fl);
+  double t[3] = {0, 0, 0};
+  for (long s = 0; s < o.steps; ++s) {
+    auto t0 = clock_type::now();
+    fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
+    t[0] += seconds_since(t0);
+    t0 = clock_type::now();
+    fluid::fast::compute_viscous_force(fl.box, fl.d);
+    t[1] += seconds_since(t0);
+    t0 = clock_type::now();
+    fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
+    t[2] += seconds_since(t0);
+    std::swap(fl.now, fl.next);
+  }
+  const double n = double(fl.box.size()), steps = double(o.steps);
+  return {{"fluid: derivatives (Eqs. 13-16)", t[0] / steps, n, n * kDerivativesBytes,
+           n * kDerivativesFlops},
+          {"fluid: viscous force", t[1] / steps, n, n * kViscousBytes, n * kViscousFlops},
+          {"fluid: collide and stream (Eqs. 5-11)", t[2] / steps, n, n * kCollideBytes,
+           n * kCollideFlops}};
+}
+
+Phase time_reference(const BenchOptions& o) {
+  fluid::Fluid fl = drop_in_channel(o);
+  fl.kernel = fluid::Kernel::reference;
+  const long steps = std::max(2L, o.steps / 4);
+  const auto t0 = clock_type::now();
+  for (long s = 0; s < steps; ++s)
+    fluid::step(fl);
+  const double n = double(fl.box.size());
+  return {"fluid step, reference kernel", seconds_since(t0) / double(steps), n,
+          n * (kDerivativesBytes + kViscousBytes + kCollideBytes), 0.0};
+}
+
+// The paper's constricted circular pipe with one cell (cases/paper-constricted-circular.toml),
+// every length scaled to the box: D = min(ny, nz) - 6.4 (49.6 in the paper's 105 x 56 x 56).
+std::string pipe_case(const BenchOptions& o) {
+  const double D = std::min(o.ny, o.nz) - 6.4, s = D / 49.6, sx = o.nx / 105.0;
+  const auto num = [](double v) { return io::format_number(v); };
+  return "[lattice]\nnx = " + std::to_string(o.nx) + "\nny = " + std::to_string(o.ny) +
+         "\nnz = " + std::to_string(o.nz) +
+         "\n[fluid]\nviscosity_outer = 3.93e-2\nviscosity_inner = 9.42e-3\n"
+         "viscosity_membrane = 9.42e-3\npressure_drop = 5.5e-6\n"
+         "[boundary]\ny = \"wall\"\nz = \"wall\"\n[pipe]\ndiameter = " +
+         num(D) + "\n[pipe.constriction]\nstart = " + num(40.0 * sx) +
+         "\nhalf_length = " + num(10.0 * sx) + "\nmin_diameter = " + num(19.2 * s) +
+         "\n[[cell]]\ndiameter = " + num(22.0 * s) + "\ncenter = [" + num(10.5 * sx) + ", " +
+         num(0.5 * (o.ny - 1)) + ", " + num(0.5 * (o.nz - 1)) +
+         "]\nsubdivisions = 3\nstretch_modulus = 2.28e-5\nlocal_area_modulus = 2.28e-5\n"
+         "global_area_modulus = 2.28e-5\nvolume_modulus = 2.28e-5\n";
+}
+
+struct PipeTimes {
+  StepTimes t;
+  double total = 0, nodes = 0, weights = 0, vertices = 0;
+};
+
+PipeTimes time_pipe(const BenchOptions& o) {
+  const io::Case c = io::parse_case(pipe_case(o), "bench");
+  Simulation sim = make_simulation(c);
+  for (int s = 0; s < 2; ++s)
+    time_step(sim);
+  PipeTimes r;
+  const auto t0 = clock_type::now();
+  for (long s = 0; s < o.steps; ++s)
+    time_step(sim, &r.t);
+  r.total = seconds_since(t0) / double(o.steps);
+  r.t.fluid /= double(o.steps);
+  r.t.walls /= double(o.steps);
+  r.t.cells /= double(o.steps);
+  r.nodes = double(sim.fluid.box.size());
+  r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
+  r.vertices = double(sim.membranes.cells.at(0).x.size());
+  return r;
+}
+
+std::string fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+}  // namespace
+
+void run_bench(const BenchOptions& o, std::ostream& out) {
+  const int threads = omp_get_max_threads();
+  out << "rbcflow bench: " << o.nx << " x " << o.ny << " x " << o.nz << " nodes, " << o.steps
+      << " steps per phase, " << threads << " thread" << (threads == 1 ? "" : "s")
+      << ", double precision\n";
+  const Machine m{perf::measure_bandwidth(), perf::measure_fma_gflops()};
+  out << "machine: memory " << fixed(m.bandwidth.triad_gbs, 1) << " GB/s (triad), "
+      << fixed(m.bandwidth.copy_gbs, 1) << " GB/s (copy); FMA peak " << fixed(m.fma_gflops, 1)
+      << " GFLOP/s (" << perf::fma_vector_doubles() << " doubles per vector)\n";
+
+  std::vector<Phase> phases = time_fluid(o);
+  Phase fluid_total{"fluid step (sum of the three passes)", 0, phases[0].nodes, 0, 0};
+  for (const Phase& p : phases) {
+    fluid_total.seconds += p.seconds;
+    fluid_total.bytes += p.bytes;
+    fluid_total.flops += p.flops;
+  }
+  phases.push_back(fluid_total);
+  const Phase reference = time_reference(o);
+  phases.push_back(reference);
+  const PipeTimes pipe = time_pipe(o);
+  phases.push_back({"pipe + cell: fluid", pipe.t.fluid, pipe.nodes, fluid_total.bytes,
+                    fluid_total.flops});
+  phases.push_back({"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
+                    pipe.weights * kWallPasses * kWallBytesPerWeight,
+                    pipe.weights * kWallPasses * kWallFlopsPerWeight});
+  phases.push_back({"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells,
+                    pipe.nodes, 0, 0});
+  phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
+
+  out << "\n| phase | ms/step | MLUPS | GB/s | GFLOP/s | bound ms | of bound |\n"
+         "|---|---|---|---|---|---|---|\n";
+  for (const Phase& p : phases) {
+    const double b = p.bound_seconds(m);
+    out << "| " << p.name << " | " << fixed(p.seconds * 1e3, 2) << " | " << fixed(p.mlups(), 1)
+        << " | " << (p.bytes > 0 ? fixed(p.bytes / p.seconds / 1e9, 1) : "-") << " | "
+        << (p.flops > 0 ? fixed(p.flops / p.seconds / 1e9, 1) : "-") << " | "
+        << (b > 0 ? fixed(b * 1e3, 2) : "-") << " | "
+        << (b > 0 ? fixed(100 * b / p.seconds, 0) + " %" : "-") << " |\n";
+  }
+  out << "\npipe + cell: D = " << fixed(std::min(o.ny, o.nz) - 6.4, 1) << ", "
+      << std::size_t(pipe.weights) << " wall weights, " << std::size_t(pipe.vertices)
+      << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
+      << " % of the fluid-only rate\n";
+
+  nlohmann::json j;
+  j["size"] = {o.nx, o.ny, o.nz};
+  j["threads"] = threads;
+  j["steps"] = o.steps;
+  j["mlups_fluid"] = fluid_total.mlups();
+  j["mlups_fluid_reference"] = reference.mlups();
+  j["mlups_total"] = 1e-6 * pipe.nodes / pipe.total;
+  j["mlups_pipe_fluid"] = 1e-6 * pipe.nodes / pipe.t.fluid;
+  j["ms_derivatives"] = 1e3 * phases[0].seconds;
+  j["ms_viscous"] = 1e3 * phases[1].seconds;
+  j["ms_collide"] = 1e3 * phases[2].seconds;
+  j["ms_walls"] = 1e3 * pipe.t.walls;
+  j["ms_cells"] = 1e3 * pipe.t.cells;
+  j["fraction_of_bound_fluid"] = fluid_total.bound_seconds(m) / fluid_total.seconds;
+  j["triad_gbs"] = m.bandwidth.triad_gbs;
+  j["fma_gflops"] = m.fma_gflops;
+  out << j.dump() << "\n";
+}
+
+}  // namespace app
