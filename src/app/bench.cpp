@@ -26,9 +26,10 @@ namespace {
 constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * 8;  // reads phi, u; writes 11
 constexpr double kViscousFlops = 135, kViscousBytes = 10 * 8;          // reads mu, S; writes V
 constexpr double kCollideFlops = 770, kCollideBytes = 22 * 8;          // reads 17, writes 5
-// The wall's forcing: per (point, node) weight and pass, 3 multiply-adds; 8 bytes of index,
-// 8 of weight and 3 x 8 of the velocity or force gathered; 7 interpolations and 7 spreads.
-constexpr double kWallPasses = 14, kWallFlopsPerWeight = 6, kWallBytesPerWeight = 40;
+// The wall's forcing, per (point, node) weight and step: 7 interpolations (separable weights,
+// 3 x 8 bytes of velocity gathered) and 7 spreads (4 bytes of point index, 8 of weight, 3 x 8 of
+// force gathered), 3 multiply-adds each. The gathers mostly hit cache: an upper bound on bytes.
+constexpr double kWallFlopsPerWeight = 14 * 6, kWallBytesPerWeight = 7 * 24 + 7 * 36;
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) {
@@ -184,8 +185,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   phases.push_back({"pipe + cell: fluid", pipe.t.fluid, pipe.nodes, fluid_total.bytes,
                     fluid_total.flops});
   phases.push_back({"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
-                    pipe.weights * kWallPasses * kWallBytesPerWeight,
-                    pipe.weights * kWallPasses * kWallFlopsPerWeight});
+                    pipe.weights * kWallBytesPerWeight, pipe.weights * kWallFlopsPerWeight});
   phases.push_back({"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells,
                     pipe.nodes, 0, 0});
   phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
