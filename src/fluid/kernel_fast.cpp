@@ -345,65 +345,61 @@ void for_rows(const Box& box, Fn&& fn) {
         fn(y, z);
 }
 
+// node(n, nb) at every live node n of the box, nb(I) its finite-difference neighbours; dead(n)
+// at the dead nodes. The bulk of each row is one vectorised loop.
+template <class Node, class Dead>
+void for_fd_nodes(const Box& box, Node&& node, Dead&& dead) {
+  for_rows(box, [&](int y, int z) {
+    const FdRow t(box, y, z);
+    const std::size_t row = box.index(0, y, z);
+    over_row(
+        box, box.row(y, z),
+        [&](int x0, int x1) __attribute__((always_inline)) {
+#pragma omp simd
+          for (int x = x0; x < x1; ++x)
+            node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+              return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), t.sign[i]};
+            });
+        },
+        [&](int x) __attribute__((always_inline)) {
+          node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+            const Neighbour nb = fd_neighbour(box, x, y, z, i);
+            return FdNeighbour{nb.m, nb.sign};
+          });
+        });
+    for (int x : box.row(y, z).dead)
+      dead(row + std::size_t(x));
+  });
+}
+
 }  // namespace
 
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fields,
                          Derived& derived) {
   const In f(fields);
   const DerivedView<double> d(derived);
-  for_rows(box, [&](int y, int z) {
-    const FdRow t(box, y, z);
-    const std::size_t row = box.index(0, y, z);
-    over_row(
-        box, box.row(y, z),
-        [&](int x0, int x1) __attribute__((always_inline)) {
-#pragma omp simd
-          for (int x = x0; x < x1; ++x)
-            derivatives_at(p, f, d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-              return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), t.sign[i]};
-            });
-        },
-        [&](int x) __attribute__((always_inline)) {
-          derivatives_at(p, f, d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-            const Neighbour nb = fd_neighbour(box, x, y, z, i);
-            return FdNeighbour{nb.m, nb.sign};
-          });
-        });
-    for (int x : box.row(y, z).dead) {  // as the reference leaves them: no neighbours summed
-      const std::size_t n = row + std::size_t(x);
-      const double phi = f.phi[n];
-      d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
-      d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
-      d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
-      d.mu[n] = viscosity(p, phi);
-    }
-  });
+  for_fd_nodes(
+      box,
+      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+        derivatives_at(p, f, d, n, nb);
+      },
+      [&](std::size_t n) {  // as the reference leaves them: no neighbours summed
+        const double phi = f.phi[n];
+        d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
+        d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
+        d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
+        d.mu[n] = viscosity(p, phi);
+      });
 }
 
 void compute_viscous_force(const Box& box, Derived& derived) {
   const DerivedView<double> d(derived);
-  for_rows(box, [&](int y, int z) {
-    const FdRow t(box, y, z);
-    const std::size_t row = box.index(0, y, z);
-    over_row(
-        box, box.row(y, z),
-        [&](int x0, int x1) __attribute__((always_inline)) {
-#pragma omp simd
-          for (int x = x0; x < x1; ++x)
-            viscous_force_at(d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-              return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), 1.0};
-            });
-        },
-        [&](int x) __attribute__((always_inline)) {
-          viscous_force_at(d, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-            return FdNeighbour{fd_neighbour(box, x, y, z, i).m, 1.0};
-          });
-        });
-    for (int x : box.row(y, z).dead) {
-      const std::size_t n = row + std::size_t(x);
-      d.vx[n] = d.vy[n] = d.vz[n] = 0.0;
-    }
-  });
+  for_fd_nodes(
+      box,
+      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+        viscous_force_at(d, n, nb);
+      },
+      [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; });
 }
 
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fields,

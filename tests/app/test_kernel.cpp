@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "app/simulation.hpp"
@@ -147,7 +148,9 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
     app::time_step(b);
   }
   const double d = fields_difference(b.fluid.now, a.fluid.now);
-  RecordProperty("relative_difference", std::to_string(d));
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3e", d);
+  RecordProperty("relative_difference", buf);
   EXPECT_LE(d, 1e-12);
   double dx = 0;
   for (std::size_t j = 0; j < a.membranes.cells[0].x.size(); ++j)
