@@ -6,9 +6,6 @@
 #include <chrono>
 #include <memory>
 
-#if defined(__AVX512F__) || defined(__AVX2__)
-#include <immintrin.h>
-#endif
 
 namespace perf {
 
@@ -52,65 +49,37 @@ Bandwidth measure_bandwidth(std::size_t bytes_per_array, int repeats) {
   return {16.0 * double(n) / best_copy / 1e9, 24.0 * double(n) / best_triad / 1e9};
 }
 
+// The widest vector this build targets, as a GCC vector type: the compiler turns acc * m + s
+// into one FMA instruction per vector.
 #if defined(__AVX512F__)
-int fma_vector_doubles() { return 8; }
-namespace {
-// 16 independent chains of 8-wide FMAs: enough to cover 2 FMA units x 4 cycles of latency.
-__attribute__((noinline)) void fma_chains(long iterations) {
-  __m512d acc[16];
-  for (int k = 0; k < 16; ++k)
-    acc[k] = _mm512_set1_pd(1.0 + 1e-3 * k);
-  const __m512d m = _mm512_set1_pd(0.999999), s = _mm512_set1_pd(1e-7);
-  for (long it = 0; it < iterations; ++it)
-    for (int k = 0; k < 16; ++k)
-      acc[k] = _mm512_fmadd_pd(acc[k], m, s);
-  __m512d sum = acc[0];
-  for (int k = 1; k < 16; ++k)
-    sum = _mm512_add_pd(sum, acc[k]);
-  alignas(64) double out[8];
-  _mm512_store_pd(out, sum);
-  g_sink = out[0] + out[1] + out[2] + out[3] + out[4] + out[5] + out[6] + out[7];
-}
-constexpr double flops_per_iteration = 16 * 8 * 2;
-}  // namespace
+constexpr int kWidth = 8;
 #elif defined(__AVX2__)
-int fma_vector_doubles() { return 4; }
-namespace {
-__attribute__((noinline)) void fma_chains(long iterations) {
-  __m256d acc[16];
-  for (int k = 0; k < 16; ++k)
-    acc[k] = _mm256_set1_pd(1.0 + 1e-3 * k);
-  const __m256d m = _mm256_set1_pd(0.999999), s = _mm256_set1_pd(1e-7);
-  for (long it = 0; it < iterations; ++it)
-    for (int k = 0; k < 16; ++k)
-      acc[k] = _mm256_fmadd_pd(acc[k], m, s);
-  alignas(32) double out[4];
-  __m256d sum = acc[0];
-  for (int k = 1; k < 16; ++k)
-    sum = _mm256_add_pd(sum, acc[k]);
-  _mm256_store_pd(out, sum);
-  g_sink = out[0] + out[1] + out[2] + out[3];
-}
-constexpr double flops_per_iteration = 16 * 4 * 2;
-}  // namespace
+constexpr int kWidth = 4;
 #else
-int fma_vector_doubles() { return 1; }
+constexpr int kWidth = 1;
+#endif
+using Vec = double __attribute__((vector_size(kWidth * sizeof(double))));
+
+int fma_vector_doubles() { return kWidth; }
+
 namespace {
+// 16 independent chains of FMAs: enough to cover 2 FMA units x 4 cycles of latency.
 __attribute__((noinline)) void fma_chains(long iterations) {
-  double acc[16];
+  Vec acc[16];
   for (int k = 0; k < 16; ++k)
-    acc[k] = 1.0 + 1e-3 * k;
+    acc[k] = Vec{} + (1.0 + 1e-3 * k);
+  const Vec m = Vec{} + 0.999999, s = Vec{} + 1e-7;
   for (long it = 0; it < iterations; ++it)
     for (int k = 0; k < 16; ++k)
-      acc[k] = acc[k] * 0.999999 + 1e-7;
+      acc[k] = acc[k] * m + s;
   double sum = 0;
-  for (double a : acc)
-    sum += a;
+  for (int k = 0; k < 16; ++k)
+    for (int j = 0; j < kWidth; ++j)
+      sum += acc[k][j];
   g_sink = sum;
 }
-constexpr double flops_per_iteration = 16 * 2;
+constexpr double flops_per_iteration = 16 * kWidth * 2;
 }  // namespace
-#endif
 
 double measure_fma_gflops(double seconds) {
   // Calibrate the iteration count on one thread, then run it on every thread at once.
