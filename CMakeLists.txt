@@ -12,6 +12,7 @@ endif()
 option(RBCFLOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RBCFLOW_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
 option(RBCFLOW_NATIVE "Tune for the build machine (-march=native)" ON)
+option(RBCFLOW_MPI "Split the box over MPI ranks (mpirun) when MPI is found" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -22,6 +23,9 @@ find_package(OpenMP REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
+if(RBCFLOW_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(RBCFLOW_NATIVE AND NOT RBCFLOW_SANITIZE)
@@ -91,6 +95,19 @@ target_link_libraries(rbcflow_app PUBLIC rbcflow_io rbcflow_coupling rbcflow_per
 
 add_executable(rbcflow src/app/main.cpp)
 target_link_libraries(rbcflow PRIVATE rbcflow_app)
+
+# The box split into slabs along x over MPI ranks (docs/running-on-a-cluster.md).
+if(RBCFLOW_MPI AND MPI_CXX_FOUND)
+  add_library(rbcflow_parallel STATIC src/parallel/mpi_exchange.cpp)
+  target_link_libraries(rbcflow_parallel PUBLIC rbcflow_fluid MPI::MPI_CXX)
+  target_link_libraries(rbcflow PRIVATE rbcflow_parallel)
+  target_compile_definitions(rbcflow PRIVATE RBCFLOW_HAVE_MPI)
+  set(RBCFLOW_HAVE_MPI ON)
+  message(STATUS "rbcflow: MPI found, mpirun splits the box into slabs along x")
+else()
+  set(RBCFLOW_HAVE_MPI OFF)
+  message(STATUS "rbcflow: built without MPI (one process per run)")
+endif()
 
 include(CTest)
 if(BUILD_TESTING)

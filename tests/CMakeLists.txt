@@ -9,7 +9,7 @@ function(rbcflow_test name label)
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-rbcflow_test(test_lattice unit lattice/test_d3q15.cpp)
+rbcflow_test(test_lattice unit lattice/test_d3q15.cpp lattice/test_slab.cpp)
 rbcflow_test(test_fluid_unit unit fluid/test_phase_field.cpp fluid/test_analytic.cpp)
 rbcflow_test(test_fluid_numerics numerics fluid/test_poiseuille.cpp fluid/test_two_layer.cpp
              fluid/test_stability.cpp)
@@ -76,3 +76,44 @@ foreach(case channel two-layer-channel straight-circular-pipe constricted-circul
   add_test(NAME cli.check_case.${case} COMMAND rbcflow check ${CMAKE_SOURCE_DIR}/cases/${case}.toml)
   set_tests_properties(cli.check_case.${case} PROPERTIES LABELS numerics)
 endforeach()
+
+# The box split over MPI ranks (slabs along x): 1, 2 and 3 ranks give the same timeseries.csv
+# to 1e-12 relative, on a constricted pipe whose cell lies across the slab boundaries; a
+# checkpoint of one rank count continues on another; the image is one data set of the whole box.
+if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
+  set(split_case ${CMAKE_CURRENT_SOURCE_DIR}/mpi/split-cell.toml)
+  set(compare "${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi/compare_series.py")
+  set(mpi_out ${CMAKE_CURRENT_BINARY_DIR}/mpi)
+  # As root OpenMPI needs both variables; --oversubscribe: more ranks than this machine's cores.
+  set(mpirun "${MPIEXEC_EXECUTABLE} --oversubscribe")
+  set(mpi_env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1)
+  add_test(NAME mpi.one_process
+           COMMAND rbcflow run ${split_case} --quiet --threads 1 --out ${mpi_out}/one)
+  set_tests_properties(mpi.one_process PROPERTIES FIXTURES_SETUP mpi_one)
+  foreach(ranks 1 2 3)
+    add_test(NAME mpi.ranks_${ranks}_same_timeseries
+             COMMAND sh -c "${mpirun} -np ${ranks} $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --out ${mpi_out}/ranks${ranks} && ${compare} ${mpi_out}/one/timeseries.csv ${mpi_out}/ranks${ranks}/timeseries.csv --min-rows 6")
+    set_tests_properties(mpi.ranks_${ranks}_same_timeseries PROPERTIES FIXTURES_REQUIRED mpi_one
+                         FIXTURES_SETUP mpi_ranks_${ranks})
+  endforeach()
+  # The image of 2 ranks spans the whole box (24 x 18 x 18), as one process's does.
+  add_test(NAME mpi.ranks_2_image_is_whole_box
+           COMMAND grep -c "WholeExtent=\"0 23 0 17 0 17\"" ${mpi_out}/ranks2/fluid_00000100.vti)
+  set_tests_properties(mpi.ranks_2_image_is_whole_box PROPERTIES FIXTURES_REQUIRED mpi_ranks_2)
+  # Checkpoints across rank counts: 2 ranks to step 60, then 1 process to 100; 1 process to 60,
+  # then 3 ranks to 100.
+  add_test(NAME mpi.restart_2_ranks_on_1
+           COMMAND sh -c "rm -rf ${mpi_out}/r21 && ${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 60 --out ${mpi_out}/r21 && $<TARGET_FILE:rbcflow> run --restart ${mpi_out}/r21/checkpoint.bin --out ${mpi_out}/r21 --quiet --threads 1 --steps 100 && ${compare} ${mpi_out}/one/timeseries.csv ${mpi_out}/r21/timeseries.csv --min-rows 6")
+  add_test(NAME mpi.restart_1_on_3_ranks
+           COMMAND sh -c "rm -rf ${mpi_out}/r13 && $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 60 --out ${mpi_out}/r13 && ${mpirun} -np 3 $<TARGET_FILE:rbcflow> run --restart ${mpi_out}/r13/checkpoint.bin --out ${mpi_out}/r13 --quiet --threads 1 --steps 100 && ${compare} ${mpi_out}/one/timeseries.csv ${mpi_out}/r13/timeseries.csv --min-rows 6")
+  set_tests_properties(mpi.restart_2_ranks_on_1 mpi.restart_1_on_3_ranks PROPERTIES
+                       FIXTURES_REQUIRED mpi_one)
+  # What a split box cannot do is bad input, said once (rank 0), exit 2.
+  add_test(NAME mpi.flux_correction_refused_exit_2
+           COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --steps 2 --set pipe.flux_correction=true --out ${mpi_out}/refused; test $? -eq 2")
+  set_tests_properties(mpi.flux_correction_refused_exit_2 PROPERTIES
+                       PASS_REGULAR_EXPRESSION "pipe.flux_correction = true: allowed only on one rank")
+  get_property(mpi_tests DIRECTORY PROPERTY TESTS)
+  list(FILTER mpi_tests INCLUDE REGEX "^mpi\\.")
+  set_tests_properties(${mpi_tests} PROPERTIES LABELS mpi ENVIRONMENT "${mpi_env}")
+endif()

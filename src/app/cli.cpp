@@ -74,6 +74,19 @@ void check_restart(const io::Case& c, const io::Checkpoint& cp, const std::strin
   }
 }
 
+// What a box split over `ranks` MPI ranks cannot do.
+void check_ranks(const io::Case& c, int ranks) {
+  if (ranks > c.lattice.nx) {
+    throw io::InputError("mpirun with " + std::to_string(ranks) +
+                         " ranks: lattice.nx = " + std::to_string(c.lattice.nx) +
+                         " gives a rank no plane; allowed are at most nx ranks");
+  }
+  if (c.pipe && c.pipe->flux_correction) {
+    throw io::InputError("pipe.flux_correction = true: allowed only on one rank (not yet split "
+                         "over MPI ranks; run without mpirun)");
+  }
+}
+
 void apply_threads(const io::Case& c) {
   if (c.run.threads > 0) omp_set_num_threads(c.run.threads);
 }
@@ -190,7 +203,8 @@ int check(const io::Case& c, const std::string& label, std::ostream& out) {
 
 }  // namespace
 
-int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err,
+            fluid::Exchange* exchange) {
   CLI::App cli{"rbcflow: lattice Boltzmann simulation of red blood cells in pipe flow"};
   cli.set_version_flag("--version", std::string("rbcflow ") + version);
   cli.require_subcommand(1);
@@ -282,6 +296,8 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     if (check_cmd->parsed())
       return check(c, o.case_file.empty() ? "built-in default" : o.case_file, out);
     if (ro.restart) check_restart(c, *ro.restart, o.restart);
+    if (exchange) check_ranks(c, exchange->ranks());
+    ro.exchange = exchange;
     apply_threads(c);
     ro.out_dir = c.output.directory;
     ro.quiet = o.quiet;

@@ -36,20 +36,19 @@ fluid::PhaseFieldParams phase_params(const io::Case& c) {
 }
 
 // The first node whose fields are not finite or whose speed exceeds the lattice limit.
-std::string describe_bad_node(const fluid::Fluid& fl, double limit) {
-  const fluid::Box& b = fl.box;
+std::string describe_bad_node(const fluid::Box& b, const fluid::Fields& now, double limit) {
   for (int z = 0; z < b.nz; ++z)
     for (int y = 0; y < b.ny; ++y)
       for (int x = 0; x < b.nx; ++x) {
         const std::size_t n = b.index(x, y, z);
-        const double u = std::sqrt(fl.now.ux[n] * fl.now.ux[n] + fl.now.uy[n] * fl.now.uy[n] +
-                                   fl.now.uz[n] * fl.now.uz[n]);
-        if (!std::isfinite(u) || !std::isfinite(fl.now.phi[n]) || !std::isfinite(fl.now.p[n]) ||
+        const double u = std::sqrt(now.ux[n] * now.ux[n] + now.uy[n] * now.uy[n] +
+                                   now.uz[n] * now.uz[n]);
+        if (!std::isfinite(u) || !std::isfinite(now.phi[n]) || !std::isfinite(now.p[n]) ||
             u > limit) {
           return "node (" + std::to_string(x) + ", " + std::to_string(y) + ", " +
                  std::to_string(z) + "): |u| = " + io::format_number(u) +
-                 ", phi = " + io::format_number(fl.now.phi[n]) +
-                 ", p = " + io::format_number(fl.now.p[n]);
+                 ", phi = " + io::format_number(now.phi[n]) +
+                 ", p = " + io::format_number(now.p[n]);
         }
       }
   return "no node";
@@ -98,9 +97,18 @@ Derived derive(const io::Case& given, const fluid::Box& box) {
   return d;
 }
 
-fluid::Fluid make_fluid(const io::Case& c) {
-  fluid::Box box(c.lattice.nx, c.lattice.ny, c.lattice.nz, face(c.boundary.y), face(c.boundary.z));
+fluid::Box make_box(const io::Case& c, fluid::Exchange* ex) {
+  const fluid::Face fy = face(c.boundary.y), fz = face(c.boundary.z);
+  fluid::Box box = ex && ex->ranks() > 1
+                       ? fluid::Box(lattice::split_x(c.lattice.nx, ex->ranks(), ex->rank()),
+                                    c.lattice.ny, c.lattice.nz, fy, fz)
+                       : fluid::Box(c.lattice.nx, c.lattice.ny, c.lattice.nz, fy, fz);
   if (c.pipe) box.set_dead(fluid::dead_nodes(box, io::make_pipe(c)));
+  return box;
+}
+
+fluid::Fluid make_fluid(const io::Case& c, fluid::Exchange* ex) {
+  const fluid::Box box = make_box(c, ex);
   fluid::FluidParams p;
   p.mu_outer = c.fluid.viscosity_outer;
   p.mu_inner = c.fluid.viscosity_inner;
@@ -110,17 +118,20 @@ fluid::Fluid make_fluid(const io::Case& c) {
   p.coexistence = fluid::maxwell_construction(p.phase);
   p.exact_pressure_moment = c.pipe && c.pipe->flux_correction;
   fluid::Fluid fl(box, p);
+  if (box.slab.split()) fl.exchange = ex;
   initialise_phase(c, fl);
   return fl;
 }
 
-Simulation make_simulation(const io::Case& given) {
+Simulation make_simulation(const io::Case& given, fluid::Exchange* ex) {
   const io::Case c = io::scaled(given);
-  Simulation s{make_fluid(c), std::nullopt, {}, 0};
+  Simulation s{make_fluid(c, ex), std::nullopt, {}, 0};
   if (c.pipe) {
     s.walls = fluid::make_wall_forcing(s.fluid.box, wall_points(c), c.pipe->forcing_iterations,
                                        c.pipe->flux_correction);
+    s.walls->exchange = s.fluid.exchange;
   }
+  s.membranes.exchange = s.fluid.exchange;
   s.membranes.viscosity = c.fluid.viscosity_membrane;
   // The share of V + F in the vertex velocity (coupling::interpolate_velocity).
   switch (c.coupling.vertex_velocity) {
@@ -234,13 +245,18 @@ void unflatten(const io::Checkpoint& cp, const std::string& name, std::vector<me
 }  // namespace
 
 void save_state(const Simulation& s, io::Checkpoint& cp) {
+  save_state(s, s.fluid.box, s.fluid.now, cp);
+}
+
+void save_state(const Simulation& s, const fluid::Box& whole, const fluid::Fields& now,
+                io::Checkpoint& cp) {
   cp.integers["step"] = s.step;
-  cp.integers["nx"] = s.fluid.box.nx;
-  cp.integers["ny"] = s.fluid.box.ny;
-  cp.integers["nz"] = s.fluid.box.nz;
+  cp.integers["nx"] = whole.nx;
+  cp.integers["ny"] = whole.ny;
+  cp.integers["nz"] = whole.nz;
   cp.integers["cells"] = std::int64_t(s.membranes.cells.size());
   for (int k = 0; k < 5; ++k)
-    cp.arrays[field_names[k]].assign(field(s.fluid.now, k)->begin(), field(s.fluid.now, k)->end());
+    cp.arrays[field_names[k]].assign(field(now, k)->begin(), field(now, k)->end());
   for (std::size_t k = 0; k < s.membranes.cells.size(); ++k) {
     const coupling::Cell& c = s.membranes.cells[k];
     cp.arrays["cell" + std::to_string(k) + ".x"] = flatten(c.x);
@@ -251,7 +267,7 @@ void save_state(const Simulation& s, io::Checkpoint& cp) {
 void restore_state(const io::Checkpoint& cp, Simulation& s) {
   const fluid::Box& b = s.fluid.box;
   const std::string where = "checkpoint '" + cp.source.string() + "': ";
-  if (cp.integer("nx") != b.nx || cp.integer("ny") != b.ny || cp.integer("nz") != b.nz) {
+  if (cp.integer("nx") != b.nx_global() || cp.integer("ny") != b.ny || cp.integer("nz") != b.nz) {
     throw io::CheckpointError(where + "its box " + std::to_string(cp.integer("nx")) + " x " +
                               std::to_string(cp.integer("ny")) + " x " +
                               std::to_string(cp.integer("nz")) + " is not the case's");
@@ -260,10 +276,20 @@ void restore_state(const io::Checkpoint& cp, Simulation& s) {
     throw io::CheckpointError(where + "it holds " + std::to_string(cp.integer("cells")) +
                               " cells, the case " + std::to_string(s.membranes.cells.size()));
   }
+  const std::size_t whole = std::size_t(b.nx_global()) * b.ny * b.nz;
   for (int k = 0; k < 5; ++k) {
     const std::vector<double>& a = cp.array(field_names[k]);
-    if (a.size() != b.size()) throw io::CheckpointError(where + "field sizes do not match");
-    field(s.fluid.now, k)->assign(a.begin(), a.end());
+    if (a.size() != whole) throw io::CheckpointError(where + "field sizes do not match");
+    fluid::Field& f = *field(s.fluid.now, k);
+    if (!b.slab.split()) {
+      f.assign(a.begin(), a.end());
+      continue;
+    }
+    for (int z = 0; z < b.nz; ++z)  // this slab's planes, ghosts included
+      for (int y = 0; y < b.ny; ++y)
+        for (int x = 0; x < b.nx; ++x)
+          f[b.index(x, y, z)] =
+              a[std::size_t(b.slab.global(x)) + std::size_t(b.nx_global()) * (y + std::size_t(b.ny) * z)];
   }
   for (std::size_t k = 0; k < s.membranes.cells.size(); ++k) {
     coupling::Cell& c = s.membranes.cells[k];
@@ -295,16 +321,17 @@ struct WallDiagnostics {
   double curvature = NAN, hydraulic_radius = NAN, wall_slip = NAN;
 };
 
-WallDiagnostics diagnose_wall(const io::Case& c, Simulation& sim, double G, double u_centre) {
+// box, now: the whole box; slip: fluid::wall_slip of the state.
+WallDiagnostics diagnose_wall(const io::Case& c, const fluid::Box& box, const fluid::Fields& now,
+                              double slip, double G, double u_centre) {
   WallDiagnostics w;
   if (!c.pipe) return w;
-  const fluid::Fluid& fl = sim.fluid;
   const auto [cy, cz] = axis_of(c);
-  const std::vector<double> u = fluid::line_through(fl.box, fl.now.ux, fl.box.nx / 2, cy, cz, 'y');
+  const std::vector<double> u = fluid::line_through(box, now.ux, box.nx / 2, cy, cz, 'y');
   std::vector<double> coord(u.size());
   for (std::size_t j = 0; j < u.size(); ++j)
     coord[j] = double(j);
-  const double half = 0.5 * geometry::size_at(io::make_pipe(c), fl.box.nx / 2);
+  const double half = 0.5 * geometry::size_at(io::make_pipe(c), box.nx / 2);
   const fluid::ParabolaFit fit = fluid::fit_parabola(coord, u, cy, 0.7 * half);
   w.curvature = fit.curvature;
   if (c.pipe->shape == geometry::PipeShape::circular) {
@@ -313,7 +340,7 @@ WallDiagnostics diagnose_wall(const io::Case& c, Simulation& sim, double G, doub
     const double per_unit = fluid::duct_centreline(G, c.fluid.viscosity_outer, 1.0, 1.0);
     w.hydraulic_radius = 0.5 * std::sqrt(u_centre / per_unit);  // half the fitted side
   }
-  w.wall_slip = fluid::wall_slip(*sim.walls, fl.now) / std::abs(u_centre);
+  w.wall_slip = slip / std::abs(u_centre);
   return w;
 }
 
@@ -421,9 +448,14 @@ class Runner {
         opt_(opt),
         log_(log),
         err_(err),
-        sim_(make_simulation(c)),
-        der_(derive(c, sim_.fluid.box)),
-        scaled_(io::scaled(c)) {}
+        sim_(make_simulation(c, opt.exchange)),
+        ex_(sim_.fluid.exchange),
+        root_(!ex_ || ex_->rank() == 0),
+        scaled_(io::scaled(c)),
+        whole_box_(ex_ ? make_box(scaled_) : fluid::Box{}),
+        der_(derive(c, whole_box())) {
+    if (ex_ && root_) whole_now_ = fluid::Fields(whole_box_.size());
+  }
 
   int run();
 
@@ -436,8 +468,15 @@ class Runner {
   void snapshot();
   io::Checkpoint checkpoint() const;
   void write_checkpoint(const io::Checkpoint& cp) const {
-    io::write_checkpoint(opt_.out_dir / checkpoint_name, cp);
+    if (root_) io::write_checkpoint(opt_.out_dir / checkpoint_name, cp);
   }
+  // The whole box and, on rank 0, its fields now: what every output reads. gather_whole()
+  // collects them from the slabs (every rank calls it); without ranks they are the simulation's.
+  const fluid::Box& whole_box() const { return ex_ ? whole_box_ : sim_.fluid.box; }
+  const fluid::Fields& whole_now() const { return ex_ ? whole_now_ : sim_.fluid.now; }
+  void gather_whole();
+  // Rank 0's string on every rank (a decision all ranks must take together).
+  std::string agree(const std::string& s) const { return ex_ ? ex_->broadcast(s) : s; }
   void log_start() const;
   void write_summary(const std::string& status, const std::string& failure, double wall);
 
@@ -446,10 +485,23 @@ class Runner {
   std::ostream& log_;
   std::ostream& err_;
   Simulation sim_;
-  Derived der_;
+  fluid::Exchange* ex_;  // null unless the box is split over ranks
+  bool root_;            // rank 0 (or the only process): writes the files
   io::Case scaled_;
+  fluid::Box whole_box_;  // with ranks: the whole box (every rank) ...
+  fluid::Fields whole_now_;  // ... and its fields (rank 0)
+  Derived der_;
   Record rec_;
 };
+
+void Runner::gather_whole() {
+  if (!ex_) return;
+  fluid::Fields& f = sim_.fluid.now;
+  const fluid::Field* local[5] = {&f.phi, &f.p, &f.ux, &f.uy, &f.uz};
+  fluid::Field* whole[5] = {&whole_now_.phi, &whole_now_.p, &whole_now_.ux, &whole_now_.uy,
+                            &whole_now_.uz};
+  ex_->gather(sim_.fluid.box, local, whole);
+}
 
 std::vector<coupling::CellState> Runner::cell_states() const {
   std::vector<coupling::CellState> out;
@@ -460,7 +512,7 @@ std::vector<coupling::CellState> Runner::cell_states() const {
 
 std::vector<double> Runner::series_row(const std::vector<coupling::CellState>& cells) const {
   std::vector<double> row = {double(sim_.step), t_star(sim_.step),
-                             fluid::flow_rate(sim_.fluid, sim_.fluid.box.nx / 2)};
+                             fluid::flow_rate(whole_box(), whole_now(), whole_box().nx / 2)};
   for (const coupling::CellState& st : cells) {
     row.insert(row.end(), {st.centroid.x, st.centroid.y, st.centroid.z, st.velocity.x,
                            st.velocity.y, st.velocity.z, st.extent.x, st.extent.y, st.extent.z,
@@ -491,15 +543,16 @@ std::string cells_in_box(const Simulation& sim) {
 }
 
 std::string Runner::health(const std::vector<coupling::CellState>& cells) const {
-  const fluid::Fluid& fl = sim_.fluid;
+  const fluid::Box& box = whole_box();
+  const fluid::Fields& now = whole_now();
   const std::string at = " at step " + std::to_string(sim_.step);
-  const double umax = fluid::max_speed(fl);
+  const double umax = fluid::max_speed(box, now);
   if (!(umax <= speed_limit)) {
     return (std::isfinite(umax) ? "velocity above the lattice limit 0.1"
                                 : "non-finite value in the fluid fields") +
-           at + ", first at " + describe_bad_node(fl, speed_limit);
+           at + ", first at " + describe_bad_node(box, now, speed_limit);
   }
-  const double drift = std::abs(fluid::total_phi(fl) - rec_.phi_initial) / rec_.phi_initial;
+  const double drift = std::abs(fluid::total_phi(box, now) - rec_.phi_initial) / rec_.phi_initial;
   if (!(drift <= phi_drift_limit)) {
     return "sum of phi drifted by " + io::format_number(drift) + " (relative)" + at +
            ", conservation is broken";
@@ -521,14 +574,16 @@ void Runner::snapshot() {
   const long step = sim_.step;
   // The forces and membrane flags of the vertices as they are now (the step recomputes both).
   if (!sim_.membranes.cells.empty()) coupling::spread_membrane_forces(sim_.membranes, sim_.fluid);
+  rec_.snapshots.push_back(double(step));
+  if (!root_) return;
+  // One image of the whole box (gathered from the slabs): ParaView opens it as one data set.
   const std::string fluid_file = numbered("fluid", step, "vti");
-  io::write_file_atomic(
-      opt_.out_dir / fluid_file,
-      io::image_data_vti(sim_.fluid.box, sim_.fluid.now, sim_.fluid.membrane.flagged));
+  io::write_file_atomic(opt_.out_dir / fluid_file,
+                        io::image_data_vti(whole_box(), whole_now(),
+                                           coupling::flagged_nodes(sim_.membranes, whole_box())));
   if (!sim_.membranes.cells.empty()) {
     io::write_file_atomic(opt_.out_dir / numbered("cell", step, "vtp"), cells_vtp(sim_.membranes));
   }
-  rec_.snapshots.push_back(double(step));
   std::vector<io::SeriesEntry> entries;
   for (double s : rec_.snapshots) {
     entries.push_back({s, numbered("fluid", long(s), "vti"), 0});
@@ -539,7 +594,9 @@ void Runner::snapshot() {
 
 io::Checkpoint Runner::checkpoint() const {
   io::Checkpoint cp;
-  save_state(sim_, cp);
+  cp.integers["step"] = sim_.step;
+  if (!root_) return cp;  // rank 0 holds and writes the checkpoint of the whole box
+  save_state(sim_, whole_box(), whole_now(), cp);
   save_record(rec_, cp);
   cp.texts["case"] = io::to_toml(c_);
   cp.texts["version"] = version;
@@ -547,11 +604,13 @@ io::Checkpoint Runner::checkpoint() const {
 }
 
 void Runner::log_start() const {
-  const fluid::Box& box = sim_.fluid.box;
+  const fluid::Box& box = whole_box();
   log_ << "rbcflow " << version << ": " << opt_.case_label << "\n"
        << "  box " << box.nx << " x " << box.ny << " x " << box.nz << " (" << box.size()
        << " nodes, " << box.live_nodes() << " carry flow), " << c_.run.steps << " steps, "
-       << omp_get_max_threads() << " threads\n";
+       << omp_get_max_threads() << " threads";
+  if (ex_) log_ << " on each of " << ex_->ranks() << " MPI ranks (slabs along x)";
+  log_ << "\n";
   if (c_.pipe) {
     log_ << "  pipe: " << io::to_string(c_.pipe->shape) << ", " << der_.wall.x.size()
          << " wall points on " << der_.wall.rings << " rings\n";
@@ -569,11 +628,14 @@ void Runner::log_start() const {
 }
 
 void Runner::write_summary(const std::string& status, const std::string& failure, double wall) {
-  const fluid::Fluid& fl = sim_.fluid;
-  const fluid::Box& box = fl.box;
+  gather_whole();  // every rank takes part in these two
+  const double slip = sim_.walls ? fluid::wall_slip(*sim_.walls, sim_.fluid.now) : NAN;
+  if (!root_) return;
+  const fluid::Box& box = whole_box();
+  const fluid::Fields& now = whole_now();
   const int xm = box.nx / 2;
   const auto [cy, cz] = axis_of(c_);
-  const double u_centre = fluid::axis_velocity(box, fl.now, xm, cy, cz);
+  const double u_centre = fluid::axis_velocity(box, now, xm, cy, cz);
   const long done = sim_.step - (opt_.restart ? opt_.restart->integer("step") : 0);
   nlohmann::json s;
   s["version"] = version;
@@ -585,6 +647,7 @@ void Runner::write_summary(const std::string& status, const std::string& failure
   s["wall_time_s"] = wall;
   s["mlups"] = wall > 0 ? double(box.size()) * double(done) / wall / 1e6 : 0.0;
   s["threads"] = omp_get_max_threads();
+  s["ranks"] = ex_ ? ex_->ranks() : 1;
   s["nodes"] = box.size();
   s["fluid_nodes"] = box.live_nodes();
   s["phi_min"] = der_.coexistence.phi_min;
@@ -597,9 +660,10 @@ void Runner::write_summary(const std::string& status, const std::string& failure
   s["t_star_length"] = der_.length;
   s["t_star"] = number_or_null(t_star(sim_.step));
   s["u_centerline"] = number_or_null(u_centre);
-  s["flow_rate"] = number_or_null(fluid::flow_rate(fl, xm));
+  s["flow_rate"] = number_or_null(fluid::flow_rate(box, now, xm));
   if (c_.pipe) {
-    const WallDiagnostics w = diagnose_wall(scaled_, sim_, der_.pressure_gradient, u_centre);
+    const WallDiagnostics w =
+        diagnose_wall(scaled_, box, now, slip, der_.pressure_gradient, u_centre);
     s["wall_points"] = der_.wall.x.size();
     s["wall_point_spacing"] = der_.wall.contour_spacing;
     s["wall_ring_spacing"] = der_.wall.ring_spacing;
@@ -626,7 +690,7 @@ void Runner::write_summary(const std::string& status, const std::string& failure
     });
   }
   s["cells"] = cells;
-  const double phi_final = fluid::total_phi(fl);
+  const double phi_final = fluid::total_phi(box, now);
   s["phi_total_initial"] = rec_.phi_initial;
   s["phi_total_final"] = number_or_null(phi_final);
   s["phi_drift_relative"] =
@@ -635,35 +699,43 @@ void Runner::write_summary(const std::string& status, const std::string& failure
 }
 
 int Runner::run() {
-  const fluid::Box& box = sim_.fluid.box;
+  const fluid::Box& box = whole_box();
   const std::size_t ncells = sim_.membranes.cells.size();
   StopSignals signals;
   const std::vector<std::string> columns = series_columns(ncells);
-  std::optional<io::CsvAppender> series;
+  std::optional<io::CsvAppender> series;  // rank 0 writes every file
   if (opt_.restart) {  // everything that can refuse the checkpoint comes before any write
     restore_state(*opt_.restart, sim_);
     rec_ = restore_record(*opt_.restart, ncells);
+    gather_whole();
     // Rows up to the checkpoint on the output grid: a last row off the grid (a run that ended
     // there) is not one the uninterrupted run would have.
     const long kept = sim_.step - sim_.step % c_.run.output_every;
-    series.emplace(io::CsvAppender::resume(opt_.out_dir / "timeseries.csv", columns, double(kept)));
-    io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
+    if (root_) {
+      series.emplace(
+          io::CsvAppender::resume(opt_.out_dir / "timeseries.csv", columns, double(kept)));
+      io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
+    }
   } else {
-    io::ensure_directory(opt_.out_dir);
-    io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
-    rec_.phi_initial = fluid::total_phi(sim_.fluid);
+    gather_whole();
+    if (root_) {
+      io::ensure_directory(opt_.out_dir);
+      io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
+      rec_.phi_initial = fluid::total_phi(box, whole_now());
+      series.emplace(opt_.out_dir / "timeseries.csv", columns);
+    }
     rec_.max_gamma.assign(ncells, -std::numeric_limits<double>::infinity());
     rec_.max_ux = rec_.max_gamma;
-    series.emplace(opt_.out_dir / "timeseries.csv", columns);
   }
-  if (!opt_.quiet) log_start();
+  if (!opt_.quiet && root_) log_start();
   if (!opt_.restart) {
-    series->row(series_row(cell_states()));
+    if (root_) series->row(series_row(cell_states()));
     if (c_.run.snapshot_every > 0) snapshot();
   }
 
   io::Checkpoint last_good = checkpoint();
-  Progress progress(opt_.progress && !opt_.quiet, sim_.step, c_.run.steps, double(box.size()));
+  Progress progress(opt_.progress && !opt_.quiet && root_, sim_.step, c_.run.steps,
+                    double(box.size()));
   std::string failure, status = "completed";
   const auto start = std::chrono::steady_clock::now();
   const long first = sim_.step;
@@ -671,26 +743,35 @@ int Runner::run() {
   try {
     while (sim_.step < c_.run.steps) {
       time_step(sim_);
-      failure = cells_in_box(sim_);
+      failure = cells_in_box(sim_);  // the same on every rank: each holds all cells
       if (!failure.empty()) break;
       const bool output_step = every(c_.run.output_every) || sim_.step == c_.run.steps;
       const bool snapshot_step = every(c_.run.snapshot_every);
       const bool checkpoint_step = every(c_.run.checkpoint_every);
-      const bool stop = stop_signal != 0;
+      // A signal reaches the ranks at different steps: they stop when any has one.
+      const bool stop = ex_ ? ex_->max(stop_signal != 0 ? 1.0 : 0.0) > 0 : stop_signal != 0;
       if (output_step || snapshot_step || checkpoint_step || stop) {
+        gather_whole();
         const std::vector<coupling::CellState> cells = cell_states();
-        failure = health(cells);  // never write a bad state
+        failure = agree(root_ ? health(cells) : "");  // never write a bad state
         if (!failure.empty()) break;
         if (output_step) {  // the maxima of the rows, so that a restart samples the same steps
-          series->row(series_row(cells));
+          if (root_) series->row(series_row(cells));
           for (std::size_t k = 0; k < ncells; ++k) {
             rec_.max_gamma[k] = std::max(rec_.max_gamma[k], cells[k].gamma);
             rec_.max_ux[k] = std::max(rec_.max_ux[k], cells[k].velocity.x);
           }
         }
-        if (snapshot_step) snapshot();
-        last_good = checkpoint();
-        if (checkpoint_step) write_checkpoint(last_good);
+        std::string io_error;  // rank 0's writes fail alone; all ranks stop together
+        try {
+          if (snapshot_step) snapshot();
+          last_good = checkpoint();
+          if (checkpoint_step) write_checkpoint(last_good);
+        } catch (const std::exception& e) {
+          io_error = std::string(e.what()) + " (at step " + std::to_string(sim_.step) + ")";
+        }
+        failure = agree(io_error);
+        if (!failure.empty()) break;
       }
       if (stop) {
         status = "interrupted";
@@ -721,22 +802,21 @@ int Runner::run() {
          << "\n";
     return 1;
   }
+  write_summary(status, "", wall);  // gathers the final state
+  if (!root_) return 0;
+  const fluid::Fields& now = whole_now();
+  const auto [cy, cz] = axis_of(c_);
+  const int xm = box.nx / 2;
   if (c_.output.profiles) {
-    const auto [cy, cz] = axis_of(c_);
-    const int xm = box.nx / 2;
-    io::write_file_atomic(opt_.out_dir / "profile_y.csv",
-                          io::profile_csv(box, sim_.fluid.now, 'y', xm, cy, cz));
-    io::write_file_atomic(opt_.out_dir / "profile_z.csv",
-                          io::profile_csv(box, sim_.fluid.now, 'z', xm, cy, cz));
+    io::write_file_atomic(opt_.out_dir / "profile_y.csv", io::profile_csv(box, now, 'y', xm, cy, cz));
+    io::write_file_atomic(opt_.out_dir / "profile_z.csv", io::profile_csv(box, now, 'z', xm, cy, cz));
   }
-  write_summary(status, "", wall);
   if (!opt_.quiet) {
     const double mlups = wall > 0 ? double(box.size()) * double(sim_.step - first) / wall / 1e6 : 0;
-    const auto [cy, cz] = axis_of(c_);
     log_ << "  done: " << sim_.step << " steps in "
          << io::format_number(std::round(wall * 100) / 100) << " s ("
          << io::format_number(std::round(mlups * 100) / 100) << " MLUPS), centreline u = "
-         << io::format_number(fluid::axis_velocity(box, sim_.fluid.now, box.nx / 2, cy, cz))
+         << io::format_number(fluid::axis_velocity(box, now, xm, cy, cz))
          << " (analytic " << io::format_number(der_.u_max) << ")\n";
     for (std::size_t k = 0; k < ncells; ++k) {
       const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);

@@ -38,8 +38,10 @@ struct Simulation {
   coupling::Membranes membranes;
   long step = 0;
 };
-// The case as given; the similarity factor is applied here (io::scaled).
-Simulation make_simulation(const io::Case& c);
+// The case as given; the similarity factor is applied here (io::scaled). With an exchange of
+// more than one rank, this rank's slab of the box split along x (lattice::split_x): the cells on
+// every rank, the wall points that reach the slab.
+Simulation make_simulation(const io::Case& c, fluid::Exchange* exchange = nullptr);
 // One time step, in the order of model.md §5.
 // Seconds spent in each phase of time_step, summed over the steps it was passed to.
 struct StepTimes {
@@ -49,13 +51,19 @@ struct StepTimes {
 };
 void time_step(Simulation& s, StepTimes* times = nullptr);
 
-fluid::Fluid make_fluid(const io::Case& c);
+// The case's box with its dead nodes: the whole box, or this rank's slab of it.
+fluid::Box make_box(const io::Case& c, fluid::Exchange* exchange = nullptr);
+fluid::Fluid make_fluid(const io::Case& c, fluid::Exchange* exchange = nullptr);
 // Initial phi from [phase_field] initial (fluid::interface_profile for the two-layer starts).
 void initialise_phase(const io::Case& c, fluid::Fluid& fl);
 
-// The state a checkpoint holds (the fields, the vertices, the step) and back. restore throws
-// io::CheckpointError if the checkpoint does not fit the simulation (box size, vertex counts).
+// The state a checkpoint holds (the fields of the whole box, the vertices, the step) and back.
+// restore throws io::CheckpointError if the checkpoint does not fit the simulation (box size,
+// vertex counts); a slab takes its planes, so a checkpoint serves any number of ranks. save_state
+// with the whole box's fields `now` (gathered on rank 0 when the box is split).
 void save_state(const Simulation& s, io::Checkpoint& cp);
+void save_state(const Simulation& s, const fluid::Box& whole, const fluid::Fields& now,
+                io::Checkpoint& cp);
 void restore_state(const io::Checkpoint& cp, Simulation& s);
 
 // The physics of two cases agree: everything but [run] and [output].
@@ -67,10 +75,11 @@ struct RunOptions {
   bool progress = false;
   std::string case_label;                 // where the case came from, for the log
   std::optional<io::Checkpoint> restart;  // continue from this checkpoint
+  fluid::Exchange* exchange = nullptr;    // MPI ranks sharing the run (nullptr: one process)
 };
 
 // Runs the case into out_dir; returns the exit code (0 done, 1 failed or interrupted). Log
-// lines go to log. SIGINT and SIGTERM stop the run after the current step with a checkpoint.
+// lines go to log. With an exchange every rank calls it; rank 0 writes every file. SIGINT and SIGTERM stop the run after the current step with a checkpoint.
 int run(const io::Case& c, const RunOptions& opt, std::ostream& log, std::ostream& err);
 
 // Ca = mu_A U_max D0^2 / K^l of a cell of the scaled case (model.md §7).

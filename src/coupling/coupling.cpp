@@ -24,6 +24,7 @@ ibm::Grid grid_of(const fluid::Box& box) {
   g.nz = box.nz;
   g.periodic[1] = box.y.face == fluid::Face::periodic;
   g.periodic[2] = box.z.face == fluid::Face::periodic;
+  g.slab = box.slab;
   return g;
 }
 
@@ -70,26 +71,51 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   out.fz.resize(out.nodes.size());
   ibm::spread(m.stencil, {{f[0].data(), f[1].data(), f[2].data()}},
               {{out.fx.data(), out.fy.data(), out.fz.data()}});
+  out.flagged = flagged_nodes(m, box);
+  out.viscosity = m.viscosity;
+}
+
+std::vector<std::size_t> flagged_nodes(const Membranes& m, const fluid::Box& box) {
   // Every corner of a lattice cell that holds a vertex, also where a weight is zero. Beyond a
   // wall face there is no node to flag; periodic faces wrap.
-  out.flagged.clear();
+  std::vector<std::size_t> flagged;
   const auto axis = [](int j, const fluid::Axis& a) {
     return a.face == fluid::Face::periodic ? wrap(j, a.n) : (j >= 0 && j < a.n ? j : -1);
   };
-  for (std::size_t k = 0; k < xyz[0].size(); ++k) {
-    const int x0 = int(std::floor(xyz[0][k])), y0 = int(std::floor(xyz[1][k])),
-              z0 = int(std::floor(xyz[2][k]));
-    for (int dz = 0; dz < 2; ++dz)
-      for (int dy = 0; dy < 2; ++dy)
-        for (int dx = 0; dx < 2; ++dx) {
-          const int y = axis(y0 + dy, box.y), z = axis(z0 + dz, box.z);
-          if (y >= 0 && z >= 0) out.flagged.push_back(box.index(wrap(x0 + dx, box.nx), y, z));
-        }
-  }
-  std::sort(out.flagged.begin(), out.flagged.end());
-  out.flagged.erase(std::unique(out.flagged.begin(), out.flagged.end()), out.flagged.end());
-  out.viscosity = m.viscosity;
+  for (const Cell& c : m.cells)
+    for (const Vec3& v : c.x) {
+      const int x0 = int(std::floor(v.x)), y0 = int(std::floor(v.y)), z0 = int(std::floor(v.z));
+      for (int dz = 0; dz < 2; ++dz)
+        for (int dy = 0; dy < 2; ++dy)
+          for (int dx = 0; dx < 2; ++dx) {
+            const int x = box.owned_x(x0 + dx), y = axis(y0 + dy, box.y), z = axis(z0 + dz, box.z);
+            if (x >= 0 && y >= 0 && z >= 0) flagged.push_back(box.index(x, y, z));
+          }
+    }
+  std::sort(flagged.begin(), flagged.end());
+  flagged.erase(std::unique(flagged.begin(), flagged.end()), flagged.end());
+  return flagged;
 }
+
+namespace {
+
+// The sums of this slab's share over the ranks.
+void sum_over_ranks(Membranes& m, std::vector<double> (&v)[3]) {
+  if (!m.exchange) return;
+  for (std::vector<double>& c : v)
+    m.exchange->sum(c);
+}
+
+void set_velocities(Membranes& m) {
+  std::size_t k = 0;
+  for (Cell& c : m.cells)
+    for (Vec3& v : c.velocity) {
+      v = {m.work_u[0][k], m.work_u[1][k], m.work_u[2][k]};
+      ++k;
+    }
+}
+
+}  // namespace
 
 void interpolate_velocity(Membranes& m, const fluid::Fields& f) {
   std::vector<double>(&u)[3] = m.work_u;
@@ -97,30 +123,29 @@ void interpolate_velocity(Membranes& m, const fluid::Fields& f) {
     c.resize(m.stencil.points);
   ibm::interpolate(m.stencil, {{f.ux.data(), f.uy.data(), f.uz.data()}},
                    {{u[0].data(), u[1].data(), u[2].data()}});
-  std::size_t k = 0;
-  for (Cell& c : m.cells)
-    for (Vec3& v : c.velocity) {
-      v = {u[0][k], u[1][k], u[2][k]};
-      ++k;
-    }
+  sum_over_ranks(m, u);
+  set_velocities(m);
 }
 
 void interpolate_velocity(Membranes& m, const fluid::Fields& f, const fluid::Derived& d,
                           const std::array<double, 3>& body_force, double alpha) {
-  interpolate_velocity(m, f);
-  if (alpha == 0.0) return;
-  const ibm::Stencil& s = m.stencil;
-  std::size_t k = 0;
-  for (Cell& c : m.cells)
-    for (Vec3& v : c.velocity) {
-      Vec3 push{body_force[0], body_force[1], body_force[2]};  // the weights sum to 1
-      for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e) {
-        const std::size_t n = s.point_node[e];
-        push += s.point_weight[e] * Vec3{d.vx[n], d.vy[n], d.vz[n]};
-      }
-      v += alpha * push;
-      ++k;
-    }
+  if (alpha == 0.0) return interpolate_velocity(m, f);
+  std::vector<double>(&u)[3] = m.work_u;
+  std::vector<double>(&v)[3] = m.work_v;  // sum of (V + F) W
+  for (auto& c : u)
+    c.resize(m.stencil.points);
+  for (auto& c : v)
+    c.resize(m.stencil.points);
+  ibm::interpolate(m.stencil, {{f.ux.data(), f.uy.data(), f.uz.data()}},
+                   {{u[0].data(), u[1].data(), u[2].data()}});
+  ibm::interpolate(m.stencil, {{d.vx.data(), d.vy.data(), d.vz.data()}},
+                   {{v[0].data(), v[1].data(), v[2].data()}});
+  sum_over_ranks(m, u);
+  sum_over_ranks(m, v);
+  for (std::size_t k = 0; k < m.stencil.points; ++k)  // the weights sum to 1: + body force
+    for (int a = 0; a < 3; ++a)
+      u[a][k] += alpha * (body_force[std::size_t(a)] + v[a][k]);
+  set_velocities(m);
 }
 
 void move_vertices(Membranes& m) {
@@ -141,7 +166,8 @@ void cover(double x0, double x1, double weight, const fluid::Box& box, int y, in
            std::vector<double>& frac) {
   for (int i = int(std::floor(x0 + 0.5)); i <= int(std::floor(x1 + 0.5)); ++i) {
     const double len = std::min(x1, i + 0.5) - std::max(x0, i - 0.5);
-    if (len > 0) frac[box.index(wrap(i, box.nx), y, z)] += weight * len;
+    const int x = box.owned_x(i);
+    if (len > 0 && x >= 0) frac[box.index(x, y, z)] += weight * len;
   }
 }
 

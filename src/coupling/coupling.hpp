@@ -35,9 +35,12 @@ struct Membranes {
   double viscosity = 0.0;       // mu_M of the flagged nodes
   double velocity_alpha = 0.5;  // see interpolate_velocity
   ibm::Stencil stencil;         // every vertex of every cell, cell after cell
+  // In a box split over ranks every rank holds all cells; the stencil holds the nodes of this
+  // slab, and the interpolated velocities are summed over the ranks (the same on all of them).
+  fluid::Exchange* exchange = nullptr;
   // Work arrays of the step (positions, forces and velocities of all vertices), kept so that
   // their storage is reused.
-  std::vector<double> work_x[3], work_f[3], work_u[3];
+  std::vector<double> work_x[3], work_f[3], work_u[3], work_v[3];
 };
 
 // The lattice as the trilinear kernel sees it: x periodic, y and z periodic as the box.
@@ -49,6 +52,9 @@ ibm::Grid grid_of(const fluid::Box& box);
 void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid);
 // Step 2: U_j(t) = sum of u(t) with the same weights.
 void interpolate_velocity(Membranes& m, const fluid::Fields& f);
+// The nodes of `box` (a slab: those it owns) at the corners of the lattice cells that hold a
+// vertex, sorted: those that take the membrane's viscosity.
+std::vector<std::size_t> flagged_nodes(const Membranes& m, const fluid::Box& box);
 // Step 2, time-centred: U_j = sum of (u(t) + alpha (V + F + body force)) with the same weights,
 // where V + F (d.vx..) is what the collision adds to the momentum at t (Eq. 11): alpha = 1/2 is the
 // velocity half-way through the step, the average of the momentum before and after the collision

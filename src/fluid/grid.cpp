@@ -36,6 +36,11 @@ Box::Box(int nx_, int ny_, int nz_, Face fy, Face fz)
   set_dead({});
 }
 
+Box::Box(const lattice::Slab& s, int ny_, int nz_, Face fy, Face fz)
+    : nx(s.count + 2 * s.halo), ny(ny_), nz(nz_), y(ny_, fy), z(nz_, fz), slab(s) {
+  set_dead({});
+}
+
 void Box::set_dead(std::vector<unsigned char> mask) {
   dead = std::move(mask);
   rows.assign(std::size_t(ny) * nz, Row{});
@@ -43,13 +48,13 @@ void Box::set_dead(std::vector<unsigned char> mask) {
     for (int yy = 0; yy < ny; ++yy) {
       Row& r = rows[std::size_t(yy) + std::size_t(ny) * zz];
       if (dead.empty()) {
-        r.runs.push_back({0, nx});
+        r.runs.push_back({x_begin(), x_end()});
         continue;
       }
       int run_start = -1;
-      for (int x = 0; x <= nx; ++x) {
+      for (int x = x_begin(); x <= x_end(); ++x) {
         bool bulk = false;
-        if (x < nx) {
+        if (x < x_end()) {
           const std::size_t n = index(x, yy, zz);
           if (dead[n]) {
             r.dead.push_back(x);
@@ -75,9 +80,11 @@ void Box::set_dead(std::vector<unsigned char> mask) {
 }
 
 std::size_t Box::live_nodes() const {
-  std::size_t n = size();
-  for (unsigned char d : dead)
-    n -= d;
+  std::size_t n = 0;
+  for (int zz = 0; zz < nz; ++zz)
+    for (int yy = 0; yy < ny; ++yy)
+      for (int x = x_begin(); x < x_end(); ++x)
+        n += is_dead(index(x, yy, zz)) ? 0 : 1;
   return n;
 }
 

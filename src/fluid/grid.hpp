@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "lattice/d3q15.hpp"
+#include "lattice/slab.hpp"
 
 namespace fluid {
 
@@ -38,24 +39,37 @@ struct Row {
   std::vector<int> edge, dead;
 };
 
+// The whole box, or one slab of it along x (lattice::Slab): then nx counts the owned planes and
+// a ghost plane on each side, which the passes read but do not compute (the neighbouring slabs
+// fill them, fluid::Exchange), and x wraps nowhere. Indices are local; slab maps x to global.
 struct Box {
   int nx = 1, ny = 1, nz = 1;
   Axis y, z;                        // x is always periodic (with the pressure jump)
   std::vector<unsigned char> dead;  // empty, or 1 for nodes that carry no flow (model.md §3)
-  std::vector<Row> rows;            // per (y, z), index y + ny z
+  std::vector<Row> rows;            // per (y, z), index y + ny z: the owned nodes only
+  lattice::Slab slab;               // not split: the whole box
 
   Box() = default;
   Box(int nx_, int ny_, int nz_, Face fy, Face fz);
+  Box(const lattice::Slab& s, int ny_, int nz_, Face fy, Face fz);
+  // The owned planes [x_begin(), x_end()) (all of them when the box is not split).
+  int x_begin() const { return slab.halo; }
+  int x_end() const { return nx - slab.halo; }
+  int nx_global() const { return slab.split() ? slab.period : nx; }
   // Marks nodes that carry no flow and rebuilds the rows.
   void set_dead(std::vector<unsigned char> mask);
   bool is_dead(std::size_t n) const { return !dead.empty() && dead[n]; }
   const Row& row(int yy, int zz) const { return rows[std::size_t(yy) + std::size_t(ny) * zz]; }
-  std::size_t live_nodes() const;
+  std::size_t live_nodes() const;  // owned nodes that carry flow
   std::size_t size() const { return std::size_t(nx) * ny * nz; }
   std::size_t index(int x, int yy, int zz) const {
     return std::size_t(x) + std::size_t(nx) * (std::size_t(yy) + std::size_t(ny) * zz);
   }
   int wrap_x(int x) const { return x < 0 ? x + nx : (x >= nx ? x - nx : x); }
+  // The local x of the owned node at global x (any integer: x is periodic), -1 if not owned.
+  int owned_x(int gx) const {
+    return slab.split() ? slab.local(gx) : ((gx % nx) + nx) % nx;
+  }
 };
 
 // The neighbour of (x, y, z) along c_i for a finite difference, and the sign u takes there:

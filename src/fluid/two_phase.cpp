@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
+#include <span>
 
 #include "lattice/d3q15.hpp"
 
@@ -267,35 +269,51 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 
 }  // namespace reference
 
+namespace {
+
+// The ghost planes of `fields` from the neighbouring slabs (nothing to do in a whole box).
+void exchange_ghosts(Fluid& fl, std::initializer_list<Field*> fields, Field* pressure) {
+  if (fl.exchange) {
+    fl.exchange->halo(fl.box, std::span<Field* const>(fields.begin(), fields.size()), pressure,
+                      fl.params.pressure_drop);
+  }
+}
+
+}  // namespace
+
 void step(Fluid& fluid) {
   const bool fast = fluid.kernel == Kernel::fast;
   const NodeForces& m = fluid.membrane;
   Derived& d = fluid.d;
+  Fields& f = fluid.now;
+  exchange_ghosts(fluid, {&f.phi, &f.p, &f.ux, &f.uy, &f.uz}, &f.p);
   (fast ? fast::compute_derivatives : reference::compute_derivatives)(fluid.box, fluid.params,
                                                                       fluid.now, d);
   for (std::size_t n : m.flagged)
     d.mu[n] = m.viscosity;
+  exchange_ghosts(fluid, {&d.chem, &d.gx, &d.gy, &d.gz, &d.sxx, &d.syy, &d.szz, &d.sxy, &d.sxz,
+                          &d.syz, &d.mu}, nullptr);
   (fast ? fast::compute_viscous_force : reference::compute_viscous_force)(fluid.box, d);
   for (std::size_t k = 0; k < m.nodes.size(); ++k) {
     d.vx[m.nodes[k]] += m.fx[k];
     d.vy[m.nodes[k]] += m.fy[k];
     d.vz[m.nodes[k]] += m.fz[k];
   }
+  exchange_ghosts(fluid, {&d.vx, &d.vy, &d.vz}, nullptr);
   (fast ? fast::collide_and_stream : reference::collide_and_stream)(fluid.box, fluid.params,
                                                                     fluid.now, fluid.d, fluid.next);
   std::swap(fluid.now, fluid.next);
 }
 
-double total_phi(const Fluid& fluid) {
+double total_phi(const Box& b, const Fields& f) {
   // One partial sum per plane z, then the planes in order: the same bits for any thread count.
-  const Box& b = fluid.box;
   const std::size_t plane = std::size_t(b.nx) * b.ny;
   std::vector<double> partial(std::size_t(b.nz), 0.0);
 #pragma omp parallel for schedule(static)
   for (int z = 0; z < b.nz; ++z) {
     double s = 0;
     for (std::size_t n = plane * z; n < plane * (z + 1); ++n)
-      s += fluid.now.phi[n];
+      s += f.phi[n];
     partial[std::size_t(z)] = s;
   }
   double s = 0;
@@ -304,20 +322,19 @@ double total_phi(const Fluid& fluid) {
   return s;
 }
 
-double flow_rate(const Fluid& fluid, int x) {
+double flow_rate(const Box& box, const Fields& f, int x) {
   double q = 0;
-  for (int z = 0; z < fluid.box.nz; ++z)
-    for (int y = 0; y < fluid.box.ny; ++y)
-      q += fluid.now.ux[fluid.box.index(x, y, z)];
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)
+      q += f.ux[box.index(x, y, z)];
   return q;
 }
 
-double max_speed(const Fluid& fluid) {
-  const Fields& f = fluid.now;
+double max_speed(const Box& box, const Fields& f) {
   double m = 0;
   bool finite = true;
 #pragma omp parallel for reduction(max : m) reduction(&& : finite) schedule(static)
-  for (std::size_t n = 0; n < fluid.box.size(); ++n) {
+  for (std::size_t n = 0; n < box.size(); ++n) {
     const double u2 = f.ux[n] * f.ux[n] + f.uy[n] * f.uy[n] + f.uz[n] * f.uz[n];
     finite = finite && std::isfinite(u2) && std::isfinite(f.phi[n]) && std::isfinite(f.p[n]);
     m = std::max(m, u2);

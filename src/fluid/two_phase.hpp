@@ -6,6 +6,7 @@
 #include <array>
 #include <vector>
 
+#include "fluid/exchange.hpp"
 #include "fluid/grid.hpp"
 #include "fluid/phase_field.hpp"
 
@@ -48,6 +49,7 @@ struct Fluid {
   Derived d;
   NodeForces membrane;  // empty without cells
   Kernel kernel = Kernel::fast;
+  Exchange* exchange = nullptr;  // a slab of a split box: fills the ghost planes (else nullptr)
 
   Fluid(const Box& b, const FluidParams& p);
 };
@@ -77,12 +79,17 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 }  // namespace fast
 
 // One full time step of the fluid: the three passes above of fluid.kernel (with fluid.membrane
-// applied between them), then now <-> next.
+// applied between them), then now <-> next. In a slab, the ghost planes of what each pass reads
+// are exchanged before it.
 void step(Fluid& fluid);
 
 // Diagnostics.
-double total_phi(const Fluid& fluid);         // sum of phi over the box (conserved)
-double flow_rate(const Fluid& fluid, int x);  // sum of u_x over the cross-section at x
-double max_speed(const Fluid& fluid);         // largest |u|; NaN if any field is not finite
+// Diagnostics of a whole box (not a slab: see Exchange::gather).
+double total_phi(const Box& box, const Fields& f);  // sum of phi over the box (conserved)
+double flow_rate(const Box& box, const Fields& f, int x);  // sum of u_x over the section at x
+double max_speed(const Box& box, const Fields& f);  // largest |u|; NaN if a field is not finite
+inline double total_phi(const Fluid& fl) { return total_phi(fl.box, fl.now); }
+inline double flow_rate(const Fluid& fl, int x) { return flow_rate(fl.box, fl.now, x); }
+inline double max_speed(const Fluid& fl) { return max_speed(fl.box, fl.now); }
 
 }  // namespace fluid

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "lattice/d3q15.hpp"
 
@@ -12,8 +13,9 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
 #pragma omp parallel for collapse(2) schedule(dynamic)
   for (int z = 0; z < box.nz; ++z)
     for (int y = 0; y < box.ny; ++y)
-      for (int x = 0; x < box.nx; ++x)
-        dead[box.index(x, y, z)] = geometry::wall_distance(pipe, x, y, z) > margin ? 1 : 0;
+      for (int x = 0; x < box.nx; ++x)  // in a slab: its ghost planes too
+        dead[box.index(x, y, z)] =
+            geometry::wall_distance(pipe, box.slab.global(x), y, z) > margin ? 1 : 0;
   return dead;
 }
 
@@ -55,8 +57,49 @@ void build_divergence(const Box& box, WallForcing& w) {
 
 }  // namespace
 
-WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points, int iterations,
-                              bool correct_pressure) {
+namespace {
+
+// The points whose kernel (4 planes, floor(X) - 1 .. floor(X) + 2) reaches this slab, and which
+// of them reach another slab too (WallForcing::shared_*).
+geometry::WallPoints points_of_slab(const lattice::Slab& slab, const geometry::WallPoints& all,
+                                    WallForcing& w) {
+  geometry::WallPoints mine = all;
+  mine.x.clear();
+  mine.y.clear();
+  mine.z.clear();
+  const int me = slab.owner(slab.first);
+  for (std::size_t k = 0; k < all.x.size(); ++k) {
+    const int first = int(std::floor(all.x[k])) - 1;
+    bool here = false, shared = false;
+    for (int q = 0; q < 4; ++q) {
+      here = here || slab.owner(first + q) == me;
+      shared = shared || slab.owner(first + q) != slab.owner(first);
+    }
+    if (here && shared) {
+      w.shared_local.push_back(mine.x.size());
+      w.shared_slot.push_back(w.shared_count);
+    }
+    if (shared) ++w.shared_count;
+    if (!here) continue;
+    mine.x.push_back(all.x[k]);
+    mine.y.push_back(all.y[k]);
+    mine.z.push_back(all.z[k]);
+  }
+  return mine;
+}
+
+}  // namespace
+
+WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_points,
+                              int iterations, bool correct_pressure) {
+  WallForcing w;
+  if (box.slab.split() && correct_pressure) {
+    throw std::invalid_argument(
+        "the pipe's flux correction is not available in a box split over MPI ranks");
+  }
+  const geometry::WallPoints points =
+      box.slab.split() ? points_of_slab(box.slab, all_points, w) : all_points;
+  w.shared_sum.resize(3 * w.shared_count);
   ibm::Grid grid;
   grid.nx = box.nx;
   grid.ny = box.ny;
@@ -64,7 +107,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
   grid.periodic[1] = box.y.face == Face::periodic;
   grid.periodic[2] = box.z.face == Face::periodic;
   grid.dead = box.dead.empty() ? nullptr : box.dead.data();
-  WallForcing w;
+  grid.slab = box.slab;
   w.stencil = ibm::build_stencil(grid, points.x, points.y, points.z, ibm::Kernel::peskin4);
   w.separable = ibm::build_separable_stencil(grid, points.x, points.y, points.z);
   w.iterations = iterations;
@@ -103,6 +146,21 @@ ibm::ConstVector3 velocity(const Fields& f) {
   return {{f.ux.data(), f.uy.data(), f.uz.data()}};
 }
 
+// u_points = sum of u W over this slab's nodes (Eqs. 17, 23); the shared points' shares of the
+// sum added over the ranks.
+void interpolate_points(WallForcing& w, const Fields& f) {
+  ibm::interpolate(w.separable, velocity(f), of(w.u_points));
+  if (!w.exchange || w.shared_count == 0) return;
+  std::fill(w.shared_sum.begin(), w.shared_sum.end(), 0.0);
+  for (std::size_t j = 0; j < w.shared_local.size(); ++j)
+    for (int a = 0; a < 3; ++a)
+      w.shared_sum[3 * w.shared_slot[j] + a] = w.u_points[a][w.shared_local[j]];
+  w.exchange->sum(w.shared_sum);
+  for (std::size_t j = 0; j < w.shared_local.size(); ++j)
+    for (int a = 0; a < 3; ++a)
+      w.u_points[a][w.shared_local[j]] = w.shared_sum[3 * w.shared_slot[j] + a];
+}
+
 }  // namespace
 
 void apply_wall_forcing(WallForcing& w, Fields& f) {
@@ -111,13 +169,13 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   for (int a = 0; a < 3; ++a)
     for (std::size_t m = 0; m < nodes.size(); ++m)
       w.u_star[a][m] = u[a][nodes[m]];
-  ibm::interpolate(w.separable, velocity(f), of(w.u_points));  // Eq. 17
+  interpolate_points(w, f);  // Eq. 17
   for (int a = 0; a < 3; ++a)
     for (std::size_t k = 0; k < w.stencil.points; ++k)
       w.g_points[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   for (int l = 0; l < w.iterations; ++l) {
     correct(w, f);                                             // Eqs. 21-22 with G_l
-    ibm::interpolate(w.separable, velocity(f), of(w.u_points));  // Eq. 23
+    interpolate_points(w, f);                                  // Eq. 23
     for (int a = 0; a < 3; ++a)
       for (std::size_t k = 0; k < w.stencil.points; ++k)
         w.g_points[a][k] -= w.u_points[a][k];  // Eq. 24
@@ -138,14 +196,14 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
 }
 
 double wall_slip(WallForcing& w, const Fields& f) {
-  ibm::interpolate(w.separable, velocity(f), of(w.u_points));
+  interpolate_points(w, f);
   double worst = 0;
   for (std::size_t k = 0; k < w.stencil.points; ++k) {
     worst = std::max(
         worst, std::sqrt(w.u_points[0][k] * w.u_points[0][k] + w.u_points[1][k] * w.u_points[1][k] +
                          w.u_points[2][k] * w.u_points[2][k]));
   }
-  return worst;
+  return w.exchange ? w.exchange->max(worst) : worst;
 }
 
 }  // namespace fluid

@@ -5,6 +5,7 @@
 #include <array>
 #include <vector>
 
+#include "fluid/exchange.hpp"
 #include "fluid/grid.hpp"
 #include "geometry/pipe.hpp"
 #include "ibm/kernels.hpp"
@@ -31,10 +32,19 @@ struct WallForcing {
   bool correct_pressure = false;
   std::vector<std::size_t> div_node, div_begin, div_from;
   std::vector<std::array<double, 3>> div_c;
+  // A slab of a split box holds the points whose kernel reaches its planes. Those that reach
+  // two slabs ("shared", numbered in the order of the wall's points, the same on every rank)
+  // get their interpolated velocity summed over the ranks: shared_local[j] is the point here of
+  // slot shared_slot[j] among shared_count.
+  Exchange* exchange = nullptr;
+  std::vector<std::size_t> shared_local, shared_slot;
+  std::size_t shared_count = 0;
+  std::vector<double> shared_sum;  // 3 shared_count, reused
 };
 
-// Throws std::invalid_argument if a point's kernel leaves the box on a non-periodic side.
-// correct_pressure: see WallForcing (use with FluidParams::exact_pressure_moment).
+// Throws std::invalid_argument if a point's kernel leaves the box on a non-periodic side, or if
+// correct_pressure is asked of a split box. correct_pressure: see WallForcing (use with
+// FluidParams::exact_pressure_moment). Set exchange afterwards for a split box.
 WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points, int iterations,
                               bool correct_pressure = false);
 
@@ -44,7 +54,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
 // docs/validation.md). With correct_pressure, p -= div G / 6 removes the divergence that G adds.
 void apply_wall_forcing(WallForcing& w, Fields& f);
 
-// Largest |u| interpolated at a wall point (Eq. 17).
+// Largest |u| interpolated at a wall point (Eq. 17); over all ranks in a split box.
 double wall_slip(WallForcing& w, const Fields& f);
 
 }  // namespace fluid

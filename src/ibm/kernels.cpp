@@ -49,6 +49,12 @@ int wrap_or_throw(int j, int n, bool periodic, int axis) {
   return ((j % n) + n) % n;
 }
 
+// The local x of the node a kernel reaches at global x, or -1 where another slab owns it.
+int x_node(const Grid& g, int gx) {
+  if (!g.slab.split()) return wrap_or_throw(gx, g.nx, g.periodic[0], 0);
+  return g.slab.local(gx);
+}
+
 }  // namespace
 
 Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
@@ -65,9 +71,10 @@ Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std:
         for (int kx = 0; kx < a[0].count; ++kx) {
           const double w = a[0].w[kx] * a[1].w[ky] * a[2].w[kz];  // Eq. 18
           if (w == 0.0) continue;
-          const int j[3] = {wrap_or_throw(a[0].first + kx, n[0], grid.periodic[0], 0),
+          const int j[3] = {x_node(grid, a[0].first + kx),
                             wrap_or_throw(a[1].first + ky, n[1], grid.periodic[1], 1),
                             wrap_or_throw(a[2].first + kz, n[2], grid.periodic[2], 2)};
+          if (j[0] < 0) continue;  // another slab's node
           const std::size_t node = grid.index(j[0], j[1], j[2]);
           if (grid.dead && grid.dead[node]) continue;
           s.point_node.push_back(node);
@@ -125,11 +132,13 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
                          axis_weights(z[k], Kernel::peskin4)};
     SeparableStencil::Point& p = s.points[k];
     int j[3][4];
-    for (int ax = 0; ax < 3; ++ax)
-      for (int q = 0; q < 4; ++q)
-        j[ax][q] = wrap_or_throw(a[ax].first + q, n[ax], grid.periodic[ax], ax);
     for (int q = 0; q < 4; ++q) {
-      p.x[q] = std::uint32_t(j[0][q]);
+      j[0][q] = x_node(grid, a[0].first + q);  // -1: another slab's node, never live here
+      for (int ax = 1; ax < 3; ++ax)
+        j[ax][q] = wrap_or_throw(a[ax].first + q, n[ax], grid.periodic[ax], ax);
+    }
+    for (int q = 0; q < 4; ++q) {
+      p.x[q] = std::uint32_t(std::max(j[0][q], 0));
       p.y[q] = std::uint64_t(grid.nx) * std::uint64_t(j[1][q]);
       p.z[q] = std::uint64_t(grid.nx) * std::uint64_t(grid.ny) * std::uint64_t(j[2][q]);
       p.wx[q] = a[0].w[q];
@@ -140,6 +149,7 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
     for (int kz = 0; kz < 4; ++kz)
       for (int ky = 0; ky < 4; ++ky)
         for (int kx = 0; kx < 4; ++kx) {
+          if (j[0][kx] < 0) continue;
           const std::size_t node = grid.index(j[0][kx], j[1][ky], j[2][kz]);
           const bool live = a[0].w[kx] * a[1].w[ky] * a[2].w[kz] != 0.0 &&
                             !(grid.dead && grid.dead[node]);

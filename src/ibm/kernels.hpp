@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "lattice/slab.hpp"
+
 namespace ibm {
 
 // Peskin's 4-point kernel (Eq. 19), support |r| < 2.
@@ -19,6 +21,10 @@ struct Grid {
   int nx = 1, ny = 1, nz = 1;
   bool periodic[3] = {true, false, false};
   const unsigned char* dead = nullptr;  // optional: nodes that carry no flow (skipped)
+  // A slab of a box split along x: nx is the slab's with its ghosts, x wraps with the whole
+  // box's period, and nodes that another slab owns are skipped (their weights are that slab's
+  // share of the sums; Exchange::sum adds the shares).
+  lattice::Slab slab;
   std::size_t index(int x, int y, int z) const {
     return std::size_t(x) + std::size_t(nx) * (std::size_t(y) + std::size_t(ny) * z);
   }

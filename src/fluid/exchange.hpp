@@ -1,0 +1,35 @@
+#pragma once
+// What a box split into slabs along x needs from the other slabs (lattice::Slab, fluid::Box):
+// the ghost planes of the fields the passes read, sums over the ranks for the immersed boundary
+// (a wall point's or a vertex's stencil that spans two slabs), and rank 0's view of the whole box
+// for the outputs. parallel::MpiExchange implements it with MPI; without one (nullptr) the box is
+// whole and nothing is exchanged.
+#include <span>
+#include <string>
+
+#include "fluid/grid.hpp"
+
+namespace fluid {
+
+class Exchange {
+ public:
+  virtual ~Exchange() = default;
+  virtual int rank() const = 0;
+  virtual int ranks() const = 0;
+  // Fills the two ghost planes of each field from the neighbouring slabs. `pressure`, if given,
+  // is one of `fields`: across the periodic x boundary its ghost carries p + dp at the inlet
+  // side and p - dp at the outlet side, the pressure jump of model.md §3.
+  virtual void halo(const Box& box, std::span<Field* const> fields, Field* pressure,
+                    double dp) = 0;
+  // Element-wise sum over the ranks; every rank gets the same bits.
+  virtual void sum(std::span<double> v) = 0;
+  virtual double max(double v) = 0;
+  // The owned planes of every slab into `whole` on rank 0 (fields of the whole box there; not
+  // touched on other ranks), field by field.
+  virtual void gather(const Box& box, std::span<const Field* const> local,
+                      std::span<Field* const> whole) = 0;
+  // Rank 0's string on every rank.
+  virtual std::string broadcast(const std::string& s) = 0;
+};
+
+}  // namespace fluid

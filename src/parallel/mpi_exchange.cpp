@@ -1,0 +1,142 @@
+#include "parallel/mpi_exchange.hpp"
+
+#include <mpi.h>
+
+#include <cstdlib>
+
+namespace parallel {
+
+bool launched_by_mpirun() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE", "PMI_RANK"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
+MpiExchange::MpiExchange() {
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks_);
+}
+
+namespace {
+
+// Copies plane x of each field to buf (fields one after the other, each y + ny z), or back.
+void pack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x, double* buf) {
+  const std::size_t plane = std::size_t(b.ny) * b.nz;
+  for (std::size_t k = 0; k < fields.size(); ++k) {
+    const double* f = fields[k]->data();
+#pragma omp parallel for schedule(static)
+    for (std::size_t yz = 0; yz < plane; ++yz)
+      buf[k * plane + yz] = f[std::size_t(x) + std::size_t(b.nx) * yz];
+  }
+}
+void unpack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x, const double* buf) {
+  const std::size_t plane = std::size_t(b.ny) * b.nz;
+  for (std::size_t k = 0; k < fields.size(); ++k) {
+    double* f = fields[k]->data();
+#pragma omp parallel for schedule(static)
+    for (std::size_t yz = 0; yz < plane; ++yz)
+      f[std::size_t(x) + std::size_t(b.nx) * yz] = buf[k * plane + yz];
+  }
+}
+
+}  // namespace
+
+void MpiExchange::halo(const fluid::Box& box, std::span<fluid::Field* const> fields,
+                       fluid::Field* pressure, double dp) {
+  const std::size_t plane = std::size_t(box.ny) * box.nz, n = plane * fields.size();
+  const int left = (rank_ + ranks_ - 1) % ranks_, right = (rank_ + 1) % ranks_;
+  send_.resize(n);
+  recv_.resize(n);
+  // My first owned plane is the left slab's upper ghost; the right slab's is mine.
+  pack(box, fields, box.x_begin(), send_.data());
+  MPI_Sendrecv(send_.data(), int(n), MPI_DOUBLE, left, 1, recv_.data(), int(n), MPI_DOUBLE, right,
+               1, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  unpack(box, fields, box.nx - 1, recv_.data());
+  // My last owned plane is the right slab's lower ghost.
+  pack(box, fields, box.x_end() - 1, send_.data());
+  MPI_Sendrecv(send_.data(), int(n), MPI_DOUBLE, right, 2, recv_.data(), int(n), MPI_DOUBLE, left,
+               2, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  unpack(box, fields, 0, recv_.data());
+  if (!pressure || dp == 0.0) return;
+  // The pressure jump across the periodic x boundary (model.md §3): seen from the inlet
+  // (global x = 0) the outlet's pressure is dp higher, seen from the outlet the inlet's lower.
+  const lattice::Slab& s = box.slab;
+  double* p = pressure->data();
+  for (std::size_t yz = 0; yz < plane; ++yz) {
+    if (s.first == 0) p[std::size_t(box.nx) * yz] += dp;
+    if (s.first + s.count == s.period) p[std::size_t(box.nx - 1) + std::size_t(box.nx) * yz] -= dp;
+  }
+}
+
+void MpiExchange::sum(std::span<double> v) {
+  // Reduce, then broadcast: every rank holds rank 0's bits (an all-reduce need not).
+  if (rank_ == 0) {
+    MPI_Reduce(MPI_IN_PLACE, v.data(), int(v.size()), MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD);
+  } else {
+    MPI_Reduce(v.data(), nullptr, int(v.size()), MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD);
+  }
+  MPI_Bcast(v.data(), int(v.size()), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+}
+
+double MpiExchange::max(double v) {
+  double m = v;
+  MPI_Allreduce(&v, &m, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  return m;
+}
+
+void MpiExchange::gather(const fluid::Box& box, std::span<const fluid::Field* const> local,
+                         std::span<fluid::Field* const> whole) {
+  const lattice::Slab& s = box.slab;
+  const std::size_t plane = std::size_t(box.ny) * box.nz, nf = local.size();
+  // Each slab sends its owned nodes, field after field, in the order (x, y, z) of its slab.
+  send_.resize(nf * plane * std::size_t(s.count));
+  std::size_t k = 0;
+  for (const fluid::Field* f : local)
+    for (std::size_t yz = 0; yz < plane; ++yz)
+      for (int x = box.x_begin(); x < box.x_end(); ++x)
+        send_[k++] = (*f)[std::size_t(x) + std::size_t(box.nx) * yz];
+  std::vector<int> counts, offsets;
+  if (rank_ == 0) {
+    for (int r = 0; r < ranks_; ++r) {
+      offsets.push_back(r == 0 ? 0 : offsets.back() + counts.back());
+      counts.push_back(int(nf * plane) * (s.begin[std::size_t(r) + 1] - s.begin[std::size_t(r)]));
+    }
+    recv_.resize(std::size_t(offsets.back() + counts.back()));
+  }
+  MPI_Gatherv(send_.data(), int(send_.size()), MPI_DOUBLE, recv_.data(), counts.data(),
+              offsets.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  if (rank_ != 0) return;
+  const std::size_t nxw = std::size_t(s.period);
+  for (int r = 0; r < ranks_; ++r) {
+    const int x0 = s.begin[std::size_t(r)], width = s.begin[std::size_t(r) + 1] - x0;
+    const double* in = recv_.data() + offsets[std::size_t(r)];
+    for (std::size_t f = 0; f < nf; ++f)
+      for (std::size_t yz = 0; yz < plane; ++yz)
+        for (int x = 0; x < width; ++x)
+          (*whole[f])[std::size_t(x0 + x) + nxw * yz] = *in++;
+  }
+}
+
+std::string MpiExchange::broadcast(const std::string& s) {
+  std::string out = s;
+  unsigned long n = out.size();
+  MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG, 0, MPI_COMM_WORLD);
+  out.resize(n);
+  MPI_Bcast(out.data(), int(n), MPI_CHAR, 0, MPI_COMM_WORLD);
+  return out;
+}
+
+Session::Session(int& argc, char**& argv) {
+  if (!launched_by_mpirun()) return;
+  int provided = 0;
+  MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);  // OpenMP threads, MPI on one
+  initialised_ = true;
+  exchange_ = std::make_unique<MpiExchange>();
+}
+
+Session::~Session() {
+  exchange_.reset();
+  if (initialised_) MPI_Finalize();
+}
+
+}  // namespace parallel
