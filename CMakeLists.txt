@@ -13,6 +13,7 @@ option(RBCFLOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(RBCFLOW_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
 option(RBCFLOW_NATIVE "Tune for the build machine (-march=native)" ON)
 option(RBCFLOW_MPI "Split the box over MPI ranks (mpirun) when MPI is found" ON)
+option(RBCFLOW_SINGLE "Store and compute the fluid's fields in single precision" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -30,6 +31,12 @@ endif()
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(RBCFLOW_NATIVE AND NOT RBCFLOW_SANITIZE)
   add_compile_options(-march=native)
+endif()
+if(RBCFLOW_SINGLE)
+  # The fields are stored in float and a node's arithmetic is done in double: every store
+  # narrows, by design.
+  add_compile_definitions(RBCFLOW_SINGLE)
+  add_compile_options(-Wno-float-conversion)
 endif()
 if(RBCFLOW_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)

@@ -24,13 +24,15 @@ namespace {
 // Work per node of the fast fluid passes, counted from src/fluid/kernel_fast.cpp (adds,
 // multiplies and divides; an FMA counts 2). Bytes: every field a pass reads or writes, once per
 // node (neighbours from cache), write-allocate not counted (as the triad's bandwidth).
-constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * 8;  // reads phi, u; writes 11
-constexpr double kViscousFlops = 135, kViscousBytes = 10 * 8;          // reads mu, S; writes V
-constexpr double kCollideFlops = 770, kCollideBytes = 22 * 8;          // reads 17, writes 5
+// The fields' precision sets the bytes (lattice::real); the arithmetic is in double either way.
+constexpr double kValue = sizeof(lattice::real);
+constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
+constexpr double kViscousFlops = 135, kViscousBytes = 10 * kValue;          // reads mu, S; writes V
+constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // reads 17, writes 5
 // The wall's forcing, per (point, node) weight and step: 7 interpolations (separable weights,
-// 3 x 8 bytes of velocity gathered) and 7 spreads (4 bytes of point index, 8 of weight, 3 x 8 of
+// 3 values of velocity gathered) and 7 spreads (4 bytes of point index, 8 of weight, 3 x 8 of
 // force gathered), 3 multiply-adds each. The gathers mostly hit cache: an upper bound on bytes.
-constexpr double kWallFlopsPerWeight = 14 * 6, kWallBytesPerWeight = 7 * 24 + 7 * 36;
+constexpr double kWallFlopsPerWeight = 14 * 6, kWallBytesPerWeight = 7 * 3 * kValue + 7 * 36;
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) {
@@ -166,7 +168,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   const int threads = omp_get_max_threads();
   out << "rbcflow bench: " << o.nx << " x " << o.ny << " x " << o.nz << " nodes, " << o.steps
       << " steps per phase, " << threads << " thread" << (threads == 1 ? "" : "s")
-      << ", double precision\n";
+      << (sizeof(lattice::real) == sizeof(double) ? ", double precision\n"
+                                                  : ", fields in single precision\n");
   const Machine m{perf::measure_bandwidth(), perf::measure_fma_gflops()};
   out << "machine: memory " << fixed(m.bandwidth.triad_gbs, 1) << " GB/s (triad), "
       << fixed(m.bandwidth.copy_gbs, 1) << " GB/s (copy); FMA peak " << fixed(m.fma_gflops, 1)
@@ -209,6 +212,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   nlohmann::json j;
   j["size"] = {o.nx, o.ny, o.nz};
   j["threads"] = threads;
+  j["precision"] = sizeof(lattice::real) == sizeof(double) ? "double" : "single";
   j["steps"] = o.steps;
   j["mlups_fluid"] = fluid_total.mlups();
   j["mlups_fluid_reference"] = reference.mlups();

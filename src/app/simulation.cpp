@@ -64,15 +64,17 @@ nlohmann::json number_or_null(double v) {
 }
 
 constexpr double speed_limit = 0.1;       // |u| beyond this is outside the low-Mach regime
-constexpr double phi_drift_limit = 1e-8;  // sum(phi) is conserved to round-off (model.md §2)
+// sum(phi) is conserved to round-off (model.md §2): of double, or of float fields, whose every
+// store rounds phi by up to 6e-8 relative (measured drift: docs/performance.md, single precision).
+constexpr double phi_drift_limit = sizeof(lattice::real) == sizeof(double) ? 1e-8 : 1e-4;
 
 }  // namespace
 
 double memory_per_node() {
-  // Fields now + next (5 each), the 14 derived fields, and the last good state that the run keeps
-  // for a failure (5, as a checkpoint in memory), in double precision. Writing a checkpoint
-  // briefly needs 5 more for its file image.
-  return (2 * 5 + 14 + 5) * sizeof(double);
+  // Fields now + next (5 each) and the 14 derived fields in the fields' precision, and the last
+  // good state that the run keeps for a failure (5, as a checkpoint in memory, in double).
+  // Writing a checkpoint briefly needs 5 more for its file image.
+  return double((2 * 5 + 14) * sizeof(lattice::real) + 5 * sizeof(double));
 }
 
 Derived derive(const io::Case& given, const fluid::Box& box) {
@@ -610,6 +612,7 @@ void Runner::log_start() const {
        << " nodes, " << box.live_nodes() << " carry flow), " << c_.run.steps << " steps, "
        << omp_get_max_threads() << " threads";
   if (ex_) log_ << " on each of " << ex_->ranks() << " MPI ranks (slabs along x)";
+  if (sizeof(lattice::real) != sizeof(double)) log_ << ", fields in single precision";
   log_ << "\n";
   if (c_.pipe) {
     log_ << "  pipe: " << io::to_string(c_.pipe->shape) << ", " << der_.wall.x.size()
@@ -648,6 +651,7 @@ void Runner::write_summary(const std::string& status, const std::string& failure
   s["mlups"] = wall > 0 ? double(box.size()) * double(done) / wall / 1e6 : 0.0;
   s["threads"] = omp_get_max_threads();
   s["ranks"] = ex_ ? ex_->ranks() : 1;
+  s["precision"] = sizeof(lattice::real) == sizeof(double) ? "double" : "single";
   s["nodes"] = box.size();
   s["fluid_nodes"] = box.live_nodes();
   s["phi_min"] = der_.coexistence.phi_min;

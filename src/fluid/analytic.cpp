@@ -106,7 +106,7 @@ void between(double c, int n, int& j0, int& j1, double& t) {
 
 }  // namespace
 
-std::vector<double> line_through(const Box& box, std::span<const double> field, int x, double cy,
+std::vector<double> line_through(const Box& box, std::span<const real> field, int x, double cy,
                                  double cz, char axis) {
   const bool along_y = axis == 'y';
   int j0, j1;

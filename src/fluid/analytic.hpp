@@ -46,7 +46,7 @@ ParabolaFit fit_parabola(const std::vector<double>& s, const std::vector<double>
 
 // A field along y (axis 'y') or z through the point (x, cy, cz), linearly interpolated across
 // the other axis (the pipe axis may lie between nodes); one value per node of the line.
-std::vector<double> line_through(const Box& box, std::span<const double> field, int x, double cy,
+std::vector<double> line_through(const Box& box, std::span<const real> field, int x, double cy,
                                  double cz, char axis);
 // u_x at (x, cy, cz), bilinear in y and z.
 double axis_velocity(const Box& box, const Fields& f, int x, double cy, double cz);

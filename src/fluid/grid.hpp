@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "lattice/d3q15.hpp"
+#include "lattice/real.hpp"
 #include "lattice/slab.hpp"
 
 namespace fluid {
@@ -113,7 +114,8 @@ struct StaggeredAllocator {
     return true;
   }
 };
-using Field = std::vector<double, StaggeredAllocator<double>>;
+using lattice::real;  // double, or float with -DRBCFLOW_SINGLE=ON
+using Field = std::vector<real, StaggeredAllocator<real>>;
 
 // The state of the fluid: order parameter, pressure, velocity.
 struct Fields {

@@ -35,11 +35,12 @@ RBCFLOW_INLINE void for_directions(Fn&& fn) {
   unroll_impl<First>(fn, std::make_integer_sequence<int, Q - First>{});
 }
 
-// a += c v for a lattice component c in {-1, 0, 1} known at compile time.
-template <int C>
-RBCFLOW_INLINE void add_c(double& a, double v) {
-  if constexpr (C == 1) a += v;
-  if constexpr (C == -1) a -= v;
+// a += c v for a lattice component c in {-1, 0, 1} known at compile time (a: a register, or a
+// field of the fluid's precision, added to in double).
+template <int C, class T>
+RBCFLOW_INLINE void add_c(T& a, double v) {
+  if constexpr (C == 1) a = T(a + v);
+  if constexpr (C == -1) a = T(a - v);
 }
 // c . (wx, wy, wz) for the constant c_I.
 template <int I>
@@ -54,19 +55,19 @@ RBCFLOW_INLINE double dot_c(double wx, double wy, double wz) {
 // The fields as plain pointers, read once per pass, so that the loops keep them in registers
 // and know that what they write does not alias what they read.
 struct In {
-  const double* __restrict phi;
-  const double* __restrict p;
-  const double* __restrict ux;
-  const double* __restrict uy;
-  const double* __restrict uz;
+  const real* __restrict phi;
+  const real* __restrict p;
+  const real* __restrict ux;
+  const real* __restrict uy;
+  const real* __restrict uz;
   explicit In(const Fields& f) : phi(f.phi.data()), p(f.p.data()), ux(f.ux.data()), uy(f.uy.data()), uz(f.uz.data()) {}
 };
 struct Out {
-  double* __restrict phi;
-  double* __restrict p;
-  double* __restrict ux;
-  double* __restrict uy;
-  double* __restrict uz;
+  real* __restrict phi;
+  real* __restrict p;
+  real* __restrict ux;
+  real* __restrict uy;
+  real* __restrict uz;
   explicit Out(Fields& f) : phi(f.phi.data()), p(f.p.data()), ux(f.ux.data()), uy(f.uy.data()), uz(f.uz.data()) {}
 };
 template <class T>
@@ -101,7 +102,7 @@ struct FdNeighbour {
 
 // Eqs. 13-16 at node n, from its 14 neighbours nb(I) (I = 1..14).
 template <class Nb>
-RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const DerivedView<double> d,
+RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const DerivedView<real> d,
                                    std::size_t n, Nb&& nb) {
   double sum = 0, gx = 0, gy = 0, gz = 0, sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
@@ -146,7 +147,7 @@ RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const Deriv
 
 // V_a = d_b (mu S_ab) by Eq. 15 at node n from its 14 neighbours nb(I).
 template <class Nb>
-RBCFLOW_INLINE void viscous_force_at(const DerivedView<double> d, std::size_t n, Nb&& nb) {
+RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, Nb&& nb) {
   double vx = 0, vy = 0, vz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
@@ -183,7 +184,7 @@ struct Pair {
 // part of g^c_I (Eq. 11) from p, u, V and the body force; the part from S.
 template <int I>
 RBCFLOW_INLINE double f_part(const StreamConstants& k, const In f,
-                             const DerivedView<const double> d, const Source s) {
+                             const DerivedView<const real> d, const Source s) {
   constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
   constexpr double E = lattice::E[I], c2 = double(ex * ex + ey * ey + ez * ez);
   const std::size_t m = s.m;
@@ -197,7 +198,7 @@ RBCFLOW_INLINE double f_part(const StreamConstants& k, const In f,
 }
 template <int I>
 RBCFLOW_INLINE double g_flow_part(const StreamConstants& k, const In f,
-                                  const DerivedView<const double> d, const Source s) {
+                                  const DerivedView<const real> d, const Source s) {
   constexpr double E = lattice::E[I];
   const std::size_t m = s.m;
   const double ux = f.ux[m], uy = f.uy[m], uz = f.uz[m];
@@ -208,7 +209,7 @@ RBCFLOW_INLINE double g_flow_part(const StreamConstants& k, const In f,
          s.body * k.cb[I] + s.jump_g;
 }
 template <int I>
-RBCFLOW_INLINE double g_stress_part(const StreamConstants& k, const DerivedView<const double> d,
+RBCFLOW_INLINE double g_stress_part(const StreamConstants& k, const DerivedView<const real> d,
                                     const Source s) {
   constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
   constexpr double E = lattice::E[I];
@@ -229,7 +230,7 @@ RBCFLOW_INLINE double g_stress_part(const StreamConstants& k, const DerivedView<
 }
 template <int I>
 RBCFLOW_INLINE Pair population(const StreamConstants& k, const In f,
-                               const DerivedView<const double> d, const Source s) {
+                               const DerivedView<const real> d, const Source s) {
   return {f_part<I>(k, f, d, s), g_flow_part<I>(k, f, d, s) + g_stress_part<I>(k, d, s)};
 }
 
@@ -254,7 +255,7 @@ RBCFLOW_INLINE void clear(const Out next, std::size_t n) {
 // Eqs. 5-11 at one node n: the moments of the 15 populations pulled from src(I).
 template <class Src>
 RBCFLOW_INLINE void stream_at(const StreamConstants& k, const In f,
-                              const DerivedView<const double> d, const Out next, std::size_t n,
+                              const DerivedView<const real> d, const Out next, std::size_t n,
                               Src&& src) {
   clear(next, n);
   for_directions<0>([&](auto ic) __attribute__((always_inline)) {
@@ -274,7 +275,7 @@ struct StreamRow {
 // The bulk [x0, x1) of a row: one vectorised sweep per direction, the moments accumulated in
 // the row of next (in L1), so that each sweep reads only the fields its direction needs.
 RBCFLOW_INLINE void stream_bulk(const StreamConstants& k, const In f,
-                                const DerivedView<const double> d, const Out next,
+                                const DerivedView<const real> d, const Out next,
                                 std::size_t row, int x0, int x1, const StreamRow& r) {
 #pragma omp simd
   for (int x = x0; x < x1; ++x)
@@ -377,7 +378,7 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead) {
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fields,
                          Derived& derived) {
   const In f(fields);
-  const DerivedView<double> d(derived);
+  const DerivedView<real> d(derived);
   for_fd_nodes(
       box,
       [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
@@ -393,7 +394,7 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
 }
 
 void compute_viscous_force(const Box& box, Derived& derived) {
-  const DerivedView<double> d(derived);
+  const DerivedView<real> d(derived);
   for_fd_nodes(
       box,
       [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
@@ -405,7 +406,7 @@ void compute_viscous_force(const Box& box, Derived& derived) {
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fields,
                         const Derived& derived, Fields& next_fields) {
   const In f(fields);
-  const DerivedView<const double> d(derived);
+  const DerivedView<const real> d(derived);
   const Out next(next_fields);
   StreamConstants k{p.phase.kappa, p.exact_pressure_moment ? 0.25 : 0.0, {}};
   for (int i = 0; i < Q; ++i)

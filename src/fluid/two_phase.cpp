@@ -47,16 +47,16 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, 
   for (int z = 0; z < box.nz; ++z) {
     for (int y = 0; y < box.ny; ++y) {
       const std::size_t row = box.index(0, y, z);
-      double* const sum = d.chem.data() + row;  // sum of the 14 neighbours' phi, for Eq. 16
-      double* const gx = d.gx.data() + row;
-      double* const gy = d.gy.data() + row;
-      double* const gz = d.gz.data() + row;
-      double* const sxx = d.sxx.data() + row;
-      double* const syy = d.syy.data() + row;
-      double* const szz = d.szz.data() + row;
-      double* const sxy = d.sxy.data() + row;
-      double* const sxz = d.sxz.data() + row;
-      double* const syz = d.syz.data() + row;
+      real* const sum = d.chem.data() + row;  // sum of the 14 neighbours' phi, for Eq. 16
+      real* const gx = d.gx.data() + row;
+      real* const gy = d.gy.data() + row;
+      real* const gz = d.gz.data() + row;
+      real* const sxx = d.sxx.data() + row;
+      real* const syy = d.syy.data() + row;
+      real* const szz = d.szz.data() + row;
+      real* const sxy = d.sxy.data() + row;
+      real* const sxz = d.sxz.data() + row;
+      real* const syz = d.syz.data() + row;
       for (int x = 0; x < nx; ++x)
         sum[x] = gx[x] = gy[x] = gz[x] = sxx[x] = syy[x] = szz[x] = sxy[x] = sxz[x] = syz[x] = 0;
       // The neighbour m along c_i of node x, where u has the sign s.
@@ -117,9 +117,9 @@ void compute_viscous_force(const Box& box, Derived& d) {
   for (int z = 0; z < box.nz; ++z) {
     for (int y = 0; y < box.ny; ++y) {
       const std::size_t row = box.index(0, y, z);
-      double* const vx = d.vx.data() + row;
-      double* const vy = d.vy.data() + row;
-      double* const vz = d.vz.data() + row;
+      real* const vx = d.vx.data() + row;
+      real* const vy = d.vy.data() + row;
+      real* const vz = d.vz.data() + row;
       for (int x = 0; x < nx; ++x)
         vx[x] = vy[x] = vz[x] = 0.0;
       auto add = [&](int x, std::size_t m, int i) {
@@ -199,11 +199,11 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
     for (int y = 0; y < box.ny; ++y) {
       // One row along x at a time; each node sums its 15 arrivals in the order i = 0..14.
       const std::size_t row = box.index(0, y, z);
-      double* const phi = next.phi.data() + row;  // Eq. 7
-      double* const g0 = next.p.data() + row;     // Eq. 8 (divided by 3 below)
-      double* const gx = next.ux.data() + row;    // Eq. 9
-      double* const gy = next.uy.data() + row;
-      double* const gz = next.uz.data() + row;
+      real* const phi = next.phi.data() + row;  // Eq. 7
+      real* const g0 = next.p.data() + row;     // Eq. 8 (divided by 3 below)
+      real* const gx = next.ux.data() + row;    // Eq. 9
+      real* const gy = next.uy.data() + row;
+      real* const gz = next.uz.data() + row;
       for (int x = 0; x < nx; ++x)
         phi[x] = g0[x] = gx[x] = gy[x] = gz[x] = 0.0;
       // Adds the population f^c, g^c of direction `ie` at node m to node x as arrival along i.

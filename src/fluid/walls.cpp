@@ -135,14 +135,14 @@ ibm::ConstVector3 of_const(const std::vector<double> (&v)[3]) {
 void correct(WallForcing& w, Fields& f) {
   ibm::spread(w.stencil, of_const(w.g_points), of(w.g_nodes));
   const std::vector<std::size_t>& nodes = w.stencil.nodes;
-  double* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
+  real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
 #pragma omp parallel for schedule(static)
   for (std::size_t m = 0; m < nodes.size(); ++m)
     for (int a = 0; a < 3; ++a)
-      u[a][nodes[m]] = w.u_star[a][m] + w.g_nodes[a][m];
+      u[a][nodes[m]] = real(w.u_star[a][m] + w.g_nodes[a][m]);
 }
 
-ibm::ConstVector3 velocity(const Fields& f) {
+ibm::LatticeVector3 velocity(const Fields& f) {
   return {{f.ux.data(), f.uy.data(), f.uz.data()}};
 }
 
@@ -165,7 +165,7 @@ void interpolate_points(WallForcing& w, const Fields& f) {
 
 void apply_wall_forcing(WallForcing& w, Fields& f) {
   const std::vector<std::size_t>& nodes = w.stencil.nodes;
-  const double* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
+  const real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
   for (int a = 0; a < 3; ++a)
     for (std::size_t m = 0; m < nodes.size(); ++m)
       w.u_star[a][m] = u[a][nodes[m]];
@@ -191,7 +191,7 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
       div += w.div_c[j][0] * w.g_nodes[0][m] + w.div_c[j][1] * w.g_nodes[1][m] +
              w.div_c[j][2] * w.g_nodes[2][m];
     }
-    f.p[w.div_node[k]] -= div / 6.0;
+    f.p[w.div_node[k]] -= real(div / 6.0);
   }
 }
 

@@ -104,7 +104,7 @@ Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std:
   return s;
 }
 
-void interpolate(const Stencil& s, ConstVector3 field, Vector3 at_points) {
+void interpolate(const Stencil& s, LatticeVector3 field, Vector3 at_points) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < s.points; ++k) {
     double u0 = 0, u1 = 0, u2 = 0;
@@ -159,10 +159,10 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
   return s;
 }
 
-void interpolate(const SeparableStencil& s, ConstVector3 field, Vector3 at_points) {
-  const double* const f0 = field.c[0];
-  const double* const f1 = field.c[1];
-  const double* const f2 = field.c[2];
+void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_points) {
+  const lattice::real* const f0 = field.c[0];
+  const lattice::real* const f1 = field.c[1];
+  const lattice::real* const f2 = field.c[2];
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < s.points.size(); ++k) {
     const SeparableStencil::Point& p = s.points[k];

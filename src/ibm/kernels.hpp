@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "lattice/real.hpp"
 #include "lattice/slab.hpp"
 
 namespace ibm {
@@ -72,12 +73,16 @@ struct Vector3 {
 struct ConstVector3 {
   const double* c[3];
 };
-void interpolate(const Stencil& s, ConstVector3 field, Vector3 at_points);
+// A vector field on the lattice (the fluid's precision, lattice::real).
+struct LatticeVector3 {
+  const lattice::real* c[3];
+};
+void interpolate(const Stencil& s, LatticeVector3 field, Vector3 at_points);
 // Peskin's kernel only (the wall's points); same contract as build_stencil.
 SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<double>& x,
                                          const std::vector<double>& y,
                                          const std::vector<double>& z);
-void interpolate(const SeparableStencil& s, ConstVector3 field, Vector3 at_points);
+void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_points);
 void spread(const Stencil& s, ConstVector3 at_points, Vector3 at_nodes);
 
 }  // namespace ibm

@@ -24,8 +24,8 @@ std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f,
            << components << "\" format=\"appended\" offset=\"" << data.size() << "\"/>\n";
     append_block(data, values);
   };
-  array("phi", 1, f.phi);
-  array("p", 1, f.p);
+  array("phi", 1, std::vector<double>(f.phi.begin(), f.phi.end()));  // Float64 in any build
+  array("p", 1, std::vector<double>(f.p.begin(), f.p.end()));
   array("u", 3, u);
   if (!membrane_nodes.empty()) {
     std::vector<double> flag(n, 0.0);

@@ -19,20 +19,23 @@ MpiExchange::MpiExchange() {
 
 namespace {
 
+const MPI_Datatype mpi_real = sizeof(lattice::real) == sizeof(float) ? MPI_FLOAT : MPI_DOUBLE;
+
 // Copies plane x of each field to buf (fields one after the other, each y + ny z), or back.
-void pack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x, double* buf) {
+void pack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x, lattice::real* buf) {
   const std::size_t plane = std::size_t(b.ny) * b.nz;
   for (std::size_t k = 0; k < fields.size(); ++k) {
-    const double* f = fields[k]->data();
+    const lattice::real* f = fields[k]->data();
 #pragma omp parallel for schedule(static)
     for (std::size_t yz = 0; yz < plane; ++yz)
       buf[k * plane + yz] = f[std::size_t(x) + std::size_t(b.nx) * yz];
   }
 }
-void unpack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x, const double* buf) {
+void unpack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x,
+            const lattice::real* buf) {
   const std::size_t plane = std::size_t(b.ny) * b.nz;
   for (std::size_t k = 0; k < fields.size(); ++k) {
-    double* f = fields[k]->data();
+    lattice::real* f = fields[k]->data();
 #pragma omp parallel for schedule(static)
     for (std::size_t yz = 0; yz < plane; ++yz)
       f[std::size_t(x) + std::size_t(b.nx) * yz] = buf[k * plane + yz];
@@ -49,22 +52,24 @@ void MpiExchange::halo(const fluid::Box& box, std::span<fluid::Field* const> fie
   recv_.resize(n);
   // My first owned plane is the left slab's upper ghost; the right slab's is mine.
   pack(box, fields, box.x_begin(), send_.data());
-  MPI_Sendrecv(send_.data(), int(n), MPI_DOUBLE, left, 1, recv_.data(), int(n), MPI_DOUBLE, right,
+  MPI_Sendrecv(send_.data(), int(n), mpi_real, left, 1, recv_.data(), int(n), mpi_real, right,
                1, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
   unpack(box, fields, box.nx - 1, recv_.data());
   // My last owned plane is the right slab's lower ghost.
   pack(box, fields, box.x_end() - 1, send_.data());
-  MPI_Sendrecv(send_.data(), int(n), MPI_DOUBLE, right, 2, recv_.data(), int(n), MPI_DOUBLE, left,
+  MPI_Sendrecv(send_.data(), int(n), mpi_real, right, 2, recv_.data(), int(n), mpi_real, left,
                2, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
   unpack(box, fields, 0, recv_.data());
   if (!pressure || dp == 0.0) return;
   // The pressure jump across the periodic x boundary (model.md §3): seen from the inlet
   // (global x = 0) the outlet's pressure is dp higher, seen from the outlet the inlet's lower.
   const lattice::Slab& s = box.slab;
-  double* p = pressure->data();
+  lattice::real* p = pressure->data();
   for (std::size_t yz = 0; yz < plane; ++yz) {
-    if (s.first == 0) p[std::size_t(box.nx) * yz] += dp;
-    if (s.first + s.count == s.period) p[std::size_t(box.nx - 1) + std::size_t(box.nx) * yz] -= dp;
+    lattice::real& low = p[std::size_t(box.nx) * yz];
+    lattice::real& high = p[std::size_t(box.nx - 1) + std::size_t(box.nx) * yz];
+    if (s.first == 0) low = lattice::real(low + dp);
+    if (s.first + s.count == s.period) high = lattice::real(high - dp);
   }
 }
 
@@ -103,13 +108,13 @@ void MpiExchange::gather(const fluid::Box& box, std::span<const fluid::Field* co
     }
     recv_.resize(std::size_t(offsets.back() + counts.back()));
   }
-  MPI_Gatherv(send_.data(), int(send_.size()), MPI_DOUBLE, recv_.data(), counts.data(),
-              offsets.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  MPI_Gatherv(send_.data(), int(send_.size()), mpi_real, recv_.data(), counts.data(),
+              offsets.data(), mpi_real, 0, MPI_COMM_WORLD);
   if (rank_ != 0) return;
   const std::size_t nxw = std::size_t(s.period);
   for (int r = 0; r < ranks_; ++r) {
     const int x0 = s.begin[std::size_t(r)], width = s.begin[std::size_t(r) + 1] - x0;
-    const double* in = recv_.data() + offsets[std::size_t(r)];
+    const lattice::real* in = recv_.data() + offsets[std::size_t(r)];
     for (std::size_t f = 0; f < nf; ++f)
       for (std::size_t yz = 0; yz < plane; ++yz)
         for (int x = 0; x < width; ++x)

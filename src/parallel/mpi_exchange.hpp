@@ -28,7 +28,7 @@ class MpiExchange final : public fluid::Exchange {
 
  private:
   int rank_ = 0, ranks_ = 1;
-  std::vector<double> send_, recv_;  // reused buffers
+  std::vector<lattice::real> send_, recv_;  // reused buffers (the fields' precision)
 };
 
 // MPI_Init on construction when launched_by_mpirun(), MPI_Finalize on destruction. exchange()
