@@ -67,6 +67,7 @@ struct Three {
       : v{std::vector<double>(n), std::vector<double>(n), std::vector<double>(n)} {}
   Vector3 out() { return {{v[0].data(), v[1].data(), v[2].data()}}; }
   ConstVector3 in() const { return {{v[0].data(), v[1].data(), v[2].data()}}; }
+  LatticeVector3 lattice() const { return {{v[0].data(), v[1].data(), v[2].data()}}; }
 };
 
 TEST(Stencil, InterpolationIsExactForALinearField) {
@@ -84,7 +85,7 @@ TEST(Stencil, InterpolationIsExactForALinearField) {
             field.v[a][g.index(x, y, z)] =
                 coef[a][0] + coef[a][1] * x + coef[a][2] * y + coef[a][3] * z;
     Three u(p.x.size());
-    interpolate(s, field.in(), u.out());
+    interpolate(s, field.lattice(), u.out());
     for (std::size_t k = 0; k < p.x.size(); ++k)
       for (int a = 0; a < 3; ++a)
         EXPECT_NEAR(u.v[a][k],
@@ -108,7 +109,7 @@ TEST(Stencil, SpreadingConservesForceAndIsTheAdjointOfInterpolation) {
   }
   Three spread_G(s.nodes.size()), u(p.x.size());
   spread(s, G.in(), spread_G.out());
-  interpolate(s, field.in(), u.out());
+  interpolate(s, field.lattice(), u.out());
   for (int a = 0; a < 3; ++a) {
     double total_points = 0, total_nodes = 0, lhs = 0, rhs = 0;
     for (std::size_t k = 0; k < p.x.size(); ++k) {
@@ -185,8 +186,8 @@ TEST(SeparableStencil, InterpolatesAsTheStencil) {
     for (int a = 0; a < 3; ++a)
       field.v[a][n] = std::cos(0.37 * double(n) + a);
   Three u(p.x.size()), v(p.x.size());
-  interpolate(s, field.in(), u.out());
-  interpolate(sep, field.in(), v.out());
+  interpolate(s, field.lattice(), u.out());
+  interpolate(sep, field.lattice(), v.out());
   for (int a = 0; a < 3; ++a)
     for (std::size_t k = 0; k < p.x.size(); ++k)
       ASSERT_NEAR(u.v[a][k], v.v[a][k], 1e-15) << "point " << k;  // round-off (FMA or not)
