@@ -88,6 +88,45 @@ geometry::WallPoints points_of_slab(const lattice::Slab& slab, const geometry::W
   return mine;
 }
 
+// WallForcing::a_* from the stencil's two orders: for point k, every point j that shares a node
+// with it, A_kj = sum over the shared nodes of the products of their weights.
+void build_point_operator(WallForcing& w) {
+  const ibm::Stencil& s = w.stencil;
+  std::vector<double> row(s.points, 0.0);
+  std::vector<std::uint32_t> touched;
+  std::vector<std::size_t> node_of_entry(s.point_node.size());
+  {  // the position of each (point, node) entry's node in s.nodes
+    std::vector<std::size_t> where;
+    std::size_t max_node = 0;
+    for (std::size_t n : s.nodes)
+      max_node = std::max(max_node, n);
+    where.assign(max_node + 1, 0);
+    for (std::size_t m = 0; m < s.nodes.size(); ++m)
+      where[s.nodes[m]] = m;
+    for (std::size_t e = 0; e < s.point_node.size(); ++e)
+      node_of_entry[e] = where[s.point_node[e]];
+  }
+  w.a_begin.assign(1, 0);
+  for (std::size_t k = 0; k < s.points; ++k) {
+    touched.clear();
+    for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e) {
+      const std::size_t m = node_of_entry[e];
+      for (std::size_t f = s.node_begin[m]; f < s.node_begin[m + 1]; ++f) {
+        const std::uint32_t j = s.node_point[f];
+        if (row[j] == 0.0) touched.push_back(j);
+        row[j] += s.point_weight[e] * s.node_weight[f];
+      }
+    }
+    std::sort(touched.begin(), touched.end());
+    for (std::uint32_t j : touched) {
+      w.a_point.push_back(j);
+      w.a_weight.push_back(row[j]);
+      row[j] = 0.0;
+    }
+    w.a_begin.push_back(w.a_point.size());
+  }
+}
+
 }  // namespace
 
 WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_points,
@@ -116,7 +155,9 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
     w.g_nodes[a].resize(w.stencil.nodes.size());
     w.g_points[a].resize(w.stencil.points);
     w.u_points[a].resize(w.stencil.points);
+    w.a_g[a].resize(w.stencil.points);
   }
+  build_point_operator(w);
   w.correct_pressure = correct_pressure;
   if (correct_pressure) build_divergence(box, w);
   return w;
@@ -146,19 +187,43 @@ ibm::LatticeVector3 velocity(const Fields& f) {
   return {{f.ux.data(), f.uy.data(), f.uz.data()}};
 }
 
-// u_points = sum of u W over this slab's nodes (Eqs. 17, 23); the shared points' shares of the
-// sum added over the ranks.
-void interpolate_points(WallForcing& w, const Fields& f) {
-  ibm::interpolate(w.separable, velocity(f), of(w.u_points));
+// The shared points' shares of v summed over the ranks (nothing to do in a whole box).
+void sum_shared(WallForcing& w, std::vector<double> (&v)[3]) {
   if (!w.exchange || w.shared_count == 0) return;
   std::fill(w.shared_sum.begin(), w.shared_sum.end(), 0.0);
   for (std::size_t j = 0; j < w.shared_local.size(); ++j)
     for (int a = 0; a < 3; ++a)
-      w.shared_sum[3 * w.shared_slot[j] + a] = w.u_points[a][w.shared_local[j]];
+      w.shared_sum[3 * w.shared_slot[j] + a] = v[a][w.shared_local[j]];
   w.exchange->sum(w.shared_sum);
   for (std::size_t j = 0; j < w.shared_local.size(); ++j)
     for (int a = 0; a < 3; ++a)
-      w.u_points[a][w.shared_local[j]] = w.shared_sum[3 * w.shared_slot[j] + a];
+      v[a][w.shared_local[j]] = w.shared_sum[3 * w.shared_slot[j] + a];
+}
+
+// u_points = sum of u W over the nodes (Eq. 17).
+void interpolate_points(WallForcing& w, const Fields& f) {
+  ibm::interpolate(w.separable, velocity(f), of(w.u_points));
+  sum_shared(w, w.u_points);
+}
+
+// a_g = A g_points: the velocity that spreading g_points adds, interpolated back (Eqs. 21-23).
+void apply_point_operator(WallForcing& w) {
+  const double* g[3] = {w.g_points[0].data(), w.g_points[1].data(), w.g_points[2].data()};
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < w.stencil.points; ++k) {
+    double s0 = 0, s1 = 0, s2 = 0;
+    for (std::size_t e = w.a_begin[k]; e < w.a_begin[k + 1]; ++e) {
+      const std::uint32_t j = w.a_point[e];
+      const double a = w.a_weight[e];
+      s0 += a * g[0][j];
+      s1 += a * g[1][j];
+      s2 += a * g[2][j];
+    }
+    w.a_g[0][k] = s0;
+    w.a_g[1][k] = s1;
+    w.a_g[2][k] = s2;
+  }
+  sum_shared(w, w.a_g);
 }
 
 }  // namespace
@@ -169,18 +234,17 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   for (int a = 0; a < 3; ++a)
     for (std::size_t m = 0; m < nodes.size(); ++m)
       w.u_star[a][m] = u[a][nodes[m]];
-  interpolate_points(w, f);  // Eq. 17
+  interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
   for (int a = 0; a < 3; ++a)
     for (std::size_t k = 0; k < w.stencil.points; ++k)
       w.g_points[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   for (int l = 0; l < w.iterations; ++l) {
-    correct(w, f);                                             // Eqs. 21-22 with G_l
-    interpolate_points(w, f);                                  // Eq. 23
+    apply_point_operator(w);  // Eqs. 21-23: U_l = U_0 + A G_l
     for (int a = 0; a < 3; ++a)
       for (std::size_t k = 0; k < w.stencil.points; ++k)
-        w.g_points[a][k] -= w.u_points[a][k];  // Eq. 24
+        w.g_points[a][k] -= w.u_points[a][k] + w.a_g[a][k];  // Eq. 24
   }
-  correct(w, f);  // u = u* + G_L
+  correct(w, f);  // u = u* + G_L (Eqs. 21-22)
   if (!w.correct_pressure) return;
     // p -= div G / 6: the next step's pressure update sees div(u* + G); this takes div G back out.
 #pragma omp parallel for schedule(static)

@@ -3,6 +3,7 @@
 // Eqs. 17-24) on the velocity after each fluid step, and the nodes beyond the wall that carry
 // no flow (model.md §3).
 #include <array>
+#include <cstdint>
 #include <vector>
 
 #include "fluid/exchange.hpp"
@@ -22,9 +23,16 @@ struct WallForcing {
   ibm::Stencil stencil;  // Peskin weights of every wall point, computed once (the wall is fixed)
   ibm::SeparableStencil separable;  // the same weights for the interpolations (less to read)
   int iterations = 6;    // the paper's L
+  // The interpolation of a spread force, point to point: (A G)_k = sum_j A_kj G_j with
+  // A_kj = sum over nodes x of W(x - X_k) W(x - X_j) (live nodes, this slab's in a split box), in
+  // rows a_begin[k] .. a_begin[k + 1] of (a_point, a_weight). Eq. 23 after Eqs. 21-22 is
+  // U_l = U_0 + A G_l, so the iterations need no lattice node (computed once: the wall is fixed).
+  std::vector<std::size_t> a_begin;
+  std::vector<std::uint32_t> a_point;
+  std::vector<double> a_weight;
   // Work arrays: velocity before the forcing at the reached nodes, the force at the points and
-  // its spread onto the nodes, the interpolated velocity at the points.
-  std::vector<double> u_star[3], g_points[3], g_nodes[3], u_points[3];
+  // its spread onto the nodes, the interpolated velocity at the points, A G.
+  std::vector<double> u_star[3], g_points[3], g_nodes[3], u_points[3], a_g[3];
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
   // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it
   // reaches: div_node[k] gets the sum over j in [div_begin[k], div_begin[k + 1]) of
@@ -48,7 +56,10 @@ struct WallForcing {
 WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points, int iterations,
                               bool correct_pressure = false);
 
-// u = u* + G with G from the multi-direct forcing iterations of Eqs. 20-24. The paper's method
+// u = u* + G with G from the multi-direct forcing iterations of Eqs. 20-24, done on the points:
+// U_0 = the interpolation of u* (Eq. 17), G_0 = -U_0 (Eq. 20), G_{l+1} = G_l - (U_0 + A G_l)
+// (Eqs. 21-24, the velocity after spreading G_l interpolated), then G_L spread (Eq. 22). The
+// lattice is read once and written once. The paper's method
 // leaves p alone (Suzuki & Inamuro 2011); then the scheme's continuity holds for u* and the flux
 // of u through a constriction's sections varies by the wall force's share (about 8 %, see
 // docs/validation.md). With correct_pressure, p -= div G / 6 removes the divergence that G adds.
