@@ -1,0 +1,80 @@
+// The wall's multi-direct forcing in point space (fluid::apply_wall_forcing) against the
+// iterations of Eqs. 20-24 done on the lattice, as the paper writes them.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "fluid/walls.hpp"
+#include "geometry/pipe.hpp"
+
+namespace {
+
+// Eqs. 20-24 literally: spread G onto the nodes, u = u* + G, interpolate, G -= U; L times.
+void forcing_on_the_lattice(fluid::WallForcing& w, fluid::Fields& f) {
+  const std::size_t np = w.stencil.points, nn = w.stencil.nodes.size();
+  std::vector<double> ustar[3], g[3], gn[3], u[3];
+  fluid::real* field[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
+  for (int a = 0; a < 3; ++a) {
+    g[a].resize(np);
+    u[a].resize(np);
+    gn[a].resize(nn);
+    for (std::size_t m = 0; m < nn; ++m)
+      ustar[a].push_back(field[a][w.stencil.nodes[m]]);
+  }
+  auto interpolate = [&] {
+    ibm::interpolate(w.stencil, {{field[0], field[1], field[2]}}, {{u[0].data(), u[1].data(), u[2].data()}});
+  };
+  auto correct = [&] {
+    ibm::spread(w.stencil, {{g[0].data(), g[1].data(), g[2].data()}},
+                {{gn[0].data(), gn[1].data(), gn[2].data()}});
+    for (int a = 0; a < 3; ++a)
+      for (std::size_t m = 0; m < nn; ++m)
+        field[a][w.stencil.nodes[m]] = ustar[a][m] + gn[a][m];
+  };
+  interpolate();
+  for (int a = 0; a < 3; ++a)
+    for (std::size_t k = 0; k < np; ++k)
+      g[a][k] = -u[a][k];
+  for (int l = 0; l < w.iterations; ++l) {
+    correct();
+    interpolate();
+    for (int a = 0; a < 3; ++a)
+      for (std::size_t k = 0; k < np; ++k)
+        g[a][k] -= u[a][k];
+  }
+  correct();
+}
+
+}  // namespace
+
+TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
+  geometry::Pipe pipe;
+  pipe.size = 12;
+  pipe.cy = pipe.cz = 8.5;
+  pipe.period = 20;
+  pipe.constriction = geometry::Constriction{4.0, 5.0, 8.0};
+  fluid::Box box(20, 18, 18, fluid::Face::wall, fluid::Face::wall);
+  box.set_dead(fluid::dead_nodes(box, pipe));
+  const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
+  fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+  EXPECT_GT(w.a_point.size(), 20 * w.stencil.points);  // each point overlaps many others
+  fluid::Fields f(box.size());
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n(0.0, 1e-3);
+  for (fluid::Field* c : {&f.ux, &f.uy, &f.uz})
+    for (std::size_t m = 0; m < box.size(); ++m)
+      (*c)[m] = box.is_dead(m) ? 0.0 : fluid::real(n(rng));
+  fluid::Fields g = f;
+  fluid::apply_wall_forcing(w, f);
+  forcing_on_the_lattice(w, g);
+  double worst = 0, scale = 0;
+  for (std::size_t m = 0; m < box.size(); ++m) {
+    worst = std::max({worst, std::abs(f.ux[m] - g.ux[m]), std::abs(f.uy[m] - g.uy[m]),
+                      std::abs(f.uz[m] - g.uz[m])});
+    scale = std::max(scale, std::abs(double(g.ux[m])));
+  }
+  EXPECT_GT(scale, 1e-3);
+  EXPECT_LT(worst, 1e-14 * scale / 1e-3);
+  std::printf("point-space forcing against the lattice iterations: largest |du| %.3g (|u| up to %.3g)\n", worst, scale);
+}
