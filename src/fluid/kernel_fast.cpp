@@ -10,8 +10,10 @@
 //    with a general neighbour lookup.
 // tests/fluid/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
 #include <algorithm>
+#include <array>
 #include <cstddef>
 #include <utility>
+#include <vector>
 
 #include "fluid/two_phase.hpp"
 #include "lattice/d3q15.hpp"
@@ -265,44 +267,6 @@ RBCFLOW_INLINE void stream_at(const StreamConstants& k, const In f,
   next.p[n] /= 3.0;
 }
 
-// Where the populations of a row come from, per direction (see collide_and_stream).
-struct StreamRow {
-  std::size_t base[Q];
-  int shift[Q];
-  double sign[Q], body[Q];
-};
-
-// The bulk [x0, x1) of a row: one vectorised sweep per direction, the moments accumulated in
-// the row of next (in L1), so that each sweep reads only the fields its direction needs.
-RBCFLOW_INLINE void stream_bulk(const StreamConstants& k, const In f,
-                                const DerivedView<const real> d, const Out next,
-                                std::size_t row, int x0, int x1, const StreamRow& r) {
-#pragma omp simd
-  for (int x = x0; x < x1; ++x)
-    clear(next, row + std::size_t(x));
-  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-    constexpr int I = decltype(ic)::value;
-    const std::size_t b = r.base[I];
-    const int sh = r.shift[I];
-    const double sg = r.sign[I], bd = r.body[I];
-    auto source = [&](int x) __attribute__((always_inline)) {
-      return Source{b + std::size_t(x + sh), sg, bd, 0.0};
-    };
-#pragma omp simd
-    for (int x = x0; x < x1; ++x)
-      next.phi[row + std::size_t(x)] += f_part<I>(k, f, d, source(x));
-#pragma omp simd
-    for (int x = x0; x < x1; ++x)
-      arrive_g<I>(next, row + std::size_t(x), g_flow_part<I>(k, f, d, source(x)));
-#pragma omp simd
-    for (int x = x0; x < x1; ++x)
-      arrive_g<I>(next, row + std::size_t(x), g_stress_part<I>(k, d, source(x)));
-  });
-#pragma omp simd
-  for (int x = x0; x < x1; ++x)
-    next.p[row + std::size_t(x)] /= 3.0;
-}
-
 // The finite-difference neighbours of every node of row (y, z) that has no dead neighbour:
 // the neighbour row and the sign of u there, per direction.
 struct FdRow {
@@ -403,6 +367,138 @@ void compute_viscous_force(const Box& box, Derived& derived) {
       [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; });
 }
 
+namespace {
+
+// The populations of a tile's source rows (Eqs. 10-11, without the body force, which the pull
+// adds), computed once per node and pulled from by the 9 rows around each: f^c_I and g^c_I for
+// all 15 directions of a row of nx nodes, for up to 3 planes z. The rows of a plane are the
+// tile's rows and the row on each side; the tile is sized so that the 3 planes stay in L2.
+struct Populations {
+  int nx = 0, rows = 0;
+  std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x]
+  int plane_z[3];            // the plane each slot holds (-1: none)
+  std::vector<int> row_y;    // the y of each row slot
+  std::vector<int> slot_of_y;  // ny entries, -1 where the tile has no such row
+
+  void reset(const Box& box, int max_rows) {
+    nx = box.nx;
+    rows = max_rows;
+    data.resize(std::size_t(3) * rows * 2 * Q * nx);
+    slot_of_y.assign(std::size_t(box.ny), -1);
+    for (int& z : plane_z)
+      z = -1;
+  }
+  double* at(int plane, int row, int component) {
+    return data.data() + ((std::size_t(plane) * rows + row) * 2 * Q + component) * nx;
+  }
+};
+
+// The rows of tile [ya, yb) and the rows next to it that its rows pull from.
+void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
+  for (int y : pop.row_y)
+    pop.slot_of_y[std::size_t(y)] = -1;
+  pop.row_y.clear();
+  auto add = [&](int y) {
+    if (pop.slot_of_y[std::size_t(y)] >= 0) return;
+    pop.slot_of_y[std::size_t(y)] = int(pop.row_y.size());
+    pop.row_y.push_back(y);
+  };
+  for (int y = ya; y < yb; ++y)
+    add(y);
+  if (!box.y.outside(ya, -1)) add(box.y.neighbour(ya, -1));
+  if (!box.y.outside(yb - 1, 1)) add(box.y.neighbour(yb - 1, 1));
+  for (int& z : pop.plane_z)
+    z = -1;
+}
+
+// The populations of every row slot of plane z into plane slot ps: one sweep per direction
+// along each row (the row's 17 fields stay in L1 over the 15 sweeps).
+void compute_plane(const Box& box, const StreamConstants& k, const In f,
+                   const DerivedView<const real> d, int z, int ps, Populations& pop) {
+  for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
+    const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
+    for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+      constexpr int I = decltype(ic)::value;
+      double* __restrict pf = pop.at(ps, rs, I);
+      double* __restrict pg = pop.at(ps, rs, Q + I);
+#pragma omp simd
+      for (int x = 0; x < box.nx; ++x)
+        pf[x] = f_part<I>(k, f, d, Source{row + std::size_t(x), 1.0, 0.0, 0.0});
+#pragma omp simd
+      for (int x = 0; x < box.nx; ++x)
+        pg[x] = g_flow_part<I>(k, f, d, Source{row + std::size_t(x), 1.0, 0.0, 0.0});
+#pragma omp simd
+      for (int x = 0; x < box.nx; ++x)
+        pg[x] += g_stress_part<I>(k, d, Source{row + std::size_t(x), 1.0, 0.0, 0.0});
+    });
+  }
+}
+
+// Makes planes z - 1, z, z + 1 (those that exist) present in pop; returns their slots.
+std::array<int, 3> ensure_planes(const Box& box, const StreamConstants& k, const In f,
+                                 const DerivedView<const real> d, int z, Populations& pop) {
+  std::array<int, 3> want{-1, z, -1}, slot{-1, -1, -1};
+  if (!box.z.outside(z, -1)) want[0] = box.z.neighbour(z, -1);
+  if (!box.z.outside(z, 1)) want[2] = box.z.neighbour(z, 1);
+  auto wanted = [&](int pz) { return pz >= 0 && (pz == want[0] || pz == want[1] || pz == want[2]); };
+  for (int w = 0; w < 3; ++w) {
+    if (want[std::size_t(w)] < 0) continue;
+    for (int ps = 0; ps < 3; ++ps)
+      if (pop.plane_z[ps] == want[std::size_t(w)]) slot[std::size_t(w)] = ps;
+    if (slot[std::size_t(w)] >= 0) continue;
+    int free = 0;
+    while (wanted(pop.plane_z[free]))
+      ++free;
+    compute_plane(box, k, f, d, want[std::size_t(w)], free, pop);
+    pop.plane_z[free] = want[std::size_t(w)];
+    slot[std::size_t(w)] = free;
+  }
+  return slot;
+}
+
+// The bulk [x0, x1) of row (y, z): the moments of the populations pulled from pop (Eqs. 5-9),
+// one sweep per direction, accumulated in the row of next (in L1).
+RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
+                              std::size_t row, int y, int z, int x0, int x1,
+                              const std::array<int, 3>& planes, Populations& pop) {
+#pragma omp simd
+  for (int x = x0; x < x1; ++x)
+    clear(next, row + std::size_t(x));
+  const int own = pop.slot_of_y[std::size_t(y)];
+  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    constexpr int cx = lattice::cx[I], cy = lattice::cy[I], cz = lattice::cz[I];
+    // Half-way bounce-back at a wall of the box: the population that left this node along -c_I,
+    // without body force (model.md §3).
+    const bool wall = box.y.outside(y, -cy) || box.z.outside(z, -cz);
+    const double* __restrict pf;
+    const double* __restrict pg;
+    double body = 0.0;
+    int shift = 0;
+    if (wall) {
+      pf = pop.at(planes[1], own, lattice::opposite[I]);
+      pg = pop.at(planes[1], own, Q + lattice::opposite[I]);
+    } else {
+      const int rs = pop.slot_of_y[std::size_t(box.y.neighbour(y, -cy))];
+      pf = pop.at(planes[std::size_t(1 - cz)], rs, I);
+      pg = pop.at(planes[std::size_t(1 - cz)], rs, Q + I);
+      body = k.cb[I];
+      shift = -cx;
+    }
+#pragma omp simd
+    for (int x = x0; x < x1; ++x) {
+      const std::size_t n = row + std::size_t(x);
+      next.phi[n] = real(next.phi[n] + pf[x + shift]);
+      arrive_g<I>(next, n, pg[x + shift] + body);
+    }
+  });
+#pragma omp simd
+  for (int x = x0; x < x1; ++x)
+    next.p[row + std::size_t(x)] = real(next.p[row + std::size_t(x)] / 3.0);
+}
+
+}  // namespace
+
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fields,
                         const Derived& derived, Fields& next_fields) {
   const In f(fields);
@@ -415,46 +511,56 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
                lattice::cz[i] * p.body_force[2]);
   const double dp = p.pressure_drop;
   const int nx = box.nx;
-  for_rows(box, [&](int y, int z) {
-    const std::size_t row = box.index(0, y, z);
-    // Per direction: the row the population comes from, or its own row when it is bounced back
-    // at a wall of the box (half-way bounce-back, no body force; model.md §3).
-    StreamRow t;
-    for (int i = 0; i < Q; ++i) {
-      const bool wall = box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]);
-      t.base[i] = wall ? row
-                       : box.index(0, box.y.neighbour(y, -lattice::cy[i]),
-                                   box.z.neighbour(z, -lattice::cz[i]));
-      t.shift[i] = wall ? 0 : -lattice::cx[i];
-      t.sign[i] = wall ? -1.0 : 1.0;
-      t.body[i] = wall ? 0.0 : 1.0;
+  // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node)
+  // in about 1 MB of the core's L2.
+  constexpr double cache = 1.0e6;
+  const int tile = std::clamp(int(cache / (3 * 2 * Q * 8.0 * nx)) - 2, 2, box.ny);
+  const int tiles = (box.ny + tile - 1) / tile;
+#pragma omp parallel
+  {
+    static thread_local Populations pop;
+    pop.reset(box, tile + 2);
+    pop.row_y.clear();
+#pragma omp for schedule(dynamic, 1)
+    for (int t = 0; t < tiles; ++t) {
+      const int ya = t * tile, yb = std::min(box.ny, ya + tile);
+      tile_rows(box, ya, yb, pop);
+      for (int z = 0; z < box.nz; ++z) {
+        const std::array<int, 3> planes = ensure_planes(box, k, f, d, z, pop);
+        for (int y = ya; y < yb; ++y) {
+          const std::size_t row = box.index(0, y, z);
+          over_row(
+              box, box.row(y, z),
+              [&](int x0, int x1) __attribute__((always_inline)) {
+                pull_bulk(box, k, next, row, y, z, x0, x1, planes, pop);
+              },
+              [&](int x) __attribute__((always_inline)) {
+                stream_at(k, f, d, next, row + std::size_t(x),
+                          [&](int i) __attribute__((always_inline)) {
+                            const int xs = x - lattice::cx[i];
+                            const std::size_t m =
+                                box.index(box.wrap_x(xs), box.y.neighbour(y, -lattice::cy[i]),
+                                          box.z.neighbour(z, -lattice::cz[i]));
+                            if (box.y.outside(y, -lattice::cy[i]) ||
+                                box.z.outside(z, -lattice::cz[i]) || box.is_dead(m)) {
+                              return Source{row + std::size_t(x), -1.0, 0.0, 0.0};
+                            }
+                            // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp,
+                            // back loses it.
+                            const double jump = xs < 0 ? 1.0 : (xs >= nx ? -1.0 : 0.0);
+                            return Source{m, 1.0, 1.0, jump * 3.0 * lattice::E[i] * dp};
+                          });
+              });
+          for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
+            const std::size_t n = row + std::size_t(x);
+            next.phi[n] = f.phi[n];
+            next.p[n] = f.p[n];
+            next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
+          }
+        }
+      }
     }
-    over_row(
-        box, box.row(y, z),
-        [&](int x0, int x1) __attribute__((always_inline)) {
-          stream_bulk(k, f, d, next, row, x0, x1, t);
-        },
-        [&](int x) __attribute__((always_inline)) {
-          stream_at(k, f, d, next, row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-            const int xs = x - lattice::cx[i];
-            const std::size_t m = box.index(box.wrap_x(xs), box.y.neighbour(y, -lattice::cy[i]),
-                                            box.z.neighbour(z, -lattice::cz[i]));
-            if (box.y.outside(y, -lattice::cy[i]) || box.z.outside(z, -lattice::cz[i]) ||
-                box.is_dead(m)) {
-              return Source{row + std::size_t(x), -1.0, 0.0, 0.0};
-            }
-            // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
-            const double jump = xs < 0 ? 1.0 : (xs >= nx ? -1.0 : 0.0);
-            return Source{m, 1.0, 1.0, jump * 3.0 * lattice::E[i] * dp};
-          });
-        });
-    for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
-      const std::size_t n = row + std::size_t(x);
-      next.phi[n] = f.phi[n];
-      next.p[n] = f.p[n];
-      next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
-    }
-  });
+  }
 }
 
 }  // namespace fluid::fast

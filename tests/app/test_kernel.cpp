@@ -72,8 +72,11 @@ steps = 100
 
 // A drop in a channel: box walls in y, periodic z, a body force with the pressure drop, the
 // exact pressure moment: the rows where populations bounce back with the body force dropped.
-fluid::Fluid drop_in_channel() {
-  const fluid::Box box(20, 12, 10, fluid::Face::wall, fluid::Face::periodic);
+// Long rows (nx = 120) make the collide pass cut the rows into several tiles along y.
+fluid::Fluid drop_in_channel(int nx = 20, int ny = 12, int nz = 10,
+                             fluid::Face fy = fluid::Face::wall,
+                             fluid::Face fz = fluid::Face::periodic) {
+  const fluid::Box box(nx, ny, nz, fy, fz);
   fluid::FluidParams p;
   p.mu_outer = 0.12;
   p.mu_inner = 0.04;
@@ -97,6 +100,23 @@ fluid::Fluid drop_in_channel() {
 }
 
 }  // namespace
+
+// Rows long enough for several tiles of the collide pass (their edge rows pull from the next
+// tile's), periodic y (the tile at y = 0 pulls from y = ny - 1) and walls in z.
+TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
+  fluid::Fluid a = drop_in_channel(120, 22, 6, fluid::Face::periodic, fluid::Face::wall);
+  fluid::Fluid b = a;
+  a.kernel = fluid::Kernel::reference;
+  b.kernel = fluid::Kernel::fast;
+  for (int s = 0; s < 20; ++s) {
+    fluid::step(a);
+    fluid::step(b);
+  }
+  EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
+  EXPECT_GT(relative_difference(a.now.uy, drop_in_channel(120, 22, 6, fluid::Face::periodic,
+                                                          fluid::Face::wall).now.uy),
+            1e-3);
+}
 
 TEST(FastKernel, EachPassAgreesWithTheReference) {
   fluid::Fluid fl = drop_in_channel();

@@ -75,6 +75,6 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
     scale = std::max(scale, std::abs(double(g.ux[m])));
   }
   EXPECT_GT(scale, 1e-3);
-  EXPECT_LT(worst, 1e-14 * scale / 1e-3);
+  EXPECT_LT(worst, 1e-13 * scale);
   std::printf("point-space forcing against the lattice iterations: largest |du| %.3g (|u| up to %.3g)\n", worst, scale);
 }
