@@ -29,10 +29,13 @@ constexpr double kValue = sizeof(lattice::real);
 constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
 constexpr double kViscousFlops = 135, kViscousBytes = 10 * kValue;          // reads mu, S; writes V
 constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // reads 17, writes 5
-// The wall's forcing, per (point, node) weight and step: 7 interpolations (separable weights,
-// 3 values of velocity gathered) and 7 spreads (4 bytes of point index, 8 of weight, 3 x 8 of
-// force gathered), 3 multiply-adds each. The gathers mostly hit cache: an upper bound on bytes.
-constexpr double kWallFlopsPerWeight = 14 * 6, kWallBytesPerWeight = 7 * 3 * kValue + 7 * 36;
+// The wall's forcing per step: one interpolation and one spread over the (point, node) weights
+// (separable weights: 3 values of velocity gathered; spread: 4 bytes of point index, 8 of weight,
+// 3 x 8 of force gathered; 3 multiply-adds each), then per iteration one product with the
+// point operator A per entry (4 bytes of index, 8 of value, 3 x 8 of G gathered, 3 multiply-adds).
+// The gathers mostly hit cache: an upper bound on bytes.
+constexpr double kWallFlopsPerWeight = 2 * 6, kWallBytesPerWeight = 3 * kValue + 36;
+constexpr double kWallFlopsPerEntry = 6, kWallBytesPerEntry = 36;
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) {
@@ -135,6 +138,7 @@ std::string pipe_case(const BenchOptions& o) {
 struct PipeTimes {
   StepTimes t;
   double total = 0, nodes = 0, weights = 0, vertices = 0;
+  double operator_entries = 0;  // entries of A times the iterations
 };
 
 PipeTimes time_pipe(const BenchOptions& o) {
@@ -152,6 +156,8 @@ PipeTimes time_pipe(const BenchOptions& o) {
   r.t.cells /= double(o.steps);
   r.nodes = double(sim.fluid.box.size());
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
+  r.operator_entries =
+      sim.walls ? double(sim.walls->a_weight.size()) * sim.walls->iterations : 0.0;
   r.vertices = double(sim.membranes.cells.at(0).x.size());
   return r;
 }
@@ -189,7 +195,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   phases.push_back({"pipe + cell: fluid", pipe.t.fluid, pipe.nodes, fluid_total.bytes,
                     fluid_total.flops});
   phases.push_back({"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
-                    pipe.weights * kWallBytesPerWeight, pipe.weights * kWallFlopsPerWeight});
+                    pipe.weights * kWallBytesPerWeight + pipe.operator_entries * kWallBytesPerEntry,
+                    pipe.weights * kWallFlopsPerWeight + pipe.operator_entries * kWallFlopsPerEntry});
   phases.push_back({"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells,
                     pipe.nodes, 0, 0});
   phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
@@ -205,7 +212,9 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
         << (b > 0 ? fixed(100 * b / p.seconds, 0) + " %" : "-") << " |\n";
   }
   out << "\npipe + cell: D = " << fixed(std::min(o.ny, o.nz) - 6.4, 1) << ", "
-      << std::size_t(pipe.weights) << " wall weights, " << std::size_t(pipe.vertices)
+      << std::size_t(pipe.weights) << " wall weights, "
+      << std::size_t(pipe.operator_entries) << " point-operator products, "
+      << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
       << " % of the fluid-only rate\n";
 

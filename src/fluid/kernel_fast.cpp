@@ -236,35 +236,49 @@ RBCFLOW_INLINE Pair population(const StreamConstants& k, const In f,
   return {f_part<I>(k, f, d, s), g_flow_part<I>(k, f, d, s) + g_stress_part<I>(k, d, s)};
 }
 
-// Adds the population arriving along c_I to the moments at node n (Eqs. 7-9, p times 3).
+// The moments a node sums its arrivals into (Eqs. 7-9, p times 3), in double whatever the
+// fields' precision, stored once per node and step: rows of them (RowSums, pointers into a
+// buffer along x) or one node's (Moments, in registers).
+struct RowSums {
+  double* __restrict phi;
+  double* __restrict p;
+  double* __restrict ux;
+  double* __restrict uy;
+  double* __restrict uz;
+};
+// Adds the population arriving along c_I to the moments at x.
 template <int I>
-RBCFLOW_INLINE void arrive_g(const Out next, std::size_t n, double g) {
-  next.p[n] += g;
-  add_c<lattice::cx[I]>(next.ux[n], g);
-  add_c<lattice::cy[I]>(next.uy[n], g);
-  add_c<lattice::cz[I]>(next.uz[n], g);
-}
-template <int I>
-RBCFLOW_INLINE void arrive(const Out next, std::size_t n, const Pair q) {
-  next.phi[n] += q.f;
-  arrive_g<I>(next, n, q.g);
+RBCFLOW_INLINE void arrive_g(const RowSums a, int x, double g) {
+  a.p[x] += g;
+  add_c<lattice::cx[I]>(a.ux[x], g);
+  add_c<lattice::cy[I]>(a.uy[x], g);
+  add_c<lattice::cz[I]>(a.uz[x], g);
 }
 
-RBCFLOW_INLINE void clear(const Out next, std::size_t n) {
-  next.phi[n] = next.p[n] = next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
-}
+struct Moments {
+  double phi = 0, p = 0, ux = 0, uy = 0, uz = 0;
+};
 
 // Eqs. 5-11 at one node n: the moments of the 15 populations pulled from src(I).
 template <class Src>
 RBCFLOW_INLINE void stream_at(const StreamConstants& k, const In f,
                               const DerivedView<const real> d, const Out next, std::size_t n,
                               Src&& src) {
-  clear(next, n);
+  Moments m;
   for_directions<0>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
-    arrive<I>(next, n, population<I>(k, f, d, src(I)));
+    const Pair q = population<I>(k, f, d, src(I));
+    m.phi += q.f;
+    m.p += q.g;
+    add_c<lattice::cx[I]>(m.ux, q.g);
+    add_c<lattice::cy[I]>(m.uy, q.g);
+    add_c<lattice::cz[I]>(m.uz, q.g);
   });
-  next.p[n] /= 3.0;
+  next.phi[n] = real(m.phi);
+  next.p[n] = real(m.p / 3.0);
+  next.ux[n] = real(m.ux);
+  next.uy[n] = real(m.uy);
+  next.uz[n] = real(m.uz);
 }
 
 // The finite-difference neighbours of every node of row (y, z) that has no dead neighbour:
@@ -376,6 +390,7 @@ namespace {
 struct Populations {
   int nx = 0, rows = 0;
   std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x]
+  std::vector<double> sums;  // the moments of one row, 5 nx (RowSums)
   int plane_z[3];            // the plane each slot holds (-1: none)
   std::vector<int> row_y;    // the y of each row slot
   std::vector<int> slot_of_y;  // ny entries, -1 where the tile has no such row
@@ -384,12 +399,18 @@ struct Populations {
     nx = box.nx;
     rows = max_rows;
     data.resize(std::size_t(3) * rows * 2 * Q * nx);
+    sums.resize(std::size_t(5) * nx);
     slot_of_y.assign(std::size_t(box.ny), -1);
     for (int& z : plane_z)
       z = -1;
   }
   double* at(int plane, int row, int component) {
     return data.data() + ((std::size_t(plane) * rows + row) * 2 * Q + component) * nx;
+  }
+  RowSums row_sums() {
+    double* s = sums.data();
+    const std::size_t n = std::size_t(nx);
+    return {s, s + n, s + 2 * n, s + 3 * n, s + 4 * n};
   }
 };
 
@@ -411,26 +432,31 @@ void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
     z = -1;
 }
 
-// The populations of every row slot of plane z into plane slot ps: one sweep per direction
-// along each row (the row's 17 fields stay in L1 over the 15 sweeps).
+// The populations of every row slot of plane z into plane slot ps: per row one sweep for the
+// 15 f^c and one for the 15 g^c, each field read once per node.
 void compute_plane(const Box& box, const StreamConstants& k, const In f,
                    const DerivedView<const real> d, int z, int ps, Populations& pop) {
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
-    for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-      constexpr int I = decltype(ic)::value;
-      double* __restrict pf = pop.at(ps, rs, I);
-      double* __restrict pg = pop.at(ps, rs, Q + I);
+    double* const base = pop.at(ps, rs, 0);
+    const std::size_t stride = std::size_t(pop.nx);
 #pragma omp simd
-      for (int x = 0; x < box.nx; ++x)
-        pf[x] = f_part<I>(k, f, d, Source{row + std::size_t(x), 1.0, 0.0, 0.0});
+    for (int x = 0; x < box.nx; ++x) {
+      const Source src{row + std::size_t(x), 1.0, 0.0, 0.0};
+      for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+        constexpr int I = decltype(ic)::value;
+        base[I * stride + std::size_t(x)] = f_part<I>(k, f, d, src);
+      });
+    }
 #pragma omp simd
-      for (int x = 0; x < box.nx; ++x)
-        pg[x] = g_flow_part<I>(k, f, d, Source{row + std::size_t(x), 1.0, 0.0, 0.0});
-#pragma omp simd
-      for (int x = 0; x < box.nx; ++x)
-        pg[x] += g_stress_part<I>(k, d, Source{row + std::size_t(x), 1.0, 0.0, 0.0});
-    });
+    for (int x = 0; x < box.nx; ++x) {
+      const Source src{row + std::size_t(x), 1.0, 0.0, 0.0};
+      for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+        constexpr int I = decltype(ic)::value;
+        base[(Q + I) * stride + std::size_t(x)] =
+            g_flow_part<I>(k, f, d, src) + g_stress_part<I>(k, d, src);
+      });
+    }
   }
 }
 
@@ -457,13 +483,14 @@ std::array<int, 3> ensure_planes(const Box& box, const StreamConstants& k, const
 }
 
 // The bulk [x0, x1) of row (y, z): the moments of the populations pulled from pop (Eqs. 5-9),
-// one sweep per direction, accumulated in the row of next (in L1).
+// one sweep per direction, summed in double in a row buffer (in L1), stored once.
 RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
                               std::size_t row, int y, int z, int x0, int x1,
                               const std::array<int, 3>& planes, Populations& pop) {
+  const RowSums a = pop.row_sums();
 #pragma omp simd
   for (int x = x0; x < x1; ++x)
-    clear(next, row + std::size_t(x));
+    a.phi[x] = a.p[x] = a.ux[x] = a.uy[x] = a.uz[x] = 0.0;
   const int own = pop.slot_of_y[std::size_t(y)];
   for_directions<0>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
@@ -487,14 +514,19 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
     }
 #pragma omp simd
     for (int x = x0; x < x1; ++x) {
-      const std::size_t n = row + std::size_t(x);
-      next.phi[n] = real(next.phi[n] + pf[x + shift]);
-      arrive_g<I>(next, n, pg[x + shift] + body);
+      a.phi[x] += pf[x + shift];
+      arrive_g<I>(a, x, pg[x + shift] + body);
     }
   });
 #pragma omp simd
-  for (int x = x0; x < x1; ++x)
-    next.p[row + std::size_t(x)] = real(next.p[row + std::size_t(x)] / 3.0);
+  for (int x = x0; x < x1; ++x) {
+    const std::size_t n = row + std::size_t(x);
+    next.phi[n] = real(a.phi[x]);
+    next.p[n] = real(a.p[x] / 3.0);
+    next.ux[n] = real(a.ux[x]);
+    next.uy[n] = real(a.uy[x]);
+    next.uz[n] = real(a.uz[x]);
+  }
 }
 
 }  // namespace
