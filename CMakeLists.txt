@@ -96,7 +96,8 @@ add_library(rbcflow_app STATIC
   src/app/cli.cpp
   src/app/simulation.cpp
   src/app/progress.cpp
-  src/app/mesh_command.cpp)
+  src/app/mesh_command.cpp
+  src/app/sweep.cpp)
 target_include_directories(rbcflow_app PUBLIC ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(rbcflow_app PUBLIC rbcflow_io rbcflow_coupling rbcflow_perf CLI11::CLI11 PRIVATE nlohmann_json::nlohmann_json)
 

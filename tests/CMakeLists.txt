@@ -48,6 +48,12 @@ set_tests_properties(cli.bench_small PROPERTIES LABELS unit
 add_test(NAME cli.bench_bad_size_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> bench --size 32,24; test $? -eq 2")
 set_tests_properties(cli.bench_bad_size_exit_2 PROPERTIES LABELS unit)
+# rbcflow sweep end to end: parallel runs, a failed run reported and the others kept, sweep.csv,
+# skipping what is done, a bad value refused before anything is written.
+add_test(NAME cli.sweep_runs_reports_and_skips
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/sweep-check.sh $<TARGET_FILE:rbcflow>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/split-cell.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep)
+set_tests_properties(cli.sweep_runs_reports_and_skips PROPERTIES LABELS unit)
 # The membrane stays a pure mesh-and-energy library (docs/style.md): no lattice or fluid headers.
 add_test(NAME membrane.includes_no_lattice_or_fluid_header
          COMMAND sh -c "! grep -rnE '#include [<\"](lattice|fluid|ibm|geometry|io|app)/' ${CMAKE_SOURCE_DIR}/src/membrane")

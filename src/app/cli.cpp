@@ -14,6 +14,7 @@
 #include "app/mesh_command.hpp"
 #include "app/progress.hpp"
 #include "app/simulation.hpp"
+#include "app/sweep.hpp"
 #include "app/version.hpp"
 #include "fluid/analytic.hpp"
 #include "fluid/stability.hpp"
@@ -234,6 +235,27 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
       ->type_name("KEY=VALUE")
       ->allow_extra_args(false);
 
+  SweepOptions sweep_options;
+  CLI::App* sweep_cmd = cli.add_subcommand(
+      "sweep", "one run per value of a case key, each in its own folder, and sweep.csv");
+  sweep_cmd->add_option("case", sweep_options.case_file, "case file (TOML)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sweep_cmd->add_option("--param", sweep_options.param, "the key and its values")
+      ->type_name("KEY=V1,V2,...")
+      ->required();
+  sweep_cmd->add_option("--set", sweep_options.sets, "override a case key in every run")
+      ->type_name("KEY=VALUE")
+      ->allow_extra_args(false);
+  sweep_cmd->add_option("--out", sweep_options.out, "folder of the runs (default: output.directory)");
+  sweep_cmd->add_option("--jobs", sweep_options.jobs, "runs at once (default 1)")
+      ->check(CLI::PositiveNumber);
+  sweep_cmd->add_option("--threads", sweep_options.threads,
+                        "OpenMP threads of all runs together, 0 = all cores (divided among the jobs)")
+      ->check(CLI::NonNegativeNumber);
+  sweep_cmd->add_option("--steps", sweep_options.steps, "time steps of every run (run.steps)")
+      ->check(CLI::PositiveNumber);
+
   MeshOptions mesh_options;
   CLI::App* mesh_cmd = add_mesh_command(cli, mesh_options);
 
@@ -250,9 +272,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
       ->check(CLI::NonNegativeNumber);
 
   if (!args.empty() && !args[0].empty() && args[0][0] != '-' && args[0] != "run" &&
-      args[0] != "check" && args[0] != "mesh" && args[0] != "bench") {
+      args[0] != "check" && args[0] != "mesh" && args[0] != "bench" && args[0] != "sweep") {
     err << "rbcflow: unknown command '" << args[0]
-        << "': allowed are run, check, mesh, bench (see rbcflow --help)\n";
+        << "': allowed are run, check, sweep, mesh, bench (see rbcflow --help)\n";
     return exit_bad_input;
   }
   std::vector<std::string> argv_store = {"rbcflow"};
@@ -290,6 +312,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     return exit_ok;
   }
   try {
+    if (sweep_cmd->parsed()) return run_sweep(sweep_options, out, err);
     RunOptions ro;
     if (!o.restart.empty()) ro.restart = load_restart(o);
     const io::Case c = load(o, ro.restart ? &*ro.restart : nullptr);

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "app/cli.hpp"
+#include "app/sweep.hpp"
 #include "cli_run.hpp"
 #include "io/case.hpp"
 #include "io/files.hpp"
@@ -159,4 +160,20 @@ TEST(Cli, BlowUpStopsWithExitCode1AndAClearMessage) {
   for (std::string line; std::getline(ts, line);)
     ++rows;
   EXPECT_EQ(rows, 3);  // steps 0, 5, 10
+}
+
+// --param of rbcflow sweep: values split at top-level commas (an array stays one value), folder
+// names a file system can hold; bad forms named. The sweep itself: cli.sweep_runs_reports_and_skips.
+TEST(Sweep, ParamSplitsValuesAndNamesFolders) {
+  const app::SweepParam p = app::parse_param("cell.0.center=[10.0,8.5,8.5],[12.0,8.5,8.5]");
+  EXPECT_EQ(p.key, "cell.0.center");
+  ASSERT_EQ(p.values.size(), 2u);
+  EXPECT_EQ(p.values[1], "[12.0,8.5,8.5]");
+  EXPECT_EQ(app::parse_param("fluid.pressure_drop=1e-6,2e-6,4e-6").values.size(), 3u);
+  EXPECT_EQ(app::run_folder("cell.0.center", "[12.0,8.5,8.5]"), "cell.0.center=_12.0_8.5_8.5_");
+  EXPECT_EQ(app::run_folder("boundary.y", "\"wall\""), "boundary.y=_wall_");
+  for (const char* bad : {"fluid.pressure_drop", "=1,2", "fluid.pressure_drop=1,,2",
+                          "fluid.pressure_drop=1,1"}) {
+    EXPECT_THROW(app::parse_param(bad), io::InputError) << bad;
+  }
 }
