@@ -169,6 +169,17 @@ std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
   return s;
 }
 
+// With [units]: the lattice's spacing and step in physical units, U_max and the run's length.
+std::string units_lines(const io::Case& c, const Derived& d) {
+  const std::optional<PhysicalScale> u = physical_scale(c);
+  if (!u) return "";
+  return "  units            dx = " + fmt(u->dx_um, 4) + " um (D~0 = " +
+         fmt(c.units->cell_diameter_um, 4) + " um), dt = " + fmt(u->dt_ms * 1e3, 4) +
+         " us per step" + (c.similarity.factor != 1.0 ? " (similarity factor included)" : "") +
+         ", U_max = " + fmt(d.u_max * u->velocity_mm_s, 4) + " mm/s, the run = " +
+         fmt(double(c.run.steps) * u->dt_ms, 4) + " ms of flow\n";
+}
+
 int check(const io::Case& c, const std::string& label, std::ostream& out) {
   apply_threads(c);
   Simulation sim = make_simulation(c);
@@ -195,7 +206,8 @@ int check(const io::Case& c, const std::string& label, std::ostream& out) {
       << (c.pipe ? "  inlet section    analytic centreline velocity U_max = "
                  : "  channel          analytic centreline velocity U_max = ")
       << fmt(d.u_max) << " (outer viscosity), width " << fmt(d.width) << "\n"
-      << pipe_lines(c, d) << cell_lines(c, d, mlups) << "  run              " << c.run.steps
+      << pipe_lines(c, d) << cell_lines(c, d, mlups) << units_lines(c, d)
+      << "  run              " << c.run.steps
       << " steps, t* = " << fmt(double(c.run.steps) * d.u_max / d.length) << " at the end; about "
       << fmt(seconds, 3) << " s here at " << fmt(mlups, 3) << " MLUPS with "
       << omp_get_max_threads() << " threads\n";

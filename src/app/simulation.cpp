@@ -408,11 +408,19 @@ Record restore_record(const io::Checkpoint& cp, std::size_t cells) {
   return r;
 }
 
-std::vector<std::string> series_columns(std::size_t cells) {
+// With [units] the same quantities in physical units follow: time_ms, then per cell its centroid
+// in um and its velocity in mm/s.
+std::vector<std::string> series_columns(std::size_t cells, bool units) {
   std::vector<std::string> cols = {"step", "t_star", "flow_rate"};
   for (std::size_t k = 0; k < cells; ++k) {
     for (const char* q :
          {"x", "y", "z", "ux", "uy", "uz", "dx", "dy", "dz", "gamma", "area", "volume"})
+      cols.push_back("cell" + std::to_string(k) + "_" + q);
+  }
+  if (!units) return cols;
+  cols.push_back("time_ms");
+  for (std::size_t k = 0; k < cells; ++k) {
+    for (const char* q : {"x_um", "y_um", "z_um", "ux_mm_s", "uy_mm_s", "uz_mm_s"})
       cols.push_back("cell" + std::to_string(k) + "_" + q);
   }
   return cols;
@@ -455,7 +463,8 @@ class Runner {
         root_(!ex_ || ex_->rank() == 0),
         scaled_(io::scaled(c)),
         whole_box_(ex_ ? make_box(scaled_) : fluid::Box{}),
-        der_(derive(c, whole_box())) {
+        der_(derive(c, whole_box())),
+        units_(physical_scale(c)) {
     if (ex_ && root_) whole_now_ = fluid::Fields(whole_box_.size());
   }
 
@@ -493,6 +502,7 @@ class Runner {
   fluid::Box whole_box_;  // with ranks: the whole box (every rank) ...
   fluid::Fields whole_now_;  // ... and its fields (rank 0)
   Derived der_;
+  std::optional<PhysicalScale> units_;
   Record rec_;
 };
 
@@ -519,6 +529,13 @@ std::vector<double> Runner::series_row(const std::vector<coupling::CellState>& c
     row.insert(row.end(), {st.centroid.x, st.centroid.y, st.centroid.z, st.velocity.x,
                            st.velocity.y, st.velocity.z, st.extent.x, st.extent.y, st.extent.z,
                            st.gamma, st.area, st.volume});
+  }
+  if (!units_) return row;
+  row.push_back(double(sim_.step) * units_->dt_ms);
+  for (const coupling::CellState& st : cells) {
+    const double l = units_->dx_um, v = units_->velocity_mm_s;
+    row.insert(row.end(), {st.centroid.x * l, st.centroid.y * l, st.centroid.z * l,
+                           st.velocity.x * v, st.velocity.y * v, st.velocity.z * v});
   }
   return row;
 }
@@ -694,6 +711,25 @@ void Runner::write_summary(const std::string& status, const std::string& failure
     });
   }
   s["cells"] = cells;
+  if (units_) {
+    nlohmann::json u;
+    u["cell_diameter_um"] = c_.units->cell_diameter_um;
+    u["plasma_viscosity_pa_s"] = c_.units->plasma_viscosity_pa_s;
+    u["density_kg_m3"] = c_.units->density_kg_m3;
+    u["dx_um"] = units_->dx_um;
+    u["dt_ms"] = units_->dt_ms;
+    u["velocity_mm_s_per_lattice_unit"] = units_->velocity_mm_s;
+    u["time_ms"] = double(sim_.step) * units_->dt_ms;
+    u["u_max_mm_s"] = number_or_null(der_.u_max * units_->velocity_mm_s);
+    for (std::size_t k = 0; k < sim_.membranes.cells.size(); ++k) {
+      const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
+      s["cells"][k]["final_ux_mm_s"] = number_or_null(st.velocity.x * units_->velocity_mm_s);
+      s["cells"][k]["max_ux_mm_s"] = number_or_null(rec_.max_ux[k] * units_->velocity_mm_s);
+      s["cells"][k]["centroid_um"] = {st.centroid.x * units_->dx_um, st.centroid.y * units_->dx_um,
+                                      st.centroid.z * units_->dx_um};
+    }
+    s["units"] = u;
+  }
   const double phi_final = fluid::total_phi(box, now);
   s["phi_total_initial"] = rec_.phi_initial;
   s["phi_total_final"] = number_or_null(phi_final);
@@ -706,7 +742,7 @@ int Runner::run() {
   const fluid::Box& box = whole_box();
   const std::size_t ncells = sim_.membranes.cells.size();
   StopSignals signals;
-  const std::vector<std::string> columns = series_columns(ncells);
+  const std::vector<std::string> columns = series_columns(ncells, units_.has_value());
   std::optional<io::CsvAppender> series;  // rank 0 writes every file
   if (opt_.restart) {  // everything that can refuse the checkpoint comes before any write
     restore_state(*opt_.restart, sim_);
@@ -834,6 +870,15 @@ int Runner::run() {
 }
 
 }  // namespace
+
+std::optional<PhysicalScale> physical_scale(const io::Case& c) {
+  if (!c.units || c.cells.empty()) return std::nullopt;
+  const io::UnitsSection& u = *c.units;
+  const double dx_m = u.cell_diameter_um * 1e-6 / c.cells[0].diameter;
+  const double nu = u.plasma_viscosity_pa_s / u.density_kg_m3;  // m^2/s
+  const double dt_s = c.similarity.factor * c.fluid.viscosity_outer * dx_m * dx_m / nu;
+  return PhysicalScale{dx_m * 1e6, dt_s * 1e3, dx_m / dt_s * 1e3};
+}
 
 double capillary_number(const io::Case& scaled_case, std::size_t cell, double u_max) {
   const io::CellSection& k = scaled_case.cells.at(cell);

@@ -82,6 +82,16 @@ struct RunOptions {
 // lines go to log. With an exchange every rank calls it; rank 0 writes every file. SIGINT and SIGTERM stop the run after the current step with a checkpoint.
 int run(const io::Case& c, const RunOptions& opt, std::ostream& log, std::ostream& err);
 
+// Lattice to physical units by the case's [units] (model.md §6), for the run as scaled: a step
+// of a run with similarity factor s stands for s steps of the case's own flow, and its velocities
+// for 1/s of theirs. Empty without [units].
+struct PhysicalScale {
+  double dx_um;          // the lattice spacing, D~0 / D0
+  double dt_ms;          // the physical time of one step of the run (s mu_A dx~^2 / nu~)
+  double velocity_mm_s;  // one lattice velocity of the run, dx~ / dt~
+};
+std::optional<PhysicalScale> physical_scale(const io::Case& given);
+
 // Ca = mu_A U_max D0^2 / K^l of a cell of the scaled case (model.md §7).
 double capillary_number(const io::Case& scaled_case, std::size_t cell, double u_max);
 // One line that says what the similarity factor of the case changes.

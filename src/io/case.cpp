@@ -46,6 +46,7 @@ const std::vector<SectionSpec>& section_specs() {
         "local_area_modulus", "global_area_modulus", "volume_modulus", "bending_modulus"}},
       {"coupling", {"vertex_velocity"}},
       {"similarity", {"factor"}},
+      {"units", {"cell_diameter_um", "plasma_viscosity_pa_s", "density_kg_m3"}},
       {"run", {"steps", "output_every", "snapshot_every", "checkpoint_every", "threads"}},
       {"output", {"directory", "profiles"}},
   };
@@ -53,7 +54,7 @@ const std::vector<SectionSpec>& section_specs() {
 }
 
 // Parts of the case file that exist in the documentation but come in a later release.
-constexpr std::array<std::string_view, 1> later_sections = {"units"};
+constexpr std::array<std::string_view, 0> later_sections = {};
 const std::vector<std::string_view> constriction_keys = {"start", "half_length", "min_diameter"};
 
 constexpr std::array<std::pair<std::string_view, BoxFace>, 2> box_face_names = {{
@@ -514,6 +515,17 @@ Case read_case(const toml::table& root) {
       section("coupling")
           .get_choice("vertex_velocity", c.coupling.vertex_velocity, vertex_velocity_names);
   c.similarity.factor = section("similarity").get_double("factor", 1.0, positive);
+  if (root.contains("units")) {
+    const SectionReader units = section("units");
+    UnitsSection u;
+    const char* what = "[units] needs all of cell_diameter_um, plasma_viscosity_pa_s, density_kg_m3";
+    for (const char* key : {"cell_diameter_um", "plasma_viscosity_pa_s", "density_kg_m3"})
+      units.require(key, what);
+    u.cell_diameter_um = units.get_double("cell_diameter_um", 0.0, positive);
+    u.plasma_viscosity_pa_s = units.get_double("plasma_viscosity_pa_s", 0.0, positive);
+    u.density_kg_m3 = units.get_double("density_kg_m3", 0.0, positive);
+    c.units = u;
+  }
 
   const SectionReader run = section("run");
   c.run.steps = run.get_int("steps", c.run.steps, 1L);
@@ -683,6 +695,11 @@ void check_cross_fields(const Case& c) {
   }
   if (c.pipe) check_pipe(c);
   check_cells(c);
+  if (c.units && c.cells.empty()) {
+    fail("units.cell_diameter_um", format_double(c.units->cell_diameter_um),
+         "[units] sets the lattice spacing from the first cell's diameter: the case needs a "
+         "[[cell]]");
+  }
   if (p.initial == InitialPhase::two_layer_y) {
     need_nodes("lattice.ny", c.lattice.ny, 4, "when phase_field.initial = \"two_layer_y\"");
   }
@@ -761,6 +778,11 @@ toml::table to_table(const Case& c) {
   }
   if (c.similarity.factor != 1.0)
     root.insert("similarity", toml::table{{"factor", c.similarity.factor}});
+  if (c.units) {
+    root.insert("units", toml::table{{"cell_diameter_um", c.units->cell_diameter_um},
+                                     {"plasma_viscosity_pa_s", c.units->plasma_viscosity_pa_s},
+                                     {"density_kg_m3", c.units->density_kg_m3}});
+  }
   return root;
 }
 

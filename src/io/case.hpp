@@ -133,6 +133,17 @@ struct SimilaritySection {
   bool operator==(const SimilaritySection&) const = default;
 };
 
+// Physical units (model.md §6), optional: the first cell's diameter, the plasma's viscosity and
+// density. The lattice spacing is D~0 / D0 and the time step mu_A dx~^2 / nu~ (nu~ = mu~ / rho~),
+// so that the outer fluid has the plasma's kinematic viscosity; every output then also comes in
+// micrometres, milliseconds and millimetres per second (app::PhysicalScale).
+struct UnitsSection {
+  double cell_diameter_um = 0;       // D~0, um
+  double plasma_viscosity_pa_s = 0;  // mu~ of the outer fluid, Pa s
+  double density_kg_m3 = 0;          // rho~, kg/m^3
+  bool operator==(const UnitsSection&) const = default;
+};
+
 struct Case {
   LatticeSection lattice;
   FluidSection fluid;
@@ -142,6 +153,7 @@ struct Case {
   std::vector<CellSection> cells;
   CouplingSection coupling;
   SimilaritySection similarity;
+  std::optional<UnitsSection> units;
   RunSection run;
   OutputSection output;
 

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "app/cli.hpp"
+#include "app/simulation.hpp"
 #include "app/sweep.hpp"
 #include "cli_run.hpp"
 #include "io/case.hpp"
@@ -176,4 +177,55 @@ TEST(Sweep, ParamSplitsValuesAndNamesFolders) {
                           "fluid.pressure_drop=1,1"}) {
     EXPECT_THROW(app::parse_param(bad), io::InputError) << bad;
   }
+}
+
+// [units] (model.md §6): dx = D~0 / D0, dt = s mu_A dx^2 / nu (s: the similarity factor, a step of
+// the scaled run standing for s steps of the case's flow), velocities dx / dt; the run's extra
+// timeseries columns and summary.json in um, ms and mm/s, consistent with the lattice ones.
+TEST(Units, PhysicalScaleAndTheOutputsInPhysicalUnits) {
+  io::Case c = io::load_case(std::string(RBCFLOW_SOURCE_DIR) + "/tests/mpi/split-cell.toml",
+                             {"units.cell_diameter_um=7.7", "units.plasma_viscosity_pa_s=1.2e-3",
+                              "units.density_kg_m3=1025.0", "run.steps=40"});
+  const double dx = 7.7e-6 / 7.0, nu = 1.2e-3 / 1025.0, dt = 0.1 * dx * dx / nu;  // mu_A = 0.1
+  std::optional<app::PhysicalScale> u = app::physical_scale(c);
+  ASSERT_TRUE(u.has_value());
+  EXPECT_NEAR(u->dx_um, 1.1, 1e-12);
+  EXPECT_NEAR(u->dt_ms, dt * 1e3, 1e-15);
+  EXPECT_NEAR(u->velocity_mm_s, dx / dt * 1e3, 1e-9);
+  c.similarity.factor = 4;
+  u = app::physical_scale(c);
+  EXPECT_NEAR(u->dt_ms, 4 * dt * 1e3, 1e-15);
+  EXPECT_NEAR(u->velocity_mm_s, dx / dt * 1e3 / 4, 1e-9);
+  c.units.reset();
+  EXPECT_FALSE(app::physical_scale(c).has_value());
+
+  const fs::path out = scratch("units");
+  const Result r = cli({"run", std::string(RBCFLOW_SOURCE_DIR) + "/tests/mpi/split-cell.toml",
+                        "--out", out.string(), "--quiet", "--steps", "40", "--set",
+                        "units.cell_diameter_um=7.7", "--set", "units.plasma_viscosity_pa_s=1.2e-3",
+                        "--set", "units.density_kg_m3=1025.0"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream ts(out / "timeseries.csv");
+  std::string header, line, last;
+  std::getline(ts, header);
+  EXPECT_NE(header.find(",cell0_volume,time_ms,cell0_x_um,cell0_y_um,cell0_z_um,cell0_ux_mm_s,"
+                        "cell0_uy_mm_s,cell0_uz_mm_s"),
+            std::string::npos)
+      << header;
+  while (std::getline(ts, line))
+    last = line;
+  std::vector<double> v;
+  std::stringstream row(last);
+  for (std::string cell; std::getline(row, cell, ',');)
+    v.push_back(std::stod(cell));
+  ASSERT_EQ(v.size(), 22u);
+  EXPECT_NEAR(v[15], 40 * dt * 1e3, 1e-15);                 // time_ms
+  EXPECT_NEAR(v[16], v[3] * 1.1, 1e-12);                    // x_um
+  EXPECT_NEAR(v[19], v[6] * dx / dt * 1e3, 1e-9 * v[19]);  // ux_mm_s
+  const auto s = nlohmann::json::parse(io::read_file(out / "summary.json"));
+  EXPECT_NEAR(s["units"]["dx_um"].get<double>(), 1.1, 1e-12);
+  EXPECT_NEAR(s["cells"][0]["final_ux_mm_s"].get<double>(),
+              s["cells"][0]["final_ux"].get<double>() * dx / dt * 1e3, 1e-9);
+  EXPECT_NEAR(s["units"]["u_max_mm_s"].get<double>(),
+              s["u_max_poiseuille"].get<double>() * dx / dt * 1e3, 1e-9);
 }

@@ -539,7 +539,22 @@ const std::vector<BadInput> bad_inputs = {
      {"cell.diameter=12"},
      {"option --set 'cell.diameter=12'", "name one by its index, such as cell.0.diameter"}},
     {"similarity_zero", "[similarity]\nfactor = 0\n", {}, {"'similarity.factor' = 0", "> 0"}},
-    {"units_later", "[units]\nlength = 1.0\n", {}, {"[units]", "later release"}},
+    {"units_unknown_key", "[units]\nlength = 1.0\n", {}, {"units.length", "cell_diameter_um"}},
+    {"units_incomplete",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[[cell]]\nshape = \"sphere\"\ndiameter = 8.0\n"
+     "center = [20, 14.5, 14.5]\n[units]\ncell_diameter_um = 8.0\n",
+     {},
+     {"units.plasma_viscosity_pa_s", "missing"}},
+    {"units_negative_viscosity",
+     "[lattice]\nnx = 40\nny = 30\nnz = 30\n[[cell]]\nshape = \"sphere\"\ndiameter = 8.0\n"
+     "center = [20, 14.5, 14.5]\n[units]\ncell_diameter_um = 8.0\nplasma_viscosity_pa_s = -1e-3\n"
+     "density_kg_m3 = 1025.0\n",
+     {},
+     {"'units.plasma_viscosity_pa_s' = -0.001", "> 0"}},
+    {"units_without_cell",
+     "[units]\ncell_diameter_um = 8.0\nplasma_viscosity_pa_s = 1.2e-3\ndensity_kg_m3 = 1025.0\n",
+     {},
+     {"units.cell_diameter_um", "needs a [[cell]]"}},
     {"checkpoint_negative",
      "[run]\ncheckpoint_every = -1\n",
      {},
