@@ -54,6 +54,16 @@ add_test(NAME cli.sweep_runs_reports_and_skips
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/sweep-check.sh $<TARGET_FILE:rbcflow>
                  ${CMAKE_CURRENT_SOURCE_DIR}/mpi/split-cell.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep)
 set_tests_properties(cli.sweep_runs_reports_and_skips PROPERTIES LABELS unit)
+# Similarity scaling is sound (model.md §7): the small pipe with a cell at a 20 x smaller drive
+# (Re of the cell 0.026), run to t* = 0.6 as it is and with similarity factor 20 (Re 0.52, the
+# capillary number kept): Gamma(t*) and u/U_max(t*) within 2 % from t* = 0.3 on.
+if(DEBIAN_PYTHON)
+  set(sim_case ${CMAKE_CURRENT_SOURCE_DIR}/mpi/split-cell.toml)
+  set(sim_out ${CMAKE_CURRENT_BINARY_DIR}/similarity)
+  add_test(NAME app.similarity_factor_20_is_sound
+           COMMAND sh -c "$<TARGET_FILE:rbcflow> run ${sim_case} --quiet --threads 1 --out ${sim_out}/s1 --steps 9600 --set fluid.pressure_drop=1e-4 --set run.output_every=1600 --set run.snapshot_every=0 && $<TARGET_FILE:rbcflow> run ${sim_case} --quiet --threads 1 --out ${sim_out}/s20 --steps 480 --set fluid.pressure_drop=1e-4 --set similarity.factor=20 --set run.output_every=80 --set run.snapshot_every=0 && ${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/app/compare_similarity.py ${sim_out}/s1 ${sim_out}/s20 --tol 0.02 --from 0.3")
+  set_tests_properties(app.similarity_factor_20_is_sound PROPERTIES LABELS numerics)
+endif()
 # The membrane stays a pure mesh-and-energy library (docs/style.md): no lattice or fluid headers.
 add_test(NAME membrane.includes_no_lattice_or_fluid_header
          COMMAND sh -c "! grep -rnE '#include [<\"](lattice|fluid|ibm|geometry|io|app)/' ${CMAKE_SOURCE_DIR}/src/membrane")

@@ -147,6 +147,6 @@ TEST(MeshCli, UnwritableOutIsBadInput) {
 
 TEST(MeshCli, ListedAmongTheCommands) {
   const Result r = cli({"frobnicate"});
-  EXPECT_NE(r.err.find("run, check, mesh"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("run, check, sweep, mesh, bench"), std::string::npos) << r.err;
   EXPECT_EQ(cli({"mesh", "--help"}).code, 0);
 }
