@@ -1,0 +1,309 @@
+#!/usr/bin/python3
+"""Reproduce the paper's studies (Section 4.2): run them with `rbcflow sweep` and draw the figures.
+
+One command per study; each runs its sweep (runs completed before are skipped), then writes its
+figures under docs/figures/ and its small outputs (sweep.csv, every run's timeseries.csv and
+summary.json) under docs/figures/data/STUDY/:
+
+    scripts/reproduce.py pipes    # Figs. 10, 11: the circular and the square constricted pipe
+    scripts/reproduce.py length   # Fig. 12: the constriction's length, 0.455 <= Ls/D0 <= 1.36
+    scripts/reproduce.py size     # Figs. 13, 14: its size, 0.625 <= Dmin/D0 <= 1.13, with fits
+    scripts/reproduce.py grid     # the paper's check: one case on a 1.25 x finer grid (after pipes)
+    scripts/reproduce.py all
+
+The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
+dimensionless groups, similarity factor 20; docs/reproduction.md says why this is safe).
+--plot-only draws from runs already in --out. Prints the numbers docs/reproduction.md quotes.
+"""
+import argparse
+import csv
+import json
+import math
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from plot_cell import pick_snapshots, pipe_size, section  # noqa: E402
+from plot_mesh import read_vtp  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CASE = ROOT / "cases" / "half-constricted-circular.toml"
+D0 = 11.0  # the case's cell diameter (half the paper's 22)
+
+STUDIES = {
+    "pipes": {"param": "pipe.shape=circular,square", "sets": [], "steps": None,
+              "label": lambda v: v + " pipe"},
+    "length": {"param": "pipe.constriction.half_length=5.0,8.25,11.55,14.96",
+               "sets": ["pipe.constriction.min_diameter=11.0"], "steps": 36000,
+               "label": lambda v: "Ls/D0 = %.3g" % (float(v) / D0)},
+    "size": {"param": "pipe.constriction.min_diameter=6.875,8.25,9.625,11.0,12.43", "sets": [],
+             "steps": 34000, "label": lambda v: "Dmin/D0 = %.3g" % (float(v) / D0)},
+}
+
+
+# The circular case on a 1.25 x finer grid: every length x 1.25, the same Re, Ca, D0/D, Dmin/D0,
+# Ls/D0 and viscosities (U x 0.8 at D0 x 1.25: the pressure drop x 0.64, the moduli x 1.25) and
+# the same t* (steps x 1.5625).
+FINE = ["lattice.nx=65", "lattice.ny=40", "lattice.nz=40", "pipe.diameter=31.0",
+        "pipe.constriction.start=25.0", "pipe.constriction.half_length=6.25",
+        "pipe.constriction.min_diameter=12.0", "cell.0.diameter=13.75",
+        "cell.0.center=[6.5625,19.5,19.5]", "fluid.pressure_drop=5.578e-5",
+        "cell.0.stretch_modulus=5.7e-5", "cell.0.local_area_modulus=5.7e-5",
+        "cell.0.global_area_modulus=5.7e-5", "cell.0.volume_modulus=5.7e-5",
+        "cell.0.bending_modulus=5.7e-5", "run.steps=34400", "run.output_every=160",
+        "run.snapshot_every=3200"]
+
+
+class Run:
+    """One run of a sweep: its value, summary, case and time series."""
+
+    def __init__(self, folder, value):
+        self.folder = Path(folder)
+        self.value = value
+        self.summary = json.loads((self.folder / "summary.json").read_text())
+        self.case = tomllib.loads((self.folder / "case.toml").read_text())
+        with open(self.folder / "timeseries.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        self.t = np.array([float(r["t_star"]) for r in rows])
+        self.gamma = np.array([float(r["cell0_gamma"]) for r in rows])
+        self.u = np.array([float(r["cell0_ux"]) for r in rows]) / self.summary["u_max_poiseuille"]
+        self.completed = self.summary["status"] == "completed"
+        s = self.summary["similarity_factor"]
+        # The Re of the case itself: the run's is s times larger (similarity scaling).
+        self.re_max = float(np.max(np.array([float(r["cell0_ux"]) for r in rows]))) * \
+            self.case["cell"][0]["diameter"] / self.case["fluid"]["viscosity_inner"] / s
+
+    def max_gamma(self):
+        return float(self.gamma.max())
+
+    def max_u(self):
+        return float(self.u[1:].max())
+
+
+def run_sweep(study, args):
+    spec = STUDIES[study]
+    cmd = [args.rbcflow, "sweep", str(CASE), "--param", spec["param"], "--out",
+           str(Path(args.out) / study), "--jobs", str(args.jobs), "--threads", str(args.threads)]
+    for s in spec["sets"]:
+        cmd += ["--set", s]
+    if spec["steps"]:
+        cmd += ["--steps", str(spec["steps"])]
+    print("$", " ".join(cmd), flush=True)
+    subprocess.run(cmd, check=False)  # a failed run is reported in sweep.csv; draw the others
+
+
+def load(study, args):
+    folder = Path(args.out) / study
+    with open(folder / "sweep.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [Run(folder / r["folder"], r["value"]) for r in rows
+            if (folder / r["folder"] / "summary.json").exists()]
+
+
+def keep_data(study, runs, args):
+    """The small outputs, kept in the repository (not the snapshots)."""
+    dest = Path(args.figures) / "data" / study
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(Path(args.out) / study / "sweep.csv", dest / "sweep.csv")
+    for r in runs:
+        shutil.copy(r.folder / "timeseries.csv", dest / (r.folder.name + ".timeseries.csv"))
+        shutil.copy(r.folder / "summary.json", dest / (r.folder.name + ".summary.json"))
+
+
+def histories(study, runs, path, title):
+    """Gamma(t*) and u/U_max(t*) of every run of a study, side by side (Figs. 11, 12, 13)."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    colours = plt.cm.viridis(np.linspace(0, 0.85, len(runs)))
+    for colour, r in zip(colours, runs):
+        label = STUDIES[study]["label"](r.value) + ("" if r.completed else " (stopped)")
+        axes[0].plot(r.t, r.gamma, "-", color=colour, label=label)
+        axes[1].plot(r.t[1:], r.u[1:], "-", color=colour, label=label)
+    axes[0].set_ylabel("Γ = 2 Dx / (Dy + Dz)")
+    axes[1].set_ylabel("u / U_max (axial velocity of the centroid)")
+    for ax in axes:
+        ax.set_xlabel("t* = m U_max / D0")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print("wrote", path)
+
+
+def cross_sections(runs, path, title):
+    """The cell cut by the plane z = its centroid's z at a few t*, over the wall (Fig. 10)."""
+    fig, axes = plt.subplots(len(runs), 1, figsize=(11, 3.2 * len(runs)), squeeze=False)
+    for ax, r in zip(axes[:, 0], runs):
+        pipe = r.case["pipe"]
+        nx = r.case["lattice"]["nx"]
+        u_max, length = r.summary["u_max_poiseuille"], r.summary["t_star_length"]
+        snaps = []
+        for f in sorted(r.folder.glob("cell_*.vtp")):
+            points, triangles = read_vtp(f)
+            shift = nx * math.floor(points[:, 0].mean() / nx)  # x is unwrapped: into the box
+            points = points.copy()
+            points[:, 0] -= shift
+            snaps.append((int(f.stem.split("_")[1]), float(points[:, 0].mean()), points, triangles))
+        chosen = pick_snapshots([s[:2] for s in snaps], pipe.get("constriction"))
+        cy = pipe["center"][0]
+        xs = np.linspace(0, nx, 400)
+        half = np.array([0.5 * pipe_size(pipe, x) for x in xs])
+        ax.plot(xs, cy + half, color="0.5", lw=1.5)
+        ax.plot(xs, cy - half, color="0.5", lw=1.5)
+        colours = plt.cm.viridis(np.linspace(0, 0.9, max(1, len(chosen))))
+        by_step = {s[0]: s for s in snaps}
+        for colour, (step, _) in zip(colours, chosen):
+            points, triangles = by_step[step][2], by_step[step][3]
+            for xx, yy in section(points, triangles, points[:, 2].mean()):
+                ax.plot(xx, yy, "-", color=colour, lw=1.2)
+            ax.plot([], [], "-", color=colour, label="t* = %.2f" % (step * u_max / length))
+        ax.set_aspect("equal")
+        ax.set_xlim(0, nx)
+        ax.set_ylabel("y")
+        ax.set_title(STUDIES["pipes"]["label"](r.value), fontsize=10)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1, 0].set_xlabel("x (lattice units of the half-resolution case)")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print("wrote", path)
+
+
+def fits(runs, path):
+    """Fig. 14: the largest Gamma against Dmin/D0 with a linear fit, the largest axial velocity
+    with an exponential fit, and their R^2."""
+    done = [r for r in runs if r.completed]
+    x = np.array([float(r.value) / D0 for r in done])
+    g = np.array([r.max_gamma() for r in done])
+    u = np.array([r.max_u() for r in done])
+    a, b = np.polyfit(x, g, 1)
+    r2_g = 1 - np.sum((g - (a * x + b)) ** 2) / np.sum((g - g.mean()) ** 2)
+    c, d = np.polyfit(x, np.log(u), 1)  # u = exp(d) exp(c x)
+    r2_u = 1 - np.sum((u - np.exp(d + c * x)) ** 2) / np.sum((u - u.mean()) ** 2)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    xf = np.linspace(x.min(), x.max(), 100)
+    axes[0].plot(x, g, "ko")
+    axes[0].plot(xf, a * xf + b, "k--", label="Γmax = %.3f Dmin/D0 + %.3f, R² = %.3f" % (a, b, r2_g))
+    axes[0].set_ylabel("largest Γ")
+    axes[1].plot(x, u, "ko")
+    axes[1].plot(xf, np.exp(d + c * xf), "k--",
+                 label="u_max/U_max = %.3g exp(%.3f Dmin/D0), R² = %.3f" % (math.exp(d), c, r2_u))
+    axes[1].set_ylabel("largest u / U_max")
+    for ax in axes:
+        ax.set_xlabel("Dmin / D0")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Fig. 14: the largest deformation and speed against the constriction's size "
+                 "(half resolution, similarity factor 20)", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print("wrote", path)
+    print("  fit: Gamma_max = %.4f x + %.4f (R^2 %.4f); u_max/U_max = %.4g exp(%.4f x) (R^2 %.4f)"
+          % (a, b, r2_g, math.exp(d), c, r2_u))
+
+
+def grid(args, figures):
+    """The paper's grid check: the circular case of `pipes` against the same case on a 1.25 x
+    finer grid, Gamma(t*) and u/U_max(t*) overlaid, and their largest values compared."""
+    fine = Path(args.out) / "grid" / "fine"
+    if not args.plot_only and not (fine / "summary.json").exists():
+        cmd = [args.rbcflow, "run", str(CASE), "--out", str(fine), "--quiet"]
+        if args.threads:
+            cmd += ["--threads", str(args.threads)]
+        for s in FINE:
+            cmd += ["--set", s]
+        print("$", " ".join(cmd), flush=True)
+        subprocess.run(cmd, check=False)
+    runs = [Run(Path(args.out) / "pipes" / "pipe.shape=circular", "standard (half the paper's)"),
+            Run(fine, "1.25 x finer")]
+    dest = Path(args.figures) / "data" / "grid"
+    dest.mkdir(parents=True, exist_ok=True)
+    for r, name in zip(runs, ("standard", "fine")):
+        shutil.copy(r.folder / "timeseries.csv", dest / (name + ".timeseries.csv"))
+        shutil.copy(r.folder / "summary.json", dest / (name + ".summary.json"))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for style, r in zip(("k-", "r--"), runs):
+        axes[0].plot(r.t, r.gamma, style, label=r.value)
+        axes[1].plot(r.t[1:], r.u[1:], style, label=r.value)
+    axes[0].set_ylabel("Γ")
+    axes[1].set_ylabel("u / U_max")
+    for ax in axes:
+        ax.set_xlabel("t* = m U_max / D0")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Grid check: the circular constricted pipe on the standard grid and on a 1.25 x "
+                 "finer one", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(figures / "grid-check.png", dpi=110)
+    plt.close(fig)
+    print("wrote", figures / "grid-check.png")
+    a, b = runs
+    print("grid: max Gamma %.4f / %.4f (%+.1f %%), max u/U_max %.4f / %.4f (%+.1f %%), "
+          "t* of max Gamma %.2f / %.2f" % (
+              a.max_gamma(), b.max_gamma(), 100 * (b.max_gamma() / a.max_gamma() - 1),
+              a.max_u(), b.max_u(), 100 * (b.max_u() / a.max_u() - 1),
+              a.t[np.argmax(a.gamma)], b.t[np.argmax(b.gamma)]))
+
+
+def report(study, runs):
+    print("%s: value, status, max Gamma (t*), max u/U_max (t*), final Gamma, Re of the case, "
+          "volume drift" % study)
+    for r in runs:
+        ig, iu = int(np.argmax(r.gamma)), 1 + int(np.argmax(r.u[1:]))
+        print("  %-8s %-9s %.4f (%.2f)  %.4f (%.2f)  %.4f  %.3g  %+.4f" % (
+            r.value, r.summary["status"], r.gamma[ig], r.t[ig], r.u[iu], r.t[iu], r.gamma[-1],
+            r.re_max, r.summary["cells"][0]["volume_drift"]))
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("study", choices=list(STUDIES) + ["grid", "all"])
+    p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
+    p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
+    p.add_argument("--rbcflow", default=str(ROOT / "build" / "rbcflow"))
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--threads", type=int, default=0, help="of all jobs together; 0 = every core")
+    p.add_argument("--plot-only", action="store_true")
+    args = p.parse_args()
+    figures = Path(args.figures)
+    figures.mkdir(parents=True, exist_ok=True)
+    for study in (list(STUDIES) + ["grid"] if args.study == "all" else [args.study]):
+        if study == "grid":
+            grid(args, figures)
+            continue
+        if not args.plot_only:
+            run_sweep(study, args)
+        runs = load(study, args)
+        keep_data(study, runs, args)
+        report(study, runs)
+        if study == "pipes":
+            histories(study, runs, figures / "fig11-pipes.png",
+                      "Fig. 11: the circular and the square constricted pipe "
+                      "(half resolution, similarity factor 20)")
+            cross_sections(runs, figures / "fig10-pipes-shapes.png",
+                           "Fig. 10: the cell passing the constriction (cut at its centroid's z)")
+        elif study == "length":
+            histories(study, runs, figures / "fig12-length.png",
+                      "Fig. 12: the constriction's length, Dmin/D0 = 1 "
+                      "(half resolution, similarity factor 20)")
+        else:
+            histories(study, runs, figures / "fig13-size.png",
+                      "Fig. 13: the constriction's size, Ls/D0 = 0.455 "
+                      "(half resolution, similarity factor 20)")
+            fits(runs, figures / "fig14-size-fits.png")
+
+
+if __name__ == "__main__":
+    main()
