@@ -55,6 +55,27 @@ def section(points, triangles, z0):
     return segments
 
 
+def draw_wall(ax, pipe, nx):
+    """The pipe's wall in the plane through its axis (Eq. 26), grey."""
+    cy = pipe["center"][0]
+    xs = np.linspace(0, nx, 400)
+    half = np.array([0.5 * pipe_size(pipe, x) for x in xs])
+    ax.plot(xs, cy + half, color="0.5", lw=1.5)
+    ax.plot(xs, cy - half, color="0.5", lw=1.5)
+
+
+def draw_sections(ax, snapshots, chosen, label):
+    """The chosen (step, x) of the snapshots (step, x, points, triangles) cut by the plane z =
+    their centroid's z, one colour each; label(step) names one in the legend."""
+    colours = plt.cm.viridis(np.linspace(0, 0.9, max(1, len(chosen))))
+    by_step = {s[0]: s for s in snapshots}
+    for colour, (step, _) in zip(colours, chosen):
+        _, _, points, triangles = by_step[step]
+        for xx, yy in section(points, triangles, points[:, 2].mean()):
+            ax.plot(xx, yy, "-", color=colour, lw=1.2)
+        ax.plot([], [], "-", color=colour, label=label(step))
+
+
 def pick_snapshots(snapshots, constriction, count=4):
     """A few snapshots spread over the run; with a constriction, the ones nearest to entering,
     inside and leaving it, and the last."""
@@ -121,20 +142,9 @@ def main():
     ax = fig.add_subplot(2, 1, 2)
     nx = case["lattice"]["nx"]
     if pipe:
-        cy = pipe["center"][0]
-        xs = np.linspace(0, nx, 400)
-        half = np.array([0.5 * pipe_size(pipe, x) for x in xs])
-        ax.plot(xs, cy + half, color="0.5", lw=1.5)
-        ax.plot(xs, cy - half, color="0.5", lw=1.5)
-    colours = plt.cm.viridis(np.linspace(0, 0.9, max(1, len(chosen))))
-    by_step = {s[0]: s for s in snapshots}
-    for colour, (step, _) in zip(colours, chosen):
-        _, _, points, triangles = by_step[step]
-        z0 = points[:, 2].mean()
-        for xx, yy in section(points, triangles, z0):
-            ax.plot(xx, yy, "-", color=colour, lw=1.2)
-        ax.plot([], [], "-", color=colour,
-                label="t* = %.2f (step %d)" % (step * u_max / summary["t_star_length"], step))
+        draw_wall(ax, pipe, nx)
+    draw_sections(ax, snapshots, chosen, lambda step: "t* = %.2f (step %d)" % (
+        step * u_max / summary["t_star_length"], step))
     ax.set_aspect("equal")
     ax.set_xlim(0, nx)
     ax.set_xlabel("x (lattice units)")

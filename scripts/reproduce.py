@@ -32,7 +32,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from plot_cell import pick_snapshots, pipe_size, section  # noqa: E402
+from plot_cell import draw_sections, draw_wall, pick_snapshots  # noqa: E402
 from plot_mesh import read_vtp  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -119,6 +119,19 @@ def keep_data(study, runs, args):
         shutil.copy(r.folder / "summary.json", dest / (r.folder.name + ".summary.json"))
 
 
+def finish(fig, axes, xlabel, title, path):
+    """Labels, grids and legends of a row of panels; the PNG written."""
+    for ax in axes:
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print("wrote", path)
+
+
 def histories(study, runs, path, title):
     """Gamma(t*) and u/U_max(t*) of every run of a study, side by side (Figs. 11, 12, 13)."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -129,15 +142,7 @@ def histories(study, runs, path, title):
         axes[1].plot(r.t[1:], r.u[1:], "-", color=colour, label=label)
     axes[0].set_ylabel("Γ = 2 Dx / (Dy + Dz)")
     axes[1].set_ylabel("u / U_max (axial velocity of the centroid)")
-    for ax in axes:
-        ax.set_xlabel("t* = m U_max / D0")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print("wrote", path)
+    finish(fig, axes, "t* = m U_max / D0", title, path)
 
 
 def cross_sections(runs, path, title):
@@ -155,18 +160,8 @@ def cross_sections(runs, path, title):
             points[:, 0] -= shift
             snaps.append((int(f.stem.split("_")[1]), float(points[:, 0].mean()), points, triangles))
         chosen = pick_snapshots([s[:2] for s in snaps], pipe.get("constriction"))
-        cy = pipe["center"][0]
-        xs = np.linspace(0, nx, 400)
-        half = np.array([0.5 * pipe_size(pipe, x) for x in xs])
-        ax.plot(xs, cy + half, color="0.5", lw=1.5)
-        ax.plot(xs, cy - half, color="0.5", lw=1.5)
-        colours = plt.cm.viridis(np.linspace(0, 0.9, max(1, len(chosen))))
-        by_step = {s[0]: s for s in snaps}
-        for colour, (step, _) in zip(colours, chosen):
-            points, triangles = by_step[step][2], by_step[step][3]
-            for xx, yy in section(points, triangles, points[:, 2].mean()):
-                ax.plot(xx, yy, "-", color=colour, lw=1.2)
-            ax.plot([], [], "-", color=colour, label="t* = %.2f" % (step * u_max / length))
+        draw_wall(ax, pipe, nx)
+        draw_sections(ax, snaps, chosen, lambda step: "t* = %.2f" % (step * u_max / length))
         ax.set_aspect("equal")
         ax.set_xlim(0, nx)
         ax.set_ylabel("y")
@@ -200,16 +195,8 @@ def fits(runs, path):
     axes[1].plot(xf, np.exp(d + c * xf), "k--",
                  label="u_max/U_max = %.3g exp(%.3f Dmin/D0), R² = %.3f" % (math.exp(d), c, r2_u))
     axes[1].set_ylabel("largest u / U_max")
-    for ax in axes:
-        ax.set_xlabel("Dmin / D0")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle("Fig. 14: the largest deformation and speed against the constriction's size "
-                 "(half resolution, similarity factor 20)", fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print("wrote", path)
+    finish(fig, axes, "Dmin / D0", "Fig. 14: the largest deformation and speed against the "
+           "constriction's size (half resolution, similarity factor 20)", path)
     print("  fit: Gamma_max = %.4f x + %.4f (R^2 %.4f); u_max/U_max = %.4g exp(%.4f x) (R^2 %.4f)"
           % (a, b, r2_g, math.exp(d), c, r2_u))
 
@@ -239,16 +226,8 @@ def grid(args, figures):
         axes[1].plot(r.t[1:], r.u[1:], style, label=r.value)
     axes[0].set_ylabel("Γ")
     axes[1].set_ylabel("u / U_max")
-    for ax in axes:
-        ax.set_xlabel("t* = m U_max / D0")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle("Grid check: the circular constricted pipe on the standard grid and on a 1.25 x "
-                 "finer one", fontsize=11)
-    fig.tight_layout()
-    fig.savefig(figures / "grid-check.png", dpi=110)
-    plt.close(fig)
-    print("wrote", figures / "grid-check.png")
+    finish(fig, axes, "t* = m U_max / D0", "Grid check: the circular constricted pipe on the "
+           "standard grid and on a 1.25 x finer one", figures / "grid-check.png")
     a, b = runs
     print("grid: max Gamma %.4f / %.4f (%+.1f %%), max u/U_max %.4f / %.4f (%+.1f %%), "
           "t* of max Gamma %.2f / %.2f" % (
