@@ -3,6 +3,8 @@
 #include <mpi.h>
 
 #include <cstdlib>
+#include <limits>
+#include <stdexcept>
 
 namespace parallel {
 
@@ -93,6 +95,10 @@ void MpiExchange::gather(const fluid::Box& box, std::span<const fluid::Field* co
                          std::span<fluid::Field* const> whole) {
   const lattice::Slab& s = box.slab;
   const std::size_t plane = std::size_t(box.ny) * box.nz, nf = local.size();
+  if (double(nf) * double(plane) * double(s.period) > double(std::numeric_limits<int>::max())) {
+    throw std::runtime_error("the box is too large to gather its fields on rank 0 (more than 2^31 "
+                             "values; docs/running-on-a-cluster.md, limits)");
+  }
   // Each slab sends its owned nodes, field after field, in the order (x, y, z) of its slab.
   send_.resize(nf * plane * std::size_t(s.count));
   std::size_t k = 0;
