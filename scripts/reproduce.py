@@ -76,17 +76,31 @@ class Run:
         self.t = np.array([float(r["t_star"]) for r in rows])
         self.gamma = np.array([float(r["cell0_gamma"]) for r in rows])
         self.u = np.array([float(r["cell0_ux"]) for r in rows]) / self.summary["u_max_poiseuille"]
+        self.x = np.array([float(r["cell0_x"]) for r in rows])
         self.completed = self.summary["status"] == "completed"
+        k = self.case.get("pipe", {}).get("constriction")
+        # Through the constriction: the centroid past its end (the peaks are behind it).
+        self.passed = bool(k) and self.x.max() > k["start"] + 2 * k["half_length"]
+        # The first passage: before the cell comes round the periodic box to the constriction again.
+        lap = (k["start"] if k else 0.0) + self.case["lattice"]["nx"]
+        self.first = self.x < lap
         s = self.summary["similarity_factor"]
         # The Re of the case itself: the run's is s times larger (similarity scaling).
         self.re_max = float(np.max(np.array([float(r["cell0_ux"]) for r in rows]))) * \
             self.case["cell"][0]["diameter"] / self.case["fluid"]["viscosity_inner"] / s
 
+    def peak_gamma(self):
+        """Index of the largest Gamma of the first passage."""
+        return int(np.argmax(np.where(self.first, self.gamma, -np.inf)))
+
+    def peak_u(self):
+        return 1 + int(np.argmax(np.where(self.first[1:], self.u[1:], -np.inf)))
+
     def max_gamma(self):
-        return float(self.gamma.max())
+        return float(self.gamma[self.peak_gamma()])
 
     def max_u(self):
-        return float(self.u[1:].max())
+        return float(self.u[self.peak_u()])
 
 
 def run_sweep(study, args):
@@ -137,7 +151,8 @@ def histories(study, runs, path, title):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     colours = plt.cm.viridis(np.linspace(0, 0.85, len(runs)))
     for colour, r in zip(colours, runs):
-        label = STUDIES[study]["label"](r.value) + ("" if r.completed else " (stopped)")
+        label = STUDIES[study]["label"](r.value) + (
+            "" if r.completed else " (stopped at t* = %.1f)" % r.t[-1])
         axes[0].plot(r.t, r.gamma, "-", color=colour, label=label)
         axes[1].plot(r.t[1:], r.u[1:], "-", color=colour, label=label)
     axes[0].set_ylabel("Γ = 2 Dx / (Dy + Dz)")
@@ -177,8 +192,9 @@ def cross_sections(runs, path, title):
 
 def fits(runs, path):
     """Fig. 14: the largest Gamma against Dmin/D0 with a linear fit, the largest axial velocity
-    with an exponential fit, and their R^2."""
-    done = [r for r in runs if r.completed]
+    with an exponential fit, and their R^2: of every run that got through the constriction (a run
+    stopped later, by the volume check, has its peaks behind it)."""
+    done = [r for r in runs if r.passed]
     x = np.array([float(r.value) / D0 for r in done])
     g = np.array([r.max_gamma() for r in done])
     u = np.array([r.max_u() for r in done])
@@ -233,17 +249,18 @@ def grid(args, figures):
           "t* of max Gamma %.2f / %.2f" % (
               a.max_gamma(), b.max_gamma(), 100 * (b.max_gamma() / a.max_gamma() - 1),
               a.max_u(), b.max_u(), 100 * (b.max_u() / a.max_u() - 1),
-              a.t[np.argmax(a.gamma)], b.t[np.argmax(b.gamma)]))
+              a.t[a.peak_gamma()], b.t[b.peak_gamma()]))
 
 
 def report(study, runs):
-    print("%s: value, status, max Gamma (t*), max u/U_max (t*), final Gamma, Re of the case, "
-          "volume drift" % study)
+    print("%s: value, status (through the constriction), first passage: max Gamma (t*), max u/U_max (t*), "
+          "final Gamma, Re of the case, volume drift, last t*" % study)
     for r in runs:
-        ig, iu = int(np.argmax(r.gamma)), 1 + int(np.argmax(r.u[1:]))
-        print("  %-8s %-9s %.4f (%.2f)  %.4f (%.2f)  %.4f  %.3g  %+.4f" % (
-            r.value, r.summary["status"], r.gamma[ig], r.t[ig], r.u[iu], r.t[iu], r.gamma[-1],
-            r.re_max, r.summary["cells"][0]["volume_drift"]))
+        ig, iu = r.peak_gamma(), r.peak_u()
+        print("  %-8s %-9s (%s) %.4f (%.2f)  %.4f (%.2f)  %.4f  %.3g  %+.4f  %.2f" % (
+            r.value, r.summary["status"], "yes" if r.passed else "no", r.gamma[ig], r.t[ig],
+            r.u[iu], r.t[iu], r.gamma[-1], r.re_max, r.summary["cells"][0]["volume_drift"],
+            r.t[-1]))
 
 
 def main():
