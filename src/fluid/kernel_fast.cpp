@@ -315,7 +315,7 @@ template <class Fn>
 void for_rows(const Box& box, Fn&& fn) {
   constexpr double cache = 1.0e6;        // bytes of L2 for one tile's three planes
   constexpr double bytes_per_node = 22 * 8;  // the fields one pass touches per node, at most
-  const int tile = std::clamp(int(cache / (3 * bytes_per_node * box.nx)) - 2, 2, box.ny);
+  const int tile = std::min(std::max(int(cache / (3 * bytes_per_node * box.nx)) - 2, 2), box.ny);
   const int tiles = (box.ny + tile - 1) / tile;
 #pragma omp parallel for schedule(dynamic, 1)
   for (int t = 0; t < tiles; ++t)
@@ -546,7 +546,7 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
   // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node)
   // in about 1 MB of the core's L2.
   constexpr double cache = 1.0e6;
-  const int tile = std::clamp(int(cache / (3 * 2 * Q * 8.0 * nx)) - 2, 2, box.ny);
+  const int tile = std::min(std::max(int(cache / (3 * 2 * Q * 8.0 * nx)) - 2, 2), box.ny);
   const int tiles = (box.ny + tile - 1) / tile;
 #pragma omp parallel
   {
