@@ -9,6 +9,7 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py length   # Fig. 12: the constriction's length, 0.455 <= Ls/D0 <= 1.36
     scripts/reproduce.py size     # Figs. 13, 14: its size, 0.625 <= Dmin/D0 <= 1.13, with fits
     scripts/reproduce.py grid     # the paper's check: one case on a 1.25 x finer grid (after pipes)
+    scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
     scripts/reproduce.py all
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
@@ -252,6 +253,57 @@ def grid(args, figures):
               a.t[a.peak_gamma()], b.t[b.peak_gamma()]))
 
 
+STRAIGHT = ROOT / "cases" / "straight-pipe-0.8.toml"
+
+
+def straight(args, figures):
+    """Fig. 6: the cell in the straight pipe (cases/straight-pipe-0.8.toml) cut by the plane
+    through the axis at a few t*, and its Gamma(t*) and u(t*) (u also in mm/s, [units])."""
+    folder = Path(args.out) / "straight" / "run"
+    if not args.plot_only and not (folder / "summary.json").exists():
+        cmd = [args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet"]
+        if args.threads:
+            cmd += ["--threads", str(args.threads)]
+        print("$", " ".join(cmd), flush=True)
+        subprocess.run(cmd, check=False)
+    r = Run(folder, "straight")
+    dest = Path(args.figures) / "data" / "straight"
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(folder / "timeseries.csv", dest / "timeseries.csv")
+    shutil.copy(folder / "summary.json", dest / "summary.json")
+    nx, pipe = r.case["lattice"]["nx"], r.case["pipe"]
+    u_max, length = r.summary["u_max_poiseuille"], r.summary["t_star_length"]
+    snaps = []
+    for f in sorted(folder.glob("cell_*.vtp")):
+        points, triangles = read_vtp(f)
+        points = points.copy()
+        points[:, 0] -= nx * math.floor(points[:, 0].mean() / nx)
+        snaps.append((int(f.stem.split("_")[1]), float(points[:, 0].mean()), points, triangles))
+    chosen = pick_snapshots([s[:2] for s in snaps], None, count=5)
+    fig = plt.figure(figsize=(11, 7))
+    ax = fig.add_subplot(2, 1, 1)
+    draw_wall(ax, pipe, nx)
+    draw_sections(ax, snaps, chosen, lambda step: "t* = %.2f" % (step * u_max / length))
+    ax.set_aspect("equal")
+    ax.set_xlim(0, nx)
+    ax.set_xlabel("x (lattice units, 0.8 of the paper's resolution)")
+    ax.set_ylabel("y")
+    ax.legend(fontsize=8, loc="upper right")
+    units = r.summary.get("units", {})
+    axes = [fig.add_subplot(2, 2, 3), fig.add_subplot(2, 2, 4)]
+    axes[0].plot(r.t, r.gamma, "k-", label="Γ")
+    axes[0].set_ylabel("Γ = 2 Dx / (Dy + Dz)")
+    axes[1].plot(r.t[1:], r.u[1:] * u_max * units.get("velocity_mm_s_per_lattice_unit", 0.0),
+                 "k-", label="u (mm/s, D~0 = 8 µm, plasma 1.2 mPa s)")
+    axes[1].set_ylabel("axial velocity of the centroid, mm/s")
+    finish(fig, axes, "t* = m U_max / D0", "Fig. 6: the cell in the straight pipe, D0/D = 0.86, "
+           "Re = %.3g (similarity factor 20)" % r.re_max, figures / "fig06-straight-shapes.png")
+    print("straight: Gamma %.4f -> %.4f at t* %.2f, u/U_max %.4f, u %.4g mm/s, Re %.3g, volume %+.4f"
+          % (r.gamma[0], r.gamma[-1], r.t[-1], r.u[-1],
+             r.u[-1] * u_max * units.get("velocity_mm_s_per_lattice_unit", 0.0), r.re_max,
+             r.summary["cells"][0]["volume_drift"]))
+
+
 def report(study, runs):
     print("%s: value, status (through the constriction), first passage: max Gamma (t*), max u/U_max (t*), "
           "final Gamma, Re of the case, volume drift, last t*" % study)
@@ -265,7 +317,7 @@ def report(study, runs):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("study", choices=list(STUDIES) + ["grid", "all"])
+    p.add_argument("study", choices=list(STUDIES) + ["grid", "straight", "all"])
     p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
     p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
     p.add_argument("--rbcflow", default=str(ROOT / "build" / "rbcflow"))
@@ -275,9 +327,12 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    for study in (list(STUDIES) + ["grid"] if args.study == "all" else [args.study]):
+    for study in (list(STUDIES) + ["grid", "straight"] if args.study == "all" else [args.study]):
         if study == "grid":
             grid(args, figures)
+            continue
+        if study == "straight":
+            straight(args, figures)
             continue
         if not args.plot_only:
             run_sweep(study, args)
