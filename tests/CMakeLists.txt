@@ -89,7 +89,7 @@ endif()
 # Every shipped case is valid (check also times a few steps of it).
 foreach(case channel two-layer-channel straight-circular-pipe constricted-circular-pipe
         constricted-square-pipe paper-validation-straight-pipe paper-constricted-circular
-        paper-constricted-square)
+        paper-constricted-square half-constricted-circular straight-pipe-0.8)
   add_test(NAME cli.check_case.${case} COMMAND rbcflow check ${CMAKE_SOURCE_DIR}/cases/${case}.toml)
   set_tests_properties(cli.check_case.${case} PROPERTIES LABELS numerics)
 endforeach()
