@@ -596,10 +596,11 @@ void Runner::snapshot() {
   rec_.snapshots.push_back(double(step));
   if (!root_) return;
   // One image of the whole box (gathered from the slabs): ParaView opens it as one data set.
+  std::vector<std::size_t> flagged;
+  coupling::flagged_nodes(sim_.membranes, whole_box(), flagged);
   const std::string fluid_file = numbered("fluid", step, "vti");
   io::write_file_atomic(opt_.out_dir / fluid_file,
-                        io::image_data_vti(whole_box(), whole_now(),
-                                           coupling::flagged_nodes(sim_.membranes, whole_box())));
+                        io::image_data_vti(whole_box(), whole_now(), flagged));
   if (!sim_.membranes.cells.empty()) {
     io::write_file_atomic(opt_.out_dir / numbered("cell", step, "vtp"), cells_vtp(sim_.membranes));
   }

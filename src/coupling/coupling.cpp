@@ -71,14 +71,14 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   out.fz.resize(out.nodes.size());
   ibm::spread(m.stencil, {{f[0].data(), f[1].data(), f[2].data()}},
               {{out.fx.data(), out.fy.data(), out.fz.data()}});
-  out.flagged = flagged_nodes(m, box);
+  flagged_nodes(m, box, out.flagged);
   out.viscosity = m.viscosity;
 }
 
-std::vector<std::size_t> flagged_nodes(const Membranes& m, const fluid::Box& box) {
+void flagged_nodes(const Membranes& m, const fluid::Box& box, std::vector<std::size_t>& flagged) {
   // Every corner of a lattice cell that holds a vertex, also where a weight is zero. Beyond a
   // wall face there is no node to flag; periodic faces wrap.
-  std::vector<std::size_t> flagged;
+  flagged.clear();
   const auto axis = [](int j, const fluid::Axis& a) {
     return a.face == fluid::Face::periodic ? wrap(j, a.n) : (j >= 0 && j < a.n ? j : -1);
   };
@@ -94,7 +94,6 @@ std::vector<std::size_t> flagged_nodes(const Membranes& m, const fluid::Box& box
     }
   std::sort(flagged.begin(), flagged.end());
   flagged.erase(std::unique(flagged.begin(), flagged.end()), flagged.end());
-  return flagged;
 }
 
 namespace {

@@ -53,8 +53,9 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid);
 // Step 2: U_j(t) = sum of u(t) with the same weights.
 void interpolate_velocity(Membranes& m, const fluid::Fields& f);
 // The nodes of `box` (a slab: those it owns) at the corners of the lattice cells that hold a
-// vertex, sorted: those that take the membrane's viscosity.
-std::vector<std::size_t> flagged_nodes(const Membranes& m, const fluid::Box& box);
+// vertex, sorted, into `out` (its storage reused step after step): those that take the
+// membrane's viscosity.
+void flagged_nodes(const Membranes& m, const fluid::Box& box, std::vector<std::size_t>& out);
 // Step 2, time-centred: U_j = sum of (u(t) + alpha (V + F + body force)) with the same weights,
 // where V + F (d.vx..) is what the collision adds to the momentum at t (Eq. 11): alpha = 1/2 is the
 // velocity half-way through the step, the average of the momentum before and after the collision

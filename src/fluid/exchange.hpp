@@ -16,11 +16,9 @@ class Exchange {
   virtual ~Exchange() = default;
   virtual int rank() const = 0;
   virtual int ranks() const = 0;
-  // Fills the two ghost planes of each field from the neighbouring slabs. `pressure`, if given,
-  // is one of `fields`: across the periodic x boundary its ghost carries p + dp at the inlet
-  // side and p - dp at the outlet side, the pressure jump of model.md §3.
-  virtual void halo(const Box& box, std::span<Field* const> fields, Field* pressure,
-                    double dp) = 0;
+  // Fills the two ghost planes of each field with the neighbouring slabs' planes as they are
+  // (the pressure jump across the periodic boundary is the fluid's business: fluid::step).
+  virtual void halo(const Box& box, std::span<Field* const> fields) = 0;
   // Element-wise sum over the ranks; every rank gets the same bits.
   virtual void sum(std::span<double> v) = 0;
   virtual double max(double v) = 0;

@@ -272,10 +272,22 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 namespace {
 
 // The ghost planes of `fields` from the neighbouring slabs (nothing to do in a whole box).
-void exchange_ghosts(Fluid& fl, std::initializer_list<Field*> fields, Field* pressure) {
-  if (fl.exchange) {
-    fl.exchange->halo(fl.box, std::span<Field* const>(fields.begin(), fields.size()), pressure,
-                      fl.params.pressure_drop);
+void exchange_ghosts(Fluid& fl, std::initializer_list<Field*> fields) {
+  if (fl.exchange) fl.exchange->halo(fl.box, std::span<Field* const>(fields.begin(), fields.size()));
+}
+
+// The pressure jump of the periodic x boundary (model.md §3) in a slab's ghost planes: seen from
+// the inlet (global x = 0) the outlet's pressure is dp higher, seen from the outlet the inlet's
+// lower; the pull then reads it as the whole box's streaming across the boundary does (3 E_i dp).
+void add_pressure_jump(Fluid& fl) {
+  const Box& b = fl.box;
+  const double dp = fl.params.pressure_drop;
+  if (!b.slab.split() || dp == 0.0) return;
+  const bool inlet = b.slab.first == 0, outlet = b.slab.first + b.slab.count == b.slab.period;
+  for (std::size_t yz = 0; yz < std::size_t(b.ny) * b.nz; ++yz) {
+    real* row = fl.now.p.data() + std::size_t(b.nx) * yz;
+    if (inlet) row[0] = real(row[0] + dp);
+    if (outlet) row[b.nx - 1] = real(row[b.nx - 1] - dp);
   }
 }
 
@@ -286,20 +298,21 @@ void step(Fluid& fluid) {
   const NodeForces& m = fluid.membrane;
   Derived& d = fluid.d;
   Fields& f = fluid.now;
-  exchange_ghosts(fluid, {&f.phi, &f.p, &f.ux, &f.uy, &f.uz}, &f.p);
+  exchange_ghosts(fluid, {&f.phi, &f.p, &f.ux, &f.uy, &f.uz});
+  add_pressure_jump(fluid);
   (fast ? fast::compute_derivatives : reference::compute_derivatives)(fluid.box, fluid.params,
                                                                       fluid.now, d);
   for (std::size_t n : m.flagged)
     d.mu[n] = m.viscosity;
   exchange_ghosts(fluid, {&d.chem, &d.gx, &d.gy, &d.gz, &d.sxx, &d.syy, &d.szz, &d.sxy, &d.sxz,
-                          &d.syz, &d.mu}, nullptr);
+                          &d.syz, &d.mu});
   (fast ? fast::compute_viscous_force : reference::compute_viscous_force)(fluid.box, d);
   for (std::size_t k = 0; k < m.nodes.size(); ++k) {
     d.vx[m.nodes[k]] += m.fx[k];
     d.vy[m.nodes[k]] += m.fy[k];
     d.vz[m.nodes[k]] += m.fz[k];
   }
-  exchange_ghosts(fluid, {&d.vx, &d.vy, &d.vz}, nullptr);
+  exchange_ghosts(fluid, {&d.vx, &d.vy, &d.vz});
   (fast ? fast::collide_and_stream : reference::collide_and_stream)(fluid.box, fluid.params,
                                                                     fluid.now, fluid.d, fluid.next);
   std::swap(fluid.now, fluid.next);

@@ -46,8 +46,7 @@ void unpack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x,
 
 }  // namespace
 
-void MpiExchange::halo(const fluid::Box& box, std::span<fluid::Field* const> fields,
-                       fluid::Field* pressure, double dp) {
+void MpiExchange::halo(const fluid::Box& box, std::span<fluid::Field* const> fields) {
   const std::size_t plane = std::size_t(box.ny) * box.nz, n = plane * fields.size();
   const int left = (rank_ + ranks_ - 1) % ranks_, right = (rank_ + 1) % ranks_;
   send_.resize(n);
@@ -62,17 +61,6 @@ void MpiExchange::halo(const fluid::Box& box, std::span<fluid::Field* const> fie
   MPI_Sendrecv(send_.data(), int(n), mpi_real, right, 2, recv_.data(), int(n), mpi_real, left,
                2, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
   unpack(box, fields, 0, recv_.data());
-  if (!pressure || dp == 0.0) return;
-  // The pressure jump across the periodic x boundary (model.md §3): seen from the inlet
-  // (global x = 0) the outlet's pressure is dp higher, seen from the outlet the inlet's lower.
-  const lattice::Slab& s = box.slab;
-  lattice::real* p = pressure->data();
-  for (std::size_t yz = 0; yz < plane; ++yz) {
-    lattice::real& low = p[std::size_t(box.nx) * yz];
-    lattice::real& high = p[std::size_t(box.nx - 1) + std::size_t(box.nx) * yz];
-    if (s.first == 0) low = lattice::real(low + dp);
-    if (s.first + s.count == s.period) high = lattice::real(high - dp);
-  }
 }
 
 void MpiExchange::sum(std::span<double> v) {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 
 #include "app/simulation.hpp"
 #include "fluid/phase_field.hpp"
@@ -99,23 +100,27 @@ fluid::Fluid drop_in_channel(int nx = 20, int ny = 12, int nz = 10,
   return fl;
 }
 
+// The same fluid stepped `steps` times by the reference kernel and by the fast one.
+std::pair<fluid::Fluid, fluid::Fluid> step_both(const fluid::Fluid& start, int steps) {
+  fluid::Fluid a = start, b = start;
+  a.kernel = fluid::Kernel::reference;
+  b.kernel = fluid::Kernel::fast;
+  for (int s = 0; s < steps; ++s) {
+    fluid::step(a);
+    fluid::step(b);
+  }
+  return {std::move(a), std::move(b)};
+}
+
 }  // namespace
 
 // Rows long enough for several tiles of the collide pass (their edge rows pull from the next
 // tile's), periodic y (the tile at y = 0 pulls from y = ny - 1) and walls in z.
 TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
-  fluid::Fluid a = drop_in_channel(120, 22, 6, fluid::Face::periodic, fluid::Face::wall);
-  fluid::Fluid b = a;
-  a.kernel = fluid::Kernel::reference;
-  b.kernel = fluid::Kernel::fast;
-  for (int s = 0; s < 20; ++s) {
-    fluid::step(a);
-    fluid::step(b);
-  }
+  const fluid::Fluid start = drop_in_channel(120, 22, 6, fluid::Face::periodic, fluid::Face::wall);
+  const auto [a, b] = step_both(start, 20);
   EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
-  EXPECT_GT(relative_difference(a.now.uy, drop_in_channel(120, 22, 6, fluid::Face::periodic,
-                                                          fluid::Face::wall).now.uy),
-            1e-3);
+  EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);  // the steps changed the flow
 }
 
 TEST(FastKernel, EachPassAgreesWithTheReference) {
@@ -145,13 +150,7 @@ TEST(FastKernel, EachPassAgreesWithTheReference) {
 }
 
 TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
-  fluid::Fluid a = drop_in_channel(), b = drop_in_channel();
-  a.kernel = fluid::Kernel::reference;
-  b.kernel = fluid::Kernel::fast;
-  for (int s = 0; s < 100; ++s) {
-    fluid::step(a);
-    fluid::step(b);
-  }
+  const auto [a, b] = step_both(drop_in_channel(), 100);
   EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
   EXPECT_NEAR(fluid::total_phi(b), fluid::total_phi(a), 1e-12 * fluid::total_phi(a));
 }
