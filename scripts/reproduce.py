@@ -10,6 +10,7 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py size     # Figs. 13, 14: its size, 0.625 <= Dmin/D0 <= 1.13, with fits
     scripts/reproduce.py grid     # the paper's check: one case on a 1.25 x finer grid (after pipes)
     scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
+    scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 4 drives
     scripts/reproduce.py all
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
@@ -304,6 +305,104 @@ def straight(args, figures):
              r.summary["cells"][0]["volume_drift"]))
 
 
+# Fig. 8: the straight pipe at four pressure drops, Re of the case 0.04 ... 0.13 (the paper's
+# range; the base drive of cases/straight-pipe-0.8.toml gives 0.05), each run to the same t*
+# (its steps from its U_max), with the volume correction (the cell loses 5 % of its volume by
+# t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ.
+TERMINAL_DRIVES = [0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
+TERMINAL_T_STAR = 3.0
+
+
+def terminal(args, figures):
+    """Fig. 8: Gamma at the end of each run against the terminal axial velocity in mm/s; beside
+    it Gamma(t*) and u(t*) of each run, to show how steady the end is."""
+    case = tomllib.loads(STRAIGHT.read_text())
+    fl, pipe, cell = case["fluid"], case["pipe"], case["cell"][0]
+    s = case["similarity"]["factor"]
+    base = fl["pressure_drop"]
+
+    def steps_for(f):  # to TERMINAL_T_STAR at the Hagen-Poiseuille U_max of the drive
+        u_max = s * f * base / case["lattice"]["nx"] * (pipe["diameter"] / 2) ** 2 / (
+            4 * fl["viscosity_outer"])
+        return 250 * math.ceil(TERMINAL_T_STAR * cell["diameter"] / u_max / 250)
+
+    folders, pending = [], []
+    for f in TERMINAL_DRIVES:
+        folder = Path(args.out) / "terminal" / ("drive=%g" % f)
+        folders.append(folder)
+        n = steps_for(f)
+        cmd = [args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet", "--threads",
+               str(max(1, (args.threads or 2) // args.jobs)),
+               "--set", "fluid.pressure_drop=%.6g" % (f * base), "--set", "run.steps=%d" % n,
+               "--set", "run.snapshot_every=%d" % (250 * math.ceil(n / 6 / 250)),
+               "--set", "coupling.volume_correction=true"]
+        if not args.plot_only and not (folder / "summary.json").exists():
+            pending.append(cmd)
+    running = []
+    while pending or running:  # --jobs at once, longest first
+        while pending and len(running) < args.jobs:
+            print("$", " ".join(pending[0]), flush=True)
+            running.append(subprocess.Popen(pending.pop(0)))
+        running[0].wait()
+        running = [p for p in running if p.poll() is None]
+    runs = [Run(folder, "%g" % f) for folder, f in zip(folders, TERMINAL_DRIVES)
+            if (folder / "summary.json").exists()]
+    dest = Path(args.figures) / "data" / "terminal"
+    dest.mkdir(parents=True, exist_ok=True)
+    mm_s = [r.summary["units"]["velocity_mm_s_per_lattice_unit"] for r in runs]
+    rows = []
+    for r, scale in zip(runs, mm_s):
+        shutil.copy(r.folder / "timeseries.csv", dest / (r.folder.name + ".timeseries.csv"))
+        shutil.copy(r.folder / "summary.json", dest / (r.folder.name + ".summary.json"))
+        u_max = r.summary["u_max_poiseuille"]
+        last = r.t >= r.t[-1] - 0.5  # the terminal values: means over the last 0.5 t*
+        prev = (r.t >= r.t[-1] - 1.5) & (r.t < r.t[-1] - 1.0)
+        u_t, g_t = float(np.mean(r.u[last])), float(np.mean(r.gamma[last]))
+        rows.append({"drive": r.value, "status": r.summary["status"], "t_star": r.t[-1],
+                     "u_t_over_u_max": u_t, "u_t_mm_s": u_t * u_max * scale, "gamma_t": g_t,
+                     "re": u_t * u_max * cell["diameter"] / fl["viscosity_inner"] / s,
+                     "u_change_last_t_star": u_t / float(np.mean(r.u[prev])) - 1,
+                     "gamma_change_last_t_star": g_t / float(np.mean(r.gamma[prev])) - 1,
+                     "volume_drift": r.summary["cells"][0]["volume_drift"],
+                     "area_drift": r.summary["cells"][0]["area_drift"]})
+    with open(dest / "terminal.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    axes[0].plot([q["u_t_mm_s"] for q in rows], [q["gamma_t"] for q in rows], "kD-",
+                 label="this code (0.8 of the paper's grid)")
+    for q in rows:
+        axes[0].annotate("Re %.3f" % q["re"], (q["u_t_mm_s"], q["gamma_t"]), fontsize=7,
+                         textcoords="offset points", xytext=(4, -10))
+    axes[0].set_xlabel("terminal axial velocity Ũ_t, mm/s (D~0 = 8 µm, plasma 1.2 mPa s)")
+    axes[0].set_ylabel("Γ at the terminal state")
+    axes[0].grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    colours = plt.cm.viridis(np.linspace(0, 0.85, len(runs)))
+    for colour, r, q in zip(colours, runs, rows):
+        label = "Δp x %s, Re %.3f" % (r.value, q["re"])
+        axes[1].plot(r.t, r.gamma, "-", color=colour, label=label)
+        axes[2].plot(r.t[1:], r.u[1:], "-", color=colour, label=label)
+    axes[1].set_ylabel("Γ")
+    axes[2].set_ylabel("u / U_max")
+    for ax in axes[1:]:
+        ax.set_xlabel("t* = m U_max / D0")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Fig. 8: deformation against terminal velocity in the straight pipe, D0/D = 0.86 "
+                 "(similarity factor 20, volume correction)", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(figures / "fig08-terminal-velocity.png", dpi=110)
+    plt.close(fig)
+    print("wrote", figures / "fig08-terminal-velocity.png")
+    print("terminal: drive, status, t*, u_t/U_max, u_t mm/s, Gamma_t, Re, change of u and Gamma "
+          "over the last t*, volume, area")
+    for q in rows:
+        print("  %-4s %-9s %.2f  %.4f  %.4f  %.4f  %.4f  %+.4f %+.4f  %+.2e %+.4f" % tuple(
+            q.values()))
+
+
 def report(study, runs):
     print("%s: value, status (through the constriction), first passage: max Gamma (t*), max u/U_max (t*), "
           "final Gamma, Re of the case, volume drift, last t*" % study)
@@ -317,7 +416,7 @@ def report(study, runs):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("study", choices=list(STUDIES) + ["grid", "straight", "all"])
+    p.add_argument("study", choices=list(STUDIES) + ["grid", "straight", "terminal", "all"])
     p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
     p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
     p.add_argument("--rbcflow", default=str(ROOT / "build" / "rbcflow"))
@@ -327,12 +426,16 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    for study in (list(STUDIES) + ["grid", "straight"] if args.study == "all" else [args.study]):
+    extra = ["grid", "straight", "terminal"]
+    for study in (list(STUDIES) + extra if args.study == "all" else [args.study]):
         if study == "grid":
             grid(args, figures)
             continue
         if study == "straight":
             straight(args, figures)
+            continue
+        if study == "terminal":
+            terminal(args, figures)
             continue
         if not args.plot_only:
             run_sweep(study, args)

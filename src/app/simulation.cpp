@@ -135,6 +135,7 @@ Simulation make_simulation(const io::Case& given, fluid::Exchange* ex) {
   }
   s.membranes.exchange = s.fluid.exchange;
   s.membranes.viscosity = c.fluid.viscosity_membrane;
+  s.membranes.conserve_volume = c.coupling.volume_correction;
   // The share of V + F in the vertex velocity (coupling::interpolate_velocity).
   switch (c.coupling.vertex_velocity) {
     case io::VertexVelocity::time_centred:
@@ -179,6 +180,8 @@ void time_step(Simulation& s, StepTimes* times) {
     coupling::interpolate_velocity(s.membranes, s.fluid.next, s.fluid.d,
                                    s.fluid.params.body_force, s.membranes.velocity_alpha);
   }
+  if (cells && s.membranes.conserve_volume)  //    beyond the paper: V stays V_0
+    s.volume_correction = coupling::conserve_volume(s.membranes);
   lap(&StepTimes::cells);
   if (s.walls) fluid::apply_wall_forcing(*s.walls, s.fluid.now);  //    Eqs. 17-24: u(t+1)
   lap(&StepTimes::walls);
@@ -379,15 +382,18 @@ class StopSignals {
 };
 
 // What a run accumulates beyond the state (saved in checkpoints as well): the initial sum of
-// phi, the largest Gamma and axial velocity of each cell, the snapshots written so far.
+// phi, the largest Gamma and axial velocity of each cell, the snapshots written so far, the
+// largest volume correction of the output steps.
 struct Record {
   double phi_initial = 0;
+  double max_volume_correction = 0;
   std::vector<double> max_gamma, max_ux;
   std::vector<double> snapshots;  // steps
 };
 
 void save_record(const Record& r, io::Checkpoint& cp) {
   cp.arrays["record.phi_initial"] = {r.phi_initial};
+  cp.arrays["record.max_volume_correction"] = {r.max_volume_correction};
   cp.arrays["record.max_gamma"] = r.max_gamma;
   cp.arrays["record.max_ux"] = r.max_ux;
   cp.arrays["record.snapshots"] = r.snapshots;
@@ -405,6 +411,9 @@ Record restore_record(const io::Checkpoint& cp, std::size_t cells) {
                               " cells");
   }
   r.phi_initial = phi[0];
+  const auto correction = cp.arrays.find("record.max_volume_correction");  // absent in older checkpoints
+  if (correction != cp.arrays.end() && correction->second.size() == 1)
+    r.max_volume_correction = correction->second[0];
   return r;
 }
 
@@ -644,6 +653,8 @@ void Runner::log_start() const {
          << io::format_number(cell.center[1]) << ", " << io::format_number(cell.center[2]) << ")\n";
   }
   if (c_.similarity.factor != 1.0) log_ << "  " << similarity_line(c_) << "\n";
+  if (c_.coupling.volume_correction && !c_.cells.empty())
+    log_ << "  volume correction on: each move returns the cells to their reference volume\n";
   if (opt_.restart) log_ << "  continuing from step " << sim_.step << "\n";
   log_ << "  output: " << opt_.out_dir.string() << "\n";
 }
@@ -675,6 +686,12 @@ void Runner::write_summary(const std::string& status, const std::string& failure
   s["phi_min"] = der_.coexistence.phi_min;
   s["phi_max"] = der_.coexistence.phi_max;
   s["similarity_factor"] = c_.similarity.factor;
+  if (c_.coupling.volume_correction && !sim_.membranes.cells.empty()) {
+    // The largest change of a vertex velocity that kept the volumes (output steps), against
+    // U_max: a size the reader can judge the correction by.
+    s["volume_correction_max"] = rec_.max_volume_correction;
+    s["volume_correction_max_over_u_max"] = number_or_null(rec_.max_volume_correction / der_.u_max);
+  }
   s["pressure_drop_run"] = scaled_.fluid.pressure_drop;
   s["pressure_gradient"] = der_.pressure_gradient;
   s["u_max_poiseuille"] = number_or_null(der_.u_max);
@@ -802,6 +819,8 @@ int Runner::run() {
             rec_.max_gamma[k] = std::max(rec_.max_gamma[k], cells[k].gamma);
             rec_.max_ux[k] = std::max(rec_.max_ux[k], cells[k].velocity.x);
           }
+          rec_.max_volume_correction =
+              std::max(rec_.max_volume_correction, sim_.volume_correction);
         }
         std::string io_error;  // rank 0's writes fail alone; all ranks stop together
         try {

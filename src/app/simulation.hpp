@@ -37,6 +37,9 @@ struct Simulation {
   std::optional<fluid::WallForcing> walls;
   coupling::Membranes membranes;
   long step = 0;
+  // With coupling.volume_correction: the largest change of a vertex velocity it made in the
+  // last step (coupling::conserve_volume), lattice units per step.
+  double volume_correction = 0;
 };
 // The case as given; the similarity factor is applied here (io::scaled). With an exchange of
 // more than one rank, this rank's slab of the box split along x (lattice::split_x): the cells on

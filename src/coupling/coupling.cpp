@@ -147,6 +147,40 @@ void interpolate_velocity(Membranes& m, const fluid::Fields& f, const fluid::Der
   set_velocities(m);
 }
 
+double conserve_volume(Membranes& m) {
+  double largest = 0;
+  for (Cell& c : m.cells) {
+    const std::size_t n = c.x.size();
+    std::vector<Vec3>& moved = m.work_moved;
+    std::vector<Vec3>& g = m.work_gradient;
+    std::vector<Vec3>& change = m.work_change;  // sum of -lambda dV/dX over the Newton steps
+    moved.resize(n);
+    g.resize(n);
+    change.assign(n, Vec3{});
+    for (std::size_t j = 0; j < n; ++j)
+      moved[j] = c.x[j] + c.velocity[j];
+    const double v0 = c.elasticity.volume0;
+    for (int newton = 0; newton < 4; ++newton) {
+      const double residual = membrane::volume(c.mesh, moved) - v0;
+      if (std::abs(residual) <= 1e-13 * v0) break;
+      membrane::volume_gradient(c.mesh, moved, g);
+      double gg = 0;
+      for (const Vec3& gj : g)
+        gg += dot(gj, gj);
+      const double lambda = residual / gg;
+      for (std::size_t j = 0; j < n; ++j) {
+        moved[j] -= lambda * g[j];
+        change[j] -= lambda * g[j];
+      }
+    }
+    for (std::size_t j = 0; j < n; ++j) {
+      c.velocity[j] += change[j];
+      largest = std::max(largest, norm(change[j]));
+    }
+  }
+  return largest;
+}
+
 void move_vertices(Membranes& m) {
   for (Cell& c : m.cells)
     for (std::size_t j = 0; j < c.x.size(); ++j)

@@ -34,6 +34,7 @@ struct Membranes {
   std::vector<Cell> cells;
   double viscosity = 0.0;       // mu_M of the flagged nodes
   double velocity_alpha = 0.5;  // see interpolate_velocity
+  bool conserve_volume = false;  // see conserve_volume
   ibm::Stencil stencil;         // every vertex of every cell, cell after cell
   // In a box split over ranks every rank holds all cells; the stencil holds the nodes of this
   // slab, and the interpolated velocities are summed over the ranks (the same on all of them).
@@ -41,6 +42,7 @@ struct Membranes {
   // Work arrays of the step (positions, forces and velocities of all vertices), kept so that
   // their storage is reused.
   std::vector<double> work_x[3], work_f[3], work_u[3], work_v[3];
+  std::vector<Vec3> work_moved, work_gradient, work_change;
 };
 
 // The lattice as the trilinear kernel sees it: x periodic, y and z periodic as the box.
@@ -65,6 +67,15 @@ void flagged_nodes(const Membranes& m, const fluid::Box& box, std::vector<std::s
 // bound (docs/validation.md, "Cells").
 void interpolate_velocity(Membranes& m, const fluid::Fields& f, const fluid::Derived& d,
                           const std::array<double, 3>& body_force, double alpha);
+// Beyond the paper, between steps 2 and 4 when m.conserve_volume: each cell's U_j less
+// lambda dV/dX_j (a uniform normal velocity, the smallest change in the least-squares sense),
+// lambda by Newton steps on V(X + U - lambda dV/dX) = V_0, so that the move returns the cell to
+// its reference volume to 1e-12. The interpolated velocity is not divergence-free at the
+// membrane, and a coarse cell gains or loses a few per cent of its volume over a long run
+// without it (docs/validation.md, "Cells"). The gradients sum to zero: the centroid's velocity
+// is unchanged. Returns the largest |lambda dV/dX_j| over all vertices (the size of the
+// correction, in lattice units per step).
+double conserve_volume(Membranes& m);
 // Step 4 (Eq. 25): X(t+1) = X(t) + U_j(t).
 void move_vertices(Membranes& m);
 

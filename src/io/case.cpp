@@ -44,7 +44,7 @@ const std::vector<SectionSpec>& section_specs() {
       {"cell",
        {"shape", "diameter", "center", "subdivisions", "axis", "stretch_modulus",
         "local_area_modulus", "global_area_modulus", "volume_modulus", "bending_modulus"}},
-      {"coupling", {"vertex_velocity"}},
+      {"coupling", {"vertex_velocity", "volume_correction"}},
       {"similarity", {"factor"}},
       {"units", {"cell_diameter_um", "plasma_viscosity_pa_s", "density_kg_m3"}},
       {"run", {"steps", "output_every", "snapshot_every", "checkpoint_every", "threads"}},
@@ -514,6 +514,8 @@ Case read_case(const toml::table& root) {
   c.coupling.vertex_velocity =
       section("coupling")
           .get_choice("vertex_velocity", c.coupling.vertex_velocity, vertex_velocity_names);
+  c.coupling.volume_correction =
+      section("coupling").get_bool("volume_correction", c.coupling.volume_correction);
   c.similarity.factor = section("similarity").get_double("factor", 1.0, positive);
   if (root.contains("units")) {
     const SectionReader units = section("units");
@@ -773,8 +775,9 @@ toml::table to_table(const Case& c) {
     root.insert("cell", std::move(cells));
   }
   if (!c.cells.empty() || c.coupling != CouplingSection{}) {
-    root.insert("coupling", toml::table{{"vertex_velocity",
-                                         std::string(to_string(c.coupling.vertex_velocity))}});
+    root.insert("coupling",
+                toml::table{{"vertex_velocity", std::string(to_string(c.coupling.vertex_velocity))},
+                            {"volume_correction", c.coupling.volume_correction}});
   }
   if (c.similarity.factor != 1.0)
     root.insert("similarity", toml::table{{"factor", c.similarity.factor}});

@@ -121,6 +121,9 @@ struct CellSection {
 enum class VertexVelocity { time_centred, streamed, eq25 };
 struct CouplingSection {
   VertexVelocity vertex_velocity = VertexVelocity::time_centred;
+  // Beyond the paper: the vertex velocities less the uniform normal part that would change a
+  // cell's volume, so that every move returns it to its reference volume (coupling::conserve_volume).
+  bool volume_correction = false;
   bool operator==(const CouplingSection&) const = default;
 };
 

@@ -63,6 +63,18 @@ double volume(const Mesh& mesh, std::span<const Vec3> x) {
   return six_v / 6;
 }
 
+void volume_gradient(const Mesh& mesh, std::span<const Vec3> x, std::span<Vec3> g) {
+  const Vec3 c = centroid(x);  // relative positions: the same gradient on a closed mesh
+  for (Vec3& v : g)
+    v = {};
+  for (const auto [i, j, k] : mesh.triangles) {
+    const Vec3 xi = x[i] - c, xj = x[j] - c, xk = x[k] - c;
+    g[i] += cross(xj, xk) / 6.0;
+    g[j] += cross(xk, xi) / 6.0;
+    g[k] += cross(xi, xj) / 6.0;
+  }
+}
+
 double area(const Mesh& mesh, std::span<const Vec3> x) {
   double two_a = 0;
   for (const auto [i, j, k] : mesh.triangles)

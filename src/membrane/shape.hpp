@@ -38,6 +38,9 @@ std::vector<Vec3> make_shape(const Mesh& mesh, Shape shape, double diameter, con
 // the vertex centroid (the same V, less round-off far from the origin).
 double volume(const Mesh& mesh, std::span<const Vec3> x);
 double area(const Mesh& mesh, std::span<const Vec3> x);
+// dV/dX_i = (1/6) sum over the triangles (i, j, k) around i of X_j x X_k (model.md section 5),
+// into g (one per vertex). They sum to zero: V does not change under a translation.
+void volume_gradient(const Mesh& mesh, std::span<const Vec3> x, std::span<Vec3> g);
 // 6 sqrt(pi) V / A^(3/2): 1 for a sphere.
 double reduced_volume(double volume, double area);
 Vec3 centroid(std::span<const Vec3> x);  // mean of the vertices

@@ -79,9 +79,11 @@ struct Relaxation {
 
 // A biconcave cell stretched 15 % along y and squeezed as much along z (same volume) in fluid at
 // rest, 2000 steps.
-Relaxation relax(const std::string& vertex_velocity) {
-  const io::Case c = io::parse_case(
-      resting_cell(2e-3) + "[coupling]\nvertex_velocity = \"" + vertex_velocity + "\"\n", "relax");
+Relaxation relax(const std::string& vertex_velocity, bool volume_correction = false) {
+  const io::Case c = io::parse_case(resting_cell(2e-3) + "[coupling]\nvertex_velocity = \"" +
+                                        vertex_velocity + "\"\nvolume_correction = " +
+                                        (volume_correction ? "true" : "false") + "\n",
+                                    "relax");
   app::Simulation sim = app::make_simulation(c);
   coupling::Cell& cell = sim.membranes.cells[0];
   const std::vector<membrane::Vec3> ref = cell.x;
@@ -100,9 +102,9 @@ Relaxation relax(const std::string& vertex_velocity) {
   r.end = shape_error(cell, ref);
   r.phi_drift = std::abs(fluid::total_phi(sim.fluid) - phi0) / phi0;
   std::printf(
-      "deformed cell, vertex velocity %s, 2000 steps: shape error %.4f -> %.4f (%.1f %%), worst "
+      "deformed cell, vertex velocity %s%s, 2000 steps: shape error %.4f -> %.4f (%.1f %%), worst "
       "volume change %.3e, sum phi drift %.2e\n",
-      vertex_velocity.c_str(), r.start, r.end, 100 * r.end / r.start, r.worst_volume, r.phi_drift);
+      vertex_velocity.c_str(), volume_correction ? " + volume correction" : "", r.start, r.end, 100 * r.end / r.start, r.worst_volume, r.phi_drift);
   return r;
 }
 
@@ -121,6 +123,16 @@ TEST(CellRuns, DeformedCellRelaxesTowardsItsReferenceShape) {
 TEST(CellRuns, WithTheLiteralEq25TheCellInflates) {
   const Relaxation r = relax("eq25");
   EXPECT_GT(r.worst_volume, 0.01);
+}
+
+// coupling.volume_correction on the relaxing cell: the volume stays the reference one to
+// round-off (without it: 1.2e-3), and the relaxation is the same to a few per cent. (It is no
+// cure for Eq. 25: there the volume is held too, but the shape error still grows, 0.69 -> 0.88.)
+TEST(CellRuns, TheVolumeCorrectionHoldsTheVolumeAndKeepsTheRelaxation) {
+  const Relaxation plain = relax("time_centred");
+  const Relaxation r = relax("time_centred", true);
+  EXPECT_LT(r.worst_volume, 1e-11);
+  EXPECT_NEAR(r.end / plain.end, 1.0, 0.05);
 }
 
 // A spherical capsule (D0/D = 0.4) on the axis of a straight pipe moves faster than the mean flow

@@ -455,3 +455,49 @@ TEST(Coupling, TimeCentredVelocityAddsHalfTheCollisionsMomentum) {
     EXPECT_LT(worst, 1e-17) << "alpha " << alpha;
   }
 }
+
+// coupling.volume_correction: a velocity that inflates the cell (a uniform expansion plus a
+// random part) is corrected so that the move returns the cell to its reference volume; the
+// centroid's velocity is unchanged, and a velocity that keeps the volume (a translation) is left
+// as it is. Without the correction the same move changes the volume by 14 %.
+TEST(Coupling, VolumeCorrectionReturnsTheCellToItsReferenceVolume) {
+  Membranes m;
+  m.cells.push_back(make_test_cell(Shape::biconcave, 16.0, {20.0, 11.0, 12.0}));
+  m.conserve_volume = true;
+  coupling::Cell& c = m.cells[0];
+  deform(c, 1.1, 0.2, 7);  // a deformed cell, away from its reference volume
+  const Vec3 mid = membrane::centroid(c.x);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> r(-0.02, 0.02);
+  c.velocity.resize(c.x.size());
+  Vec3 mean;
+  for (std::size_t j = 0; j < c.x.size(); ++j) {
+    c.velocity[j] = 0.01 * (c.x[j] - mid) + Vec3{0.05 + r(rng), r(rng), r(rng)};
+    mean += c.velocity[j] / double(c.x.size());
+  }
+  std::vector<Vec3> uncorrected = c.x;
+  for (std::size_t j = 0; j < c.x.size(); ++j)
+    uncorrected[j] += c.velocity[j];
+  const double v0 = c.elasticity.volume0;
+  const double before = membrane::volume(c.mesh, uncorrected) / v0 - 1;
+  const double largest = coupling::conserve_volume(m);
+  Vec3 corrected_mean;
+  for (const Vec3& v : c.velocity)
+    corrected_mean += v / double(c.x.size());
+  coupling::move_vertices(m);
+  const double after = membrane::volume(c.mesh, c.x) / v0 - 1;
+  std::printf("volume after the move: %+.3e uncorrected, %+.3e corrected (largest change %.3e)\n",
+              before, after, largest);
+  EXPECT_GT(std::abs(before), 0.02);
+  EXPECT_LT(std::abs(after), 1e-12);
+  EXPECT_GT(largest, 0.01);
+  EXPECT_LT(largest, 0.5);
+  EXPECT_LT(membrane::norm(corrected_mean - mean), 1e-15);
+
+  // At the reference volume, a translation is left alone.
+  for (Vec3& v : c.velocity)
+    v = {0.03, -0.01, 0.02};
+  EXPECT_LT(coupling::conserve_volume(m), 1e-14);
+  for (const Vec3& v : c.velocity)
+    EXPECT_LT(membrane::norm(v - Vec3{0.03, -0.01, 0.02}), 1e-14);
+}

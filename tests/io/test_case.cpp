@@ -45,6 +45,7 @@ io::Case unusual_case() {
   c.run = {123456789012L, 7, 3, 5};
   c.output.directory = R"(out dir/it's "quoted" \ ünïcode)";
   c.output.profiles = false;
+  c.coupling = {io::VertexVelocity::eq25, true};  // written without a cell, since not the default
   return c;
 }
 
@@ -392,6 +393,10 @@ const std::vector<BadInput> bad_inputs = {
      "[fluid]\nviscosity = 0.25\n",
      {},
      {"case test: ", "'fluid.viscosity'", "0.25", "viscosity_outer, viscosity_inner"}},
+    {"coupling_volume_correction_not_a_bool",
+     "[coupling]\nvolume_correction = \"yes\"\n",
+     {},
+     {"'coupling.volume_correction'", "\"yes\"", "true or false"}},
     {"unknown_section", "[solver]\ntau = 1.0\n", {}, {"solver", "lattice, fluid"}},
     {"unknown_top_level_key", "nx = 32\n", {}, {"'nx'", "32", "lattice"}},
     {"section_not_a_table", "lattice = 3\n", {}, {"'lattice' = 3", "section"}},

@@ -157,3 +157,33 @@ TEST(Shape, VertexNormalsPointOutward) {
     EXPECT_GT(dot(n[v], membrane::rotate_z_to({1, 0, 0}, m.unit_points[v])), 0) << v;
   }
 }
+
+// dV/dX against central differences of V, on a deformed biconcave cell; the gradients sum to zero.
+TEST(Shape, VolumeGradientMatchesFiniteDifferences) {
+  const membrane::Mesh m = membrane::octahedron_sphere(2);
+  std::vector<membrane::Vec3> x =
+      membrane::make_shape(m, membrane::Shape::biconcave, 10.0, {3.0, -2.0, 5.0}, {1, 1, 0});
+  for (std::size_t j = 0; j < x.size(); ++j)
+    x[j].z += 0.3 * std::sin(double(j));
+  std::vector<membrane::Vec3> g(x.size());
+  membrane::volume_gradient(m, x, g);
+  membrane::Vec3 sum;
+  double worst = 0, scale = 0;
+  const double h = 1e-5;
+  for (std::size_t j = 0; j < x.size(); ++j) {
+    sum += g[j];
+    for (int a = 0; a < 3; ++a) {
+      std::vector<membrane::Vec3> p = x, q = x;
+      double* pa = a == 0 ? &p[j].x : a == 1 ? &p[j].y : &p[j].z;
+      double* qa = a == 0 ? &q[j].x : a == 1 ? &q[j].y : &q[j].z;
+      *pa += h;
+      *qa -= h;
+      const double fd = (membrane::volume(m, p) - membrane::volume(m, q)) / (2 * h);
+      const double ga = a == 0 ? g[j].x : a == 1 ? g[j].y : g[j].z;
+      worst = std::max(worst, std::abs(fd - ga));
+      scale = std::max(scale, std::abs(ga));
+    }
+  }
+  EXPECT_LT(worst, 1e-7 * scale);
+  EXPECT_LT(membrane::norm(sum), 1e-12 * scale);
+}
