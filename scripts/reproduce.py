@@ -24,6 +24,7 @@ import math
 import shutil
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -308,9 +309,10 @@ def straight(args, figures):
 # Fig. 8: the straight pipe at four pressure drops, Re of the case 0.04 ... 0.13 (the paper's
 # range; the base drive of cases/straight-pipe-0.8.toml gives 0.05), each run to the same t*
 # (its steps from its U_max), with the volume correction (the cell loses 5 % of its volume by
-# t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ.
+# t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ; a run that
+# stopped short of them (an earlier, shorter study) is continued from its checkpoint.
 TERMINAL_DRIVES = [0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
-TERMINAL_T_STAR = 3.0
+TERMINAL_T_STAR = 6.0
 
 
 def terminal(args, figures):
@@ -336,14 +338,21 @@ def terminal(args, figures):
                "--set", "fluid.pressure_drop=%.6g" % (f * base), "--set", "run.steps=%d" % n,
                "--set", "run.snapshot_every=%d" % (250 * math.ceil(n / 6 / 250)),
                "--set", "coupling.volume_correction=true"]
-        if not args.plot_only and not (folder / "summary.json").exists():
+        summary = folder / "summary.json"
+        if args.plot_only:
+            continue
+        if not summary.exists():
             pending.append(cmd)
+        elif json.loads(summary.read_text())["steps_done"] < n:  # a shorter run: continue it
+            pending.append([args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"),
+                            "--steps", str(n), "--out", str(folder), "--quiet", "--threads",
+                            cmd[cmd.index("--threads") + 1]])
     running = []
     while pending or running:  # --jobs at once, longest first
         while pending and len(running) < args.jobs:
             print("$", " ".join(pending[0]), flush=True)
             running.append(subprocess.Popen(pending.pop(0)))
-        running[0].wait()
+        time.sleep(1)
         running = [p for p in running if p.poll() is None]
     runs = [Run(folder, "%g" % f) for folder, f in zip(folders, TERMINAL_DRIVES)
             if (folder / "summary.json").exists()]

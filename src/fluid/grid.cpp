@@ -59,14 +59,25 @@ void Box::set_dead(std::vector<unsigned char> mask) {
           if (dead[n]) {
             r.dead.push_back(x);
           } else {
-            bool edge = false;
+            std::uint16_t pattern = 0;  // bit i: the neighbour along c_i is dead
             for (int i = 1; i < lattice::Q; ++i) {
               const std::size_t m =
                   index(wrap_x(x + lattice::cx[i]), y.neighbour(yy, lattice::cy[i]),
                         z.neighbour(zz, lattice::cz[i]));
-              edge = edge || dead[m];
+              if (dead[m]) pattern = std::uint16_t(pattern | (1u << i));
             }
-            if (edge) r.edge.push_back(x);
+            const bool edge = pattern != 0;
+            if (edge) {
+              r.edge.push_back(x);
+              if (!slab.split() && (x == 0 || x == nx - 1)) {
+                r.edge_wrap.push_back(x);
+              } else if (!r.edge_runs.empty() && r.edge_runs.back().end == x &&
+                         r.edge_runs.back().dead == pattern) {
+                ++r.edge_runs.back().end;
+              } else {
+                r.edge_runs.push_back({x, x + 1, pattern});
+              }
+            }
             bulk = !edge;
           }
         }

@@ -5,13 +5,15 @@
 //  * the directions are unrolled at compile time, so that every c_i component is a constant and
 //    the products with 0 and +-1 vanish;
 //  * the bulk of a row is one branch-free loop along x that the compiler vectorises; walls of the
-//    box only change per-row constants (the neighbour row, the mirror sign, bounce-back), and the
-//    few nodes next to a dead node or across the periodic x boundary take the same node functions
-//    with a general neighbour lookup.
+//    box only change per-row constants (the neighbour row, the mirror sign, bounce-back), and so
+//    do dead neighbours for the runs of nodes next to them that share one pattern of dead
+//    neighbours (Row::EdgeRun: along a pipe's axis whole rows); the nodes across the periodic x
+//    boundary take the same node functions with a general neighbour lookup.
 // tests/fluid/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
 #include <algorithm>
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -281,29 +283,45 @@ RBCFLOW_INLINE void stream_at(const StreamConstants& k, const In f,
   next.uz[n] = real(m.uz);
 }
 
-// The finite-difference neighbours of every node of row (y, z) that has no dead neighbour:
-// the neighbour row and the sign of u there, per direction.
+// The finite-difference neighbours of the nodes of row (y, z): per direction, the index of the
+// neighbour of node x is at[i] + x, and u has the sign sign[i] there. For nodes with no dead
+// neighbour: the neighbour row at x + c_i; for a run of edge nodes (Row::EdgeRun), the directions
+// of its dead neighbours point at the node itself with u reversed (fd_neighbour).
 struct FdRow {
-  std::size_t base[Q];
+  std::size_t at[Q];
   double sign[Q];
   FdRow(const Box& box, int y, int z) {
     for (int i = 0; i < Q; ++i) {
-      base[i] = box.index(0, box.y.neighbour(y, lattice::cy[i]), box.z.neighbour(z, lattice::cz[i]));
+      at[i] = box.index(0, box.y.neighbour(y, lattice::cy[i]), box.z.neighbour(z, lattice::cz[i])) +
+              std::size_t(lattice::cx[i]);  // modulo 2^64: at[i] + x is the index for x >= 1
       sign[i] = box.y.sign(y, lattice::cy[i]) * box.z.sign(z, lattice::cz[i]);
     }
   }
+  FdRow with_dead(std::uint16_t dead, std::size_t row) const {
+    FdRow r = *this;
+    for (int i = 1; i < Q; ++i) {
+      if ((dead >> i) & 1u) {
+        r.at[i] = row;
+        r.sign[i] = -1.0;
+      }
+    }
+    return r;
+  }
 };
 
-// bulk(x0, x1) for the interior [x0, x1) of every run of a row (no periodic wrap), general(x) for
-// the ends of a run at x = 0 and nx - 1 and for the nodes next to a dead node.
+// bulk(x0, x1, dead) for the interior [x0, x1) of every run of a row (no periodic wrap, dead = 0)
+// and for every run of edge nodes (dead: its pattern of dead neighbours, Row::EdgeRun);
+// general(x) for the ends of a run at x = 0 and nx - 1 and the edge nodes there.
 template <class Bulk, class General>
 RBCFLOW_INLINE void over_row(const Box& box, const Row& r, Bulk&& bulk, General&& general) {
   for (const auto& [a, b] : r.runs) {
-    bulk(a == 0 ? 1 : a, b == box.nx ? box.nx - 1 : b);
+    bulk(a == 0 ? 1 : a, b == box.nx ? box.nx - 1 : b, std::uint16_t(0));
     if (a == 0) general(0);
     if (b == box.nx && box.nx > 1) general(box.nx - 1);
   }
-  for (int x : r.edge)
+  for (const Row::EdgeRun& e : r.edge_runs)
+    bulk(e.begin, e.end, e.dead);
+  for (int x : r.edge_wrap)
     general(x);
 }
 
@@ -333,11 +351,12 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead) {
     const std::size_t row = box.index(0, y, z);
     over_row(
         box, box.row(y, z),
-        [&](int x0, int x1) __attribute__((always_inline)) {
+        [&](int x0, int x1, std::uint16_t pattern) __attribute__((always_inline)) {
+          const FdRow u = pattern == 0 ? t : t.with_dead(pattern, row);
 #pragma omp simd
           for (int x = x0; x < x1; ++x)
             node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-              return FdNeighbour{t.base[i] + std::size_t(x + lattice::cx[i]), t.sign[i]};
+              return FdNeighbour{u.at[i] + std::size_t(x), u.sign[i]};
             });
         },
         [&](int x) __attribute__((always_inline)) {
@@ -437,6 +456,8 @@ void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
 void compute_plane(const Box& box, const StreamConstants& k, const In f,
                    const DerivedView<const real> d, int z, int ps, Populations& pop) {
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
+    const Row& r = box.row(pop.row_y[std::size_t(rs)], z);
+    if (r.runs.empty() && r.edge.empty()) continue;  // all dead: nothing pulls from it
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
     double* const base = pop.at(ps, rs, 0);
     const std::size_t stride = std::size_t(pop.nx);
@@ -485,7 +506,7 @@ std::array<int, 3> ensure_planes(const Box& box, const StreamConstants& k, const
 // The bulk [x0, x1) of row (y, z): the moments of the populations pulled from pop (Eqs. 5-9),
 // one sweep per direction, summed in double in a row buffer (in L1), stored once.
 RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
-                              std::size_t row, int y, int z, int x0, int x1,
+                              std::size_t row, int y, int z, int x0, int x1, std::uint16_t dead,
                               const std::array<int, 3>& planes, Populations& pop) {
   const RowSums a = pop.row_sums();
 #pragma omp simd
@@ -495,9 +516,11 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
   for_directions<0>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
     constexpr int cx = lattice::cx[I], cy = lattice::cy[I], cz = lattice::cz[I];
-    // Half-way bounce-back at a wall of the box: the population that left this node along -c_I,
-    // without body force (model.md §3).
-    const bool wall = box.y.outside(y, -cy) || box.z.outside(z, -cz);
+    // Half-way bounce-back at a wall of the box or from a dead node (its source x - c_I is the
+    // neighbour along c_opposite, bit `opposite` of `dead`): the population that left this node
+    // along -c_I, without body force (model.md §3).
+    const bool wall = box.y.outside(y, -cy) || box.z.outside(z, -cz) ||
+                      ((dead >> lattice::opposite[I]) & 1u) != 0;
     const double* __restrict pf;
     const double* __restrict pg;
     double body = 0.0;
@@ -563,8 +586,8 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
           const std::size_t row = box.index(0, y, z);
           over_row(
               box, box.row(y, z),
-              [&](int x0, int x1) __attribute__((always_inline)) {
-                pull_bulk(box, k, next, row, y, z, x0, x1, planes, pop);
+              [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
+                pull_bulk(box, k, next, row, y, z, x0, x1, dead, planes, pop);
               },
               [&](int x) __attribute__((always_inline)) {
                 stream_at(k, f, d, next, row + std::size_t(x),

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "app/simulation.hpp"
 #include "fluid/phase_field.hpp"
@@ -123,8 +124,10 @@ TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);  // the steps changed the flow
 }
 
-TEST(FastKernel, EachPassAgreesWithTheReference) {
-  fluid::Fluid fl = drop_in_channel();
+namespace {
+
+// Each of the three passes of the fast kernel against the reference, from the same state.
+void expect_passes_agree(const fluid::Fluid& fl) {
   const fluid::Box& box = fl.box;
   fluid::Derived a(box.size()), b(box.size());
   fluid::reference::compute_derivatives(box, fl.params, fl.now, a);
@@ -147,6 +150,37 @@ TEST(FastKernel, EachPassAgreesWithTheReference) {
   // 1e-17 in the populations is 1e-14 relative in u.
   EXPECT_LE(fields_difference(rb, ra), 1e-13);
   EXPECT_GT(relative_difference(ra.ux, fl.now.ux), 1e-6);  // the pass did change the fields
+}
+
+}  // namespace
+
+TEST(FastKernel, EachPassAgreesWithTheReference) { expect_passes_agree(drop_in_channel()); }
+
+// Next to the dead nodes outside a pipe the fast passes take runs of edge nodes that share a
+// pattern of dead neighbours in one loop (Row::EdgeRun): whole rows along the straight pipe,
+// shorter runs in the constriction. Each pass against the reference, after 30 steps of flow.
+TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
+  const io::Case c = io::parse_case(kPipeWithCell, "kernel");
+  app::Simulation sim = app::make_simulation(c);
+  for (int s = 0; s < 30; ++s)
+    app::time_step(sim);
+  std::size_t runs = 0, longest = 0, patterns = 0, wrapped = 0;
+  std::vector<std::uint16_t> seen;
+  for (const fluid::Row& r : sim.fluid.box.rows) {
+    for (const fluid::Row::EdgeRun& e : r.edge_runs) {
+      ++runs;
+      longest = std::max(longest, std::size_t(e.end - e.begin));
+      if (std::find(seen.begin(), seen.end(), e.dead) == seen.end()) seen.push_back(e.dead);
+    }
+    wrapped += r.edge_wrap.size();
+  }
+  patterns = seen.size();
+  std::printf("edge runs %zu (longest %zu nodes, %zu patterns), edge nodes at the x ends %zu\n",
+              runs, longest, patterns, wrapped);
+  ASSERT_GT(runs, 10u);
+  ASSERT_GT(patterns, 5u);
+  ASSERT_GT(wrapped, 0u);
+  expect_passes_agree(sim.fluid);
 }
 
 TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
