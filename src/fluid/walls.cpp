@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "lattice/d3q15.hpp"
@@ -157,11 +158,14 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
   }
+  w.g_packed.assign(4 * w.stencil.points, 0.0);
   build_point_operator(w);
   w.correct_pressure = correct_pressure;
   if (correct_pressure) build_divergence(box, w);
   return w;
 }
+
+#define RBCFLOW_WALL_INLINE __attribute__((always_inline)) inline
 
 namespace {
 
@@ -206,24 +210,56 @@ void interpolate_points(WallForcing& w, const Fields& f) {
   sum_shared(w, w.u_points);
 }
 
+// Row k of A times the packed G: (A G)_k in r[0..2]. Four partial sums, each a vector of the 3
+// components and a zero (one load of a point's G instead of three gathers; AVX2 where the build
+// has it), taking entries e, e + 1, e + 2, e + 3 in turn, added (0 + 1) + (2 + 3): a fixed order,
+// so the same bits for any thread count.
+using Packed = double __attribute__((vector_size(32)));
+RBCFLOW_WALL_INLINE Packed packed_at(const double* g, std::uint32_t j) {
+  Packed v;
+  std::memcpy(&v, g + 4 * std::size_t(j), sizeof v);
+  return v;
+}
+RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const double* g,
+                                   double* r) {
+  const std::uint32_t* j = w.a_point.data();
+  const double* a = w.a_weight.data();
+  std::size_t e = w.a_begin[k];
+  const std::size_t end = w.a_begin[k + 1];
+  Packed s0 = {0, 0, 0, 0}, s1 = s0, s2 = s0, s3 = s0;
+  for (; e + 4 <= end; e += 4) {
+    s0 += a[e] * packed_at(g, j[e]);
+    s1 += a[e + 1] * packed_at(g, j[e + 1]);
+    s2 += a[e + 2] * packed_at(g, j[e + 2]);
+    s3 += a[e + 3] * packed_at(g, j[e + 3]);
+  }
+  for (; e < end; ++e)
+    s0 += a[e] * packed_at(g, j[e]);
+  const Packed sum = (s0 + s1) + (s2 + s3);
+  r[0] = sum[0];
+  r[1] = sum[1];
+  r[2] = sum[2];
+}
+
 // a_g = A g_points: the velocity that spreading g_points adds, interpolated back (Eqs. 21-23).
 void apply_point_operator(WallForcing& w) {
-  const double* g[3] = {w.g_points[0].data(), w.g_points[1].data(), w.g_points[2].data()};
+  const double* g = w.g_packed.data();
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.stencil.points; ++k) {
-    double s0 = 0, s1 = 0, s2 = 0;
-    for (std::size_t e = w.a_begin[k]; e < w.a_begin[k + 1]; ++e) {
-      const std::uint32_t j = w.a_point[e];
-      const double a = w.a_weight[e];
-      s0 += a * g[0][j];
-      s1 += a * g[1][j];
-      s2 += a * g[2][j];
-    }
-    w.a_g[0][k] = s0;
-    w.a_g[1][k] = s1;
-    w.a_g[2][k] = s2;
+    double r[3];
+    point_row(w, k, g, r);
+    w.a_g[0][k] = r[0];
+    w.a_g[1][k] = r[1];
+    w.a_g[2][k] = r[2];
   }
   sum_shared(w, w.a_g);
+}
+
+// g_points into g_packed.
+void pack(WallForcing& w) {
+  for (std::size_t k = 0; k < w.stencil.points; ++k)
+    for (int a = 0; a < 3; ++a)
+      w.g_packed[4 * k + std::size_t(a)] = w.g_points[a][k];
 }
 
 }  // namespace
@@ -239,6 +275,7 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
     for (std::size_t k = 0; k < w.stencil.points; ++k)
       w.g_points[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   for (int l = 0; l < w.iterations; ++l) {
+    pack(w);
     apply_point_operator(w);  // Eqs. 21-23: U_l = U_0 + A G_l
     for (int a = 0; a < 3; ++a)
       for (std::size_t k = 0; k < w.stencil.points; ++k)
@@ -271,3 +308,5 @@ double wall_slip(WallForcing& w, const Fields& f) {
 }
 
 }  // namespace fluid
+
+#undef RBCFLOW_WALL_INLINE

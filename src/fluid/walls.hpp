@@ -33,6 +33,7 @@ struct WallForcing {
   // Work arrays: velocity before the forcing at the reached nodes, the force at the points and
   // its spread onto the nodes, the interpolated velocity at the points, A G.
   std::vector<double> u_star[3], g_points[3], g_nodes[3], u_points[3], a_g[3];
+  std::vector<double> g_packed;  // g_points again, (x, y, z, 0) per point: what A reads
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
   // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it
   // reaches: div_node[k] gets the sum over j in [div_begin[k], div_begin[k + 1]) of
