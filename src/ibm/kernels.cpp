@@ -166,40 +166,50 @@ void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_poi
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < s.points.size(); ++k) {
     const SeparableStencil::Point& p = s.points[k];
-    double u0 = 0, u1 = 0, u2 = 0;
-    for (int kz = 0; kz < 4; ++kz)
-      for (int ky = 0; ky < 4; ++ky) {
-        const std::uint64_t row = p.y[ky] + p.z[kz];
-        for (int kx = 0; kx < 4; ++kx) {
+    // One partial sum per plane kz (four independent chains of additions instead of one of 64),
+    // added (0 + 1) + (2 + 3): a fixed order.
+    double u[4][3] = {};
+    for (int ky = 0; ky < 4; ++ky)
+      for (int kx = 0; kx < 4; ++kx)
+        for (int kz = 0; kz < 4; ++kz) {  // innermost, so that the four chains interleave
           const int bit = kx + 4 * ky + 16 * kz;
           if (!((p.live >> bit) & 1)) continue;
-          const std::size_t n = row + p.x[kx];
+          const std::size_t n = p.y[ky] + p.z[kz] + p.x[kx];
           const double w = p.wx[kx] * p.wy[ky] * p.wz[kz];  // Eq. 18, as build_stencil
-          u0 += f0[n] * w;
-          u1 += f1[n] * w;
-          u2 += f2[n] * w;
+          u[kz][0] += f0[n] * w;
+          u[kz][1] += f1[n] * w;
+          u[kz][2] += f2[n] * w;
         }
-      }
-    at_points.c[0][k] = u0;
-    at_points.c[1][k] = u1;
-    at_points.c[2][k] = u2;
+    for (int c = 0; c < 3; ++c)
+      at_points.c[c][k] = (u[0][c] + u[1][c]) + (u[2][c] + u[3][c]);
   }
 }
 
 void spread(const Stencil& s, ConstVector3 at_points, Vector3 at_nodes) {
 #pragma omp parallel for schedule(static)
   for (std::size_t m = 0; m < s.nodes.size(); ++m) {
-    double g0 = 0, g1 = 0, g2 = 0;
-    for (std::size_t e = s.node_begin[m]; e < s.node_begin[m + 1]; ++e) {
+    // Two partial sums, entries taken in turn (two independent chains of additions), added at
+    // the end: a fixed order.
+    double g[2][3] = {};
+    const std::size_t begin = s.node_begin[m], end = s.node_begin[m + 1];
+    std::size_t e = begin;
+    for (; e + 2 <= end; e += 2)
+      for (int q = 0; q < 2; ++q) {
+        const std::size_t k = s.node_point[e + std::size_t(q)];
+        const double w = s.node_weight[e + std::size_t(q)];
+        g[q][0] += at_points.c[0][k] * w;
+        g[q][1] += at_points.c[1][k] * w;
+        g[q][2] += at_points.c[2][k] * w;
+      }
+    if (e < end) {
       const std::size_t k = s.node_point[e];
       const double w = s.node_weight[e];
-      g0 += at_points.c[0][k] * w;
-      g1 += at_points.c[1][k] * w;
-      g2 += at_points.c[2][k] * w;
+      g[0][0] += at_points.c[0][k] * w;
+      g[0][1] += at_points.c[1][k] * w;
+      g[0][2] += at_points.c[2][k] * w;
     }
-    at_nodes.c[0][m] = g0;
-    at_nodes.c[1][m] = g1;
-    at_nodes.c[2][m] = g2;
+    for (int c = 0; c < 3; ++c)
+      at_nodes.c[c][m] = g[0][c] + g[1][c];
   }
 }
 
