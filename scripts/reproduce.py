@@ -258,16 +258,15 @@ def grid(args, figures):
 STRAIGHT = ROOT / "cases" / "straight-pipe-0.8.toml"
 
 
+# Fig. 6 is at Re = 0.10 in the paper: the drive of the terminal study that gives it here.
+STRAIGHT_FIG6_DRIVE = 2.0
+
+
 def straight(args, figures):
-    """Fig. 6: the cell in the straight pipe (cases/straight-pipe-0.8.toml) cut by the plane
-    through the axis at a few t*, and its Gamma(t*) and u(t*) (u also in mm/s, [units])."""
-    folder = Path(args.out) / "straight" / "run"
-    if not args.plot_only and not (folder / "summary.json").exists():
-        cmd = [args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet"]
-        if args.threads:
-            cmd += ["--threads", str(args.threads)]
-        print("$", " ".join(cmd), flush=True)
-        subprocess.run(cmd, check=False)
+    """Fig. 6: the cell in the straight pipe (cases/straight-pipe-0.8.toml at STRAIGHT_FIG6_DRIVE
+    times its pressure drop, the run of the terminal study) cut by the plane through the axis at
+    a few t*, and its Gamma(t*) and u(t*) (u also in mm/s, [units])."""
+    folder = terminal_runs(args, [STRAIGHT_FIG6_DRIVE])[0].folder
     r = Run(folder, "straight")
     dest = Path(args.figures) / "data" / "straight"
     dest.mkdir(parents=True, exist_ok=True)
@@ -315,9 +314,9 @@ TERMINAL_DRIVES = [0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
 TERMINAL_T_STAR = 6.0
 
 
-def terminal(args, figures):
-    """Fig. 8: Gamma at the end of each run against the terminal axial velocity in mm/s; beside
-    it Gamma(t*) and u(t*) of each run, to show how steady the end is."""
+def terminal_runs(args, drives):
+    """Runs (or continues) the straight-pipe case at each drive to TERMINAL_T_STAR, --jobs at
+    once; returns the Run of each drive that has a summary."""
     case = tomllib.loads(STRAIGHT.read_text())
     fl, pipe, cell = case["fluid"], case["pipe"], case["cell"][0]
     s = case["similarity"]["factor"]
@@ -329,24 +328,24 @@ def terminal(args, figures):
         return 250 * math.ceil(TERMINAL_T_STAR * cell["diameter"] / u_max / 250)
 
     folders, pending = [], []
-    for f in TERMINAL_DRIVES:
+    threads = str(max(1, (args.threads or 2) // args.jobs))
+    for f in drives:
         folder = Path(args.out) / "terminal" / ("drive=%g" % f)
         folders.append(folder)
         n = steps_for(f)
-        cmd = [args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet", "--threads",
-               str(max(1, (args.threads or 2) // args.jobs)),
-               "--set", "fluid.pressure_drop=%.6g" % (f * base), "--set", "run.steps=%d" % n,
-               "--set", "run.snapshot_every=%d" % (250 * math.ceil(n / 6 / 250)),
-               "--set", "coupling.volume_correction=true"]
         summary = folder / "summary.json"
         if args.plot_only:
             continue
         if not summary.exists():
-            pending.append(cmd)
+            pending.append([args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet",
+                            "--threads", threads, "--set", "fluid.pressure_drop=%.6g" % (f * base),
+                            "--set", "run.steps=%d" % n,
+                            "--set", "run.snapshot_every=%d" % (250 * math.ceil(n / 12 / 250)),
+                            "--set", "coupling.volume_correction=true"])
         elif json.loads(summary.read_text())["steps_done"] < n:  # a shorter run: continue it
             pending.append([args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"),
                             "--steps", str(n), "--out", str(folder), "--quiet", "--threads",
-                            cmd[cmd.index("--threads") + 1]])
+                            threads])
     running = []
     while pending or running:  # --jobs at once, longest first
         while pending and len(running) < args.jobs:
@@ -354,8 +353,17 @@ def terminal(args, figures):
             running.append(subprocess.Popen(pending.pop(0)))
         time.sleep(1)
         running = [p for p in running if p.poll() is None]
-    runs = [Run(folder, "%g" % f) for folder, f in zip(folders, TERMINAL_DRIVES)
+    return [Run(folder, "%g" % f) for folder, f in zip(folders, drives)
             if (folder / "summary.json").exists()]
+
+
+def terminal(args, figures):
+    """Fig. 8: Gamma at the end of each run against the terminal axial velocity in mm/s; beside
+    it Gamma(t*) and u(t*) of each run, to show how steady the end is."""
+    case = tomllib.loads(STRAIGHT.read_text())
+    fl, cell = case["fluid"], case["cell"][0]
+    s = case["similarity"]["factor"]
+    runs = terminal_runs(args, TERMINAL_DRIVES)
     dest = Path(args.figures) / "data" / "terminal"
     dest.mkdir(parents=True, exist_ok=True)
     mm_s = [r.summary["units"]["velocity_mm_s_per_lattice_unit"] for r in runs]

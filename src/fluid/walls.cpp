@@ -257,6 +257,7 @@ void apply_point_operator(WallForcing& w) {
 
 // g_points into g_packed.
 void pack(WallForcing& w) {
+#pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.stencil.points; ++k)
     for (int a = 0; a < 3; ++a)
       w.g_packed[4 * k + std::size_t(a)] = w.g_points[a][k];
@@ -267,18 +268,22 @@ void pack(WallForcing& w) {
 void apply_wall_forcing(WallForcing& w, Fields& f) {
   const std::vector<std::size_t>& nodes = w.stencil.nodes;
   const real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
-  for (int a = 0; a < 3; ++a)
-    for (std::size_t m = 0; m < nodes.size(); ++m)
+#pragma omp parallel for schedule(static)
+  for (std::size_t m = 0; m < nodes.size(); ++m)
+    for (int a = 0; a < 3; ++a)
       w.u_star[a][m] = u[a][nodes[m]];
   interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
-  for (int a = 0; a < 3; ++a)
-    for (std::size_t k = 0; k < w.stencil.points; ++k)
+  const std::size_t points = w.stencil.points;
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < points; ++k)
+    for (int a = 0; a < 3; ++a)
       w.g_points[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   for (int l = 0; l < w.iterations; ++l) {
     pack(w);
     apply_point_operator(w);  // Eqs. 21-23: U_l = U_0 + A G_l
-    for (int a = 0; a < 3; ++a)
-      for (std::size_t k = 0; k < w.stencil.points; ++k)
+#pragma omp parallel for schedule(static)
+    for (std::size_t k = 0; k < points; ++k)
+      for (int a = 0; a < 3; ++a)
         w.g_points[a][k] -= w.u_points[a][k] + w.a_g[a][k];  // Eq. 24
   }
   correct(w, f);  // u = u* + G_L (Eqs. 21-22)
