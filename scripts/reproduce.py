@@ -259,7 +259,7 @@ STRAIGHT = ROOT / "cases" / "straight-pipe-0.8.toml"
 
 
 # Fig. 6 is at Re = 0.10 in the paper: the drive of the terminal study that gives it here.
-STRAIGHT_FIG6_DRIVE = 2.0
+STRAIGHT_FIG6_DRIVE = 1.4
 
 
 def straight(args, figures):
