@@ -80,10 +80,10 @@ struct Relaxation {
 // A biconcave cell stretched 15 % along y and squeezed as much along z (same volume) in fluid at
 // rest, 2000 steps.
 Relaxation relax(const std::string& vertex_velocity, bool volume_correction = false) {
-  const io::Case c = io::parse_case(resting_cell(2e-3) + "[coupling]\nvertex_velocity = \"" +
-                                        vertex_velocity + "\"\nvolume_correction = " +
-                                        (volume_correction ? "true" : "false") + "\n",
-                                    "relax");
+  const io::Case c =
+      io::parse_case(resting_cell(2e-3) + "[coupling]\nvertex_velocity = \"" + vertex_velocity +
+                         "\"\nvolume_correction = " + (volume_correction ? "true" : "false") + "\n",
+                     "relax");
   app::Simulation sim = app::make_simulation(c);
   coupling::Cell& cell = sim.membranes.cells[0];
   const std::vector<membrane::Vec3> ref = cell.x;
@@ -104,7 +104,8 @@ Relaxation relax(const std::string& vertex_velocity, bool volume_correction = fa
   std::printf(
       "deformed cell, vertex velocity %s%s, 2000 steps: shape error %.4f -> %.4f (%.1f %%), worst "
       "volume change %.3e, sum phi drift %.2e\n",
-      vertex_velocity.c_str(), volume_correction ? " + volume correction" : "", r.start, r.end, 100 * r.end / r.start, r.worst_volume, r.phi_drift);
+      vertex_velocity.c_str(), volume_correction ? " + volume correction" : "", r.start, r.end,
+      100 * r.end / r.start, r.worst_volume, r.phi_drift);
   return r;
 }
 
@@ -281,6 +282,33 @@ TEST(CellRuns, RestartContinuesBitForBit) {
                                       "--set", "fluid.pressure_drop=1e-3", "--steps", "90"});
   EXPECT_EQ(other.code, 2);
   EXPECT_NE(other.err.find("another case"), std::string::npos) << other.err;
+}
+
+// With coupling.volume_correction the restart is exact as well, and the correction's size, which
+// the summary reports over the output steps, is the same across the split.
+TEST(CellRuns, RestartWithTheVolumeCorrectionContinuesBitForBit) {
+  const std::filesystem::path dir = scratch("restart-volume");
+  const std::filesystem::path file = small_case(dir, 2e-3);
+  const std::string a = (dir / "whole").string(), b = (dir / "split").string();
+  const std::string on = "coupling.volume_correction=true";
+  ASSERT_EQ(cli({"run", file.string(), "--out", a, "--quiet", "--set", on}).code, 0);
+  ASSERT_EQ(cli({"run", file.string(), "--out", b, "--quiet", "--set", on, "--steps", "25"}).code,
+            0);
+  ASSERT_EQ(cli({"run", "--restart", b + "/checkpoint.bin", "--steps", "60", "--quiet"}).code, 0);
+  EXPECT_EQ(io::read_file(a + "/timeseries.csv"), io::read_file(b + "/timeseries.csv"));
+  const std::string sa = io::read_file(a + "/summary.json"),
+                    sb = io::read_file(b + "/summary.json");
+  const auto value = [](const std::string& j, const std::string& key) {
+    const std::size_t at = j.find("\"" + key + "\"");
+    return at == std::string::npos ? std::string("missing")
+                                   : j.substr(at, j.find_first_of(",}", at) - at);
+  };
+  EXPECT_EQ(value(sa, "volume_correction_max"), value(sb, "volume_correction_max"));
+  EXPECT_NE(value(sa, "volume_correction_max"), "missing");
+  const std::vector<double>& v =
+      io::read_checkpoint(a + "/checkpoint.bin").array("record.max_volume_correction");
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_GT(v[0], 0.0);
 }
 
 TEST(CellRuns, UnstableRunStopsWithExitOneAndAReadableCheckpoint) {
