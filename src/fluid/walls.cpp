@@ -215,10 +215,11 @@ void interpolate_points(WallForcing& w, const Fields& f) {
 // has it), taking entries e, e + 1, e + 2, e + 3 in turn, added (0 + 1) + (2 + 3): a fixed order,
 // so the same bits for any thread count.
 using Packed = double __attribute__((vector_size(32)));
-RBCFLOW_WALL_INLINE Packed packed_at(const double* g, std::uint32_t j) {
+// s += a G_j (by reference: a vector type returned by value changes the ABI without AVX).
+RBCFLOW_WALL_INLINE void add_packed(Packed& s, double a, const double* g, std::uint32_t j) {
   Packed v;
   std::memcpy(&v, g + 4 * std::size_t(j), sizeof v);
-  return v;
+  s += a * v;
 }
 RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const double* g,
                                    double* r) {
@@ -228,13 +229,13 @@ RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const do
   const std::size_t end = w.a_begin[k + 1];
   Packed s0 = {0, 0, 0, 0}, s1 = s0, s2 = s0, s3 = s0;
   for (; e + 4 <= end; e += 4) {
-    s0 += a[e] * packed_at(g, j[e]);
-    s1 += a[e + 1] * packed_at(g, j[e + 1]);
-    s2 += a[e + 2] * packed_at(g, j[e + 2]);
-    s3 += a[e + 3] * packed_at(g, j[e + 3]);
+    add_packed(s0, a[e], g, j[e]);
+    add_packed(s1, a[e + 1], g, j[e + 1]);
+    add_packed(s2, a[e + 2], g, j[e + 2]);
+    add_packed(s3, a[e + 3], g, j[e + 3]);
   }
   for (; e < end; ++e)
-    s0 += a[e] * packed_at(g, j[e]);
+    add_packed(s0, a[e], g, j[e]);
   const Packed sum = (s0 + s1) + (s2 + s3);
   r[0] = sum[0];
   r[1] = sum[1];
