@@ -305,12 +305,12 @@ def straight(args, figures):
              r.summary["cells"][0]["volume_drift"]))
 
 
-# Fig. 8: the straight pipe at four pressure drops, Re of the case 0.04 ... 0.13 (the paper's
+# Fig. 8: the straight pipe at five pressure drops, Re of the case 0.04 ... 0.13 (the paper's
 # range; the base drive of cases/straight-pipe-0.8.toml gives 0.05), each run to the same t*
 # (its steps from its U_max), with the volume correction (the cell loses 5 % of its volume by
 # t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ; a run that
 # stopped short of them (an earlier, shorter study) is continued from its checkpoint.
-TERMINAL_DRIVES = [0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
+TERMINAL_DRIVES = [0.6, 0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
 TERMINAL_T_STAR = 6.0
 
 
