@@ -256,12 +256,10 @@ void apply_point_operator(WallForcing& w) {
   sum_shared(w, w.a_g);
 }
 
-// g_points into g_packed.
-void pack(WallForcing& w) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < w.stencil.points; ++k)
-    for (int a = 0; a < 3; ++a)
-      w.g_packed[4 * k + std::size_t(a)] = w.g_points[a][k];
+// G_k = v (g_points and g_packed both: the spread reads the one, A the other).
+RBCFLOW_WALL_INLINE void set_g(WallForcing& w, std::size_t k, int a, double v) {
+  w.g_points[a][k] = v;
+  w.g_packed[4 * k + std::size_t(a)] = v;
 }
 
 }  // namespace
@@ -278,14 +276,13 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < points; ++k)
     for (int a = 0; a < 3; ++a)
-      w.g_points[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
+      set_g(w, k, a, -w.u_points[a][k]);  // Eq. 20, wall velocity 0
   for (int l = 0; l < w.iterations; ++l) {
-    pack(w);
     apply_point_operator(w);  // Eqs. 21-23: U_l = U_0 + A G_l
 #pragma omp parallel for schedule(static)
     for (std::size_t k = 0; k < points; ++k)
       for (int a = 0; a < 3; ++a)
-        w.g_points[a][k] -= w.u_points[a][k] + w.a_g[a][k];  // Eq. 24
+        set_g(w, k, a, w.g_points[a][k] - (w.u_points[a][k] + w.a_g[a][k]));  // Eq. 24
   }
   correct(w, f);  // u = u* + G_L (Eqs. 21-22)
   if (!w.correct_pressure) return;
