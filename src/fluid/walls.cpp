@@ -16,7 +16,7 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
     for (int y = 0; y < box.ny; ++y)
       for (int x = 0; x < box.nx; ++x)  // in a slab: its ghost planes too
         dead[box.index(x, y, z)] =
-            geometry::wall_distance(pipe, box.slab.global(x), y, z) > margin ? 1 : 0;
+            geometry::farther_than(pipe, box.slab.global(x), y, z, margin) ? 1 : 0;
   return dead;
 }
 

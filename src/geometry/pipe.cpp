@@ -16,14 +16,29 @@ double wrap(double x, double period) {
   return x < 0 ? x + period : x;
 }
 
-// Signed distance from the contour within the cross-section at x (negative inside).
-double section_distance(const Pipe& pipe, double x, double y, double z) {
-  const double half = 0.5 * size_at(pipe, x);
+// Reach along x of the search for the nearest wall point next to a constriction.
+constexpr double search_reach = 4.0;
+
+// Signed distance from the contour of a cross-section of the given size (negative inside).
+double contour_distance(const Pipe& pipe, double size, double y, double z) {
+  const double half = 0.5 * size;
   const double dy = y - pipe.cy, dz = z - pipe.cz;
   if (pipe.shape == PipeShape::circular) return std::hypot(dy, dz) - half;
   const double qy = std::abs(dy) - half, qz = std::abs(dz) - half;
   const double outside = std::hypot(std::max(qy, 0.0), std::max(qz, 0.0));
   return outside + std::min(std::max(qy, qz), 0.0);
+}
+
+// The same within the cross-section at x.
+double section_distance(const Pipe& pipe, double x, double y, double z) {
+  return contour_distance(pipe, size_at(pipe, x), y, z);
+}
+
+// The samples dx of the search along x: the same in wall_distance and farther_than.
+template <class Visit>
+void for_samples(Visit&& visit) {
+  for (double dx = -search_reach; dx <= search_reach; dx += 0.01)
+    if (!visit(dx)) return;
 }
 
 // True when x lies within `reach` of the constriction (periodically).
@@ -54,15 +69,33 @@ double contour_at(const Pipe& pipe, double x) {
 
 double wall_distance(const Pipe& pipe, double x, double y, double z) {
   const double here = section_distance(pipe, x, y, z);
-  constexpr double reach = 4.0;
-  if (here <= 0 || !near_constriction(pipe, x, reach)) return here;
+  if (here <= 0 || !near_constriction(pipe, x, search_reach)) return here;
   // Outside a constricted section the nearest wall may lie at another x.
   double best = here;
-  for (double dx = -reach; dx <= reach; dx += 0.01) {
+  for_samples([&](double dx) {
     const double s = std::max(section_distance(pipe, x + dx, y, z), 0.0);
     best = std::min(best, std::hypot(dx, s));
-  }
+    return true;
+  });
   return best;
+}
+
+bool farther_than(const Pipe& pipe, double x, double y, double z, double d) {
+  const double here = section_distance(pipe, x, y, z);
+  if (here <= d) return false;  // wall_distance <= here
+  if (!near_constriction(pipe, x, search_reach)) return true;
+  // Every sample is at least as far as the widest section: the section's distance shrinks as
+  // the section grows (Eq. 26 keeps the size between Dmin and Dmax).
+  const double widest = std::max(pipe.size, pipe.constriction->min_size);
+  if (contour_distance(pipe, widest, y, z) > d) return true;
+  bool farther = true;
+  for_samples([&](double dx) {
+    if (std::abs(dx) > d) return true;  // hypot(dx, s) >= |dx| > d
+    const double s = std::max(section_distance(pipe, x + dx, y, z), 0.0);
+    farther = std::hypot(dx, s) > d;
+    return farther;
+  });
+  return farther;
 }
 
 WallPoints make_wall_points(const Pipe& pipe, int points_per_ring, double spacing,

@@ -29,6 +29,9 @@ double contour_at(const Pipe& pipe, double x);
 // Signed distance from the wall, negative inside; exact for a straight pipe, and the distance
 // to the nearest wall point of the (x, contour) surface sampled every 0.01 near a constriction.
 double wall_distance(const Pipe& pipe, double x, double y, double z);
+// wall_distance(pipe, x, y, z) > d, the same answer from the same samples, with early exits
+// (the test for dead nodes: most nodes are decided without the search along x).
+bool farther_than(const Pipe& pipe, double x, double y, double z, double d);
 
 struct WallPoints {
   std::vector<double> x, y, z;

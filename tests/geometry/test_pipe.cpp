@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "geometry/pipe.hpp"
 
@@ -47,6 +48,33 @@ TEST(Pipe, WallDistance) {
   const double d = wall_distance(c, 50, 27.5 + 14.0, 27.5);
   EXPECT_GT(d, 0.0);
   EXPECT_LT(d, radial);
+}
+
+// The dead-node test's early exits give the answer of the full search, node by node, in both
+// shapes, around the constriction and along the straight part, for thresholds on both sides of 0.
+TEST(Pipe, FartherThanAgreesWithTheDistance) {
+  const double ds[] = {2.5, 1.0, 0.0, -0.5};
+  for (PipeShape shape : {PipeShape::circular, PipeShape::square}) {
+    const Pipe p = constricted(shape);
+    int differ[4] = {}, near[4] = {}, far[4] = {};
+    for (int x = 30; x <= 70; x += 2)
+      for (int y = 0; y < 56; ++y)
+        for (int z = 0; z < 56; z += 3) {
+          const double w = wall_distance(p, x, y, z);
+          for (int k = 0; k < 4; ++k) {
+            differ[k] += farther_than(p, x, y, z, ds[k]) != (w > ds[k]);
+            near[k] += std::abs(w - ds[k]) < 0.5;
+            far[k] += w > ds[k];
+          }
+        }
+    for (int k = 0; k < 4; ++k) {
+      SCOPED_TRACE((shape == PipeShape::circular ? "circular, d " : "square, d ") +
+                   std::to_string(ds[k]));
+      EXPECT_EQ(differ[k], 0);
+      EXPECT_GT(near[k], 100);  // the threshold is crossed many times
+      EXPECT_GT(far[k], 1000);
+    }
+  }
 }
 
 TEST(Pipe, WallPointsOnRings) {
