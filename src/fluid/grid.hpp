@@ -142,6 +142,9 @@ struct Derived {
   Field sxx, syy, szz, sxy, sxz, syz;  // S = grad u + grad u^T (Eq. 15)
   Field mu;                            // viscosity from phi
   Field vx, vy, vz;                    // V = div(mu S)
+  // The fast kernel writes the entries at the dead nodes once: they depend on phi there alone,
+  // which no pass changes (dead nodes keep their state), and no live node reads them.
+  bool dead_derivatives = false, dead_viscous = false;
   Derived() = default;
   explicit Derived(std::size_t n);
 };

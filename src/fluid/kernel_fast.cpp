@@ -343,9 +343,9 @@ void for_rows(const Box& box, Fn&& fn) {
 }
 
 // node(n, nb) at every live node n of the box, nb(I) its finite-difference neighbours; dead(n)
-// at the dead nodes. The bulk of each row is one vectorised loop.
+// at the dead nodes if dead_too. The bulk of each row is one vectorised loop.
 template <class Node, class Dead>
-void for_fd_nodes(const Box& box, Node&& node, Dead&& dead) {
+void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too) {
   for_rows(box, [&](int y, int z) {
     const FdRow t(box, y, z);
     const std::size_t row = box.index(0, y, z);
@@ -365,8 +365,9 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead) {
             return FdNeighbour{nb.m, nb.sign};
           });
         });
-    for (int x : box.row(y, z).dead)
-      dead(row + std::size_t(x));
+    if (dead_too)
+      for (int x : box.row(y, z).dead)
+        dead(row + std::size_t(x));
   });
 }
 
@@ -387,7 +388,9 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
         d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
         d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
         d.mu[n] = viscosity(p, phi);
-      });
+      },
+      !derived.dead_derivatives);
+  derived.dead_derivatives = true;
 }
 
 void compute_viscous_force(const Box& box, Derived& derived) {
@@ -397,7 +400,8 @@ void compute_viscous_force(const Box& box, Derived& derived) {
       [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
         viscous_force_at(d, n, nb);
       },
-      [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; });
+      [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; }, !derived.dead_viscous);
+  derived.dead_viscous = true;
 }
 
 namespace {

@@ -209,6 +209,21 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
   for (std::size_t j = 0; j < a.membranes.cells[0].x.size(); ++j)
     dx = std::max(dx, membrane::norm(b.membranes.cells[0].x[j] - a.membranes.cells[0].x[j]));
   EXPECT_LE(dx, 1e-12);
+  // The fast kernel wrote the dead nodes' derived values once (Derived::dead_derivatives): after
+  // 100 steps they are still the reference's, written every step.
+  const fluid::Box& box = a.fluid.box;
+  double dead_chem = 0, dead_mu = 0;
+  std::size_t dead = 0;
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    if (!box.is_dead(n)) continue;
+    ++dead;
+    dead_chem = std::max(dead_chem, std::abs(b.fluid.d.chem[n] - a.fluid.d.chem[n]));
+    dead_mu = std::max(dead_mu, std::abs(b.fluid.d.mu[n] - a.fluid.d.mu[n]));
+  }
+  ASSERT_GT(dead, 100u);
+  EXPECT_LE(dead_chem, 1e-15);
+  EXPECT_LE(dead_mu, 1e-15);
+  EXPECT_NE(a.fluid.d.mu[box.index(0, 0, 0)], 0.0);  // the corner is dead and has mu_A
   // The cell moved: the comparison is of a flow, not of a fluid at rest.
   EXPECT_GT(std::abs(a.fluid.now.ux[a.fluid.box.index(6, 10, 10)]), 1e-4);
 }
