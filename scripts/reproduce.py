@@ -8,6 +8,8 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py pipes    # Figs. 10, 11: the circular and the square constricted pipe
     scripts/reproduce.py length   # Fig. 12: the constriction's length, 0.455 <= Ls/D0 <= 1.36
     scripts/reproduce.py size     # Figs. 13, 14: its size, 0.625 <= Dmin/D0 <= 1.13, with fits
+    scripts/reproduce.py length-volume  # controls: Fig. 12 with the cell's volume held
+    scripts/reproduce.py size-volume    #           Figs. 13, 14 with the cell's volume held
     scripts/reproduce.py grid     # the paper's check: one case on a 1.25 x finer grid (after pipes)
     scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
     scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 4 drives
@@ -51,6 +53,11 @@ STUDIES = {
     "size": {"param": "pipe.constriction.min_diameter=6.875,8.25,9.625,11.0,12.43", "sets": [],
              "steps": 34000, "label": lambda v: "Dmin/D0 = %.3g" % (float(v) / D0)},
 }
+# Controls of Figs. 12-14 (beyond the paper): the same runs with the cell's volume held
+# (coupling.volume_correction), to see what the half-resolution cell's volume creep changes.
+for _base in ("length", "size"):
+    STUDIES[_base + "-volume"] = dict(
+        STUDIES[_base], sets=STUDIES[_base]["sets"] + ["coupling.volume_correction=true"])
 
 
 # The circular case on a 1.25 x finer grid: every length x 1.25, the same Re, Ca, D0/D, Dmin/D0,
@@ -311,7 +318,7 @@ def straight(args, figures):
 # t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ; a run that
 # stopped short of them (an earlier, shorter study) is continued from its checkpoint.
 TERMINAL_DRIVES = [0.6, 0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
-TERMINAL_T_STAR = 6.0
+TERMINAL_T_STAR = 12.0
 
 
 def terminal_runs(args, drives):
@@ -422,13 +429,14 @@ def terminal(args, figures):
 
 def report(study, runs):
     print("%s: value, status (through the constriction), first passage: max Gamma (t*), max u/U_max (t*), "
-          "final Gamma, Re of the case, volume drift, last t*" % study)
+          "final Gamma, Re of the case, volume drift, last t*, largest volume correction / U_max"
+          % study)
     for r in runs:
         ig, iu = r.peak_gamma(), r.peak_u()
-        print("  %-8s %-9s (%s) %.4f (%.2f)  %.4f (%.2f)  %.4f  %.3g  %+.4f  %.2f" % (
+        print("  %-8s %-9s (%s) %.4f (%.2f)  %.4f (%.2f)  %.4f  %.3g  %+.4f  %.2f  %s" % (
             r.value, r.summary["status"], "yes" if r.passed else "no", r.gamma[ig], r.t[ig],
             r.u[iu], r.t[iu], r.gamma[-1], r.re_max, r.summary["cells"][0]["volume_drift"],
-            r.t[-1]))
+            r.t[-1], r.summary.get("volume_correction_max_over_u_max", "-")))
 
 
 def main():
@@ -469,11 +477,20 @@ def main():
             histories(study, runs, figures / "fig12-length.png",
                       "Fig. 12: the constriction's length, Dmin/D0 = 1 "
                       "(half resolution, similarity factor 20)")
-        else:
+        elif study == "length-volume":
+            histories(study, runs, figures / "fig12-length-volume-correction.png",
+                      "Fig. 12's control: the same runs with the cell's volume held "
+                      "(coupling.volume_correction)")
+        elif study == "size":
             histories(study, runs, figures / "fig13-size.png",
                       "Fig. 13: the constriction's size, Ls/D0 = 0.455 "
                       "(half resolution, similarity factor 20)")
             fits(runs, figures / "fig14-size-fits.png")
+        else:  # size-volume
+            histories(study, runs, figures / "fig13-size-volume-correction.png",
+                      "Fig. 13's control: the same runs with the cell's volume held "
+                      "(coupling.volume_correction)")
+            fits(runs, figures / "fig14-size-fits-volume-correction.png")
 
 
 if __name__ == "__main__":
