@@ -318,7 +318,7 @@ def straight(args, figures):
 # t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ; a run that
 # stopped short of them (an earlier, shorter study) is continued from its checkpoint.
 TERMINAL_DRIVES = [0.6, 0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
-TERMINAL_T_STAR = 12.0
+TERMINAL_T_STAR = 9.0
 
 
 def terminal_runs(args, drives):
