@@ -1,6 +1,7 @@
 #include "io/csv.hpp"
 
 #include <charconv>
+#include <cmath>
 
 #include "fluid/analytic.hpp"
 #include "io/files.hpp"
@@ -9,6 +10,12 @@ namespace io {
 
 std::string format_number(double v) {
   char buf[32];
+  // Whole numbers as integers: a step of 100000 is "100000", not the shorter "1e+05" that
+  // int() or awk would not read as the step (0 and -0 keep their sign through to_chars).
+  if (v != 0 && std::abs(v) < 1e15 && v == std::trunc(v)) {
+    const auto res = std::to_chars(buf, buf + sizeof buf, static_cast<long long>(v));
+    return std::string(buf, res.ptr);
+  }
   const auto res = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, res.ptr);
 }

@@ -9,7 +9,7 @@
 
 namespace io {
 
-// Shortest decimal text that reads back as the same double.
+// Shortest decimal text that reads back as the same double; whole numbers below 1e15 as integers.
 std::string format_number(double v);
 std::string csv_row(const std::vector<double>& values);
 

@@ -12,10 +12,20 @@
 #include "io/vtk.hpp"
 
 TEST(Csv, NumbersRoundTripADouble) {
-  for (double v : {0.1, 1.0 / 3.0, -2.5e-17, 6.02214076e23, 0.0}) {
+  for (double v : {0.1, 1.0 / 3.0, -2.5e-17, 6.02214076e23, 0.0, 1e5, -3e5, 1e15, 2.5e6}) {
     EXPECT_EQ(std::stod(io::format_number(v)), v);
   }
   EXPECT_EQ(io::csv_row({1, 0.5}), "1,0.5\n");
+  // A step column reads as an integer at any step (to_chars alone gives "1e+05", "2e+06").
+  EXPECT_EQ(io::format_number(100000.0), "100000");
+  EXPECT_EQ(io::format_number(2000000.0), "2000000");
+  EXPECT_EQ(io::format_number(-300000.0), "-300000");
+  EXPECT_EQ(io::format_number(123456789.0), "123456789");
+  EXPECT_EQ(io::format_number(2.5e6), "2500000");
+  EXPECT_EQ(io::format_number(0.0), "0");
+  EXPECT_EQ(io::format_number(-0.0), "-0");
+  EXPECT_EQ(io::format_number(1e20), "1e+20");  // beyond 1e15: the shortest form
+  EXPECT_EQ(io::format_number(2.5), "2.5");
 }
 
 TEST(Vtk, ImageDataHasTheFieldsAsAppendedBinary) {
