@@ -12,7 +12,7 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py size-volume    #           Figs. 13, 14 with the cell's volume held
     scripts/reproduce.py grid     # the paper's check: one case on a 1.25 x finer grid (after pipes)
     scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
-    scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 4 drives
+    scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 5 drives
     scripts/reproduce.py all
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
