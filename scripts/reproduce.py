@@ -200,7 +200,7 @@ def cross_sections(runs, path, title):
     print("wrote", path)
 
 
-def fits(runs, path):
+def fits(runs, path, note="half resolution, similarity factor 20"):
     """Fig. 14: the largest Gamma against Dmin/D0 with a linear fit, the largest axial velocity
     with an exponential fit, and their R^2: of every run that got through the constriction (a run
     stopped later, by the volume check, has its peaks behind it)."""
@@ -222,7 +222,7 @@ def fits(runs, path):
                  label="u_max/U_max = %.3g exp(%.3f Dmin/D0), R² = %.3f" % (math.exp(d), c, r2_u))
     axes[1].set_ylabel("largest u / U_max")
     finish(fig, axes, "Dmin / D0", "Fig. 14: the largest deformation and speed against the "
-           "constriction's size (half resolution, similarity factor 20)", path)
+           "constriction's size (%s)" % note, path)
     print("  fit: Gamma_max = %.4f x + %.4f (R^2 %.4f); u_max/U_max = %.4g exp(%.4f x) (R^2 %.4f)"
           % (a, b, r2_g, math.exp(d), c, r2_u))
 
@@ -318,7 +318,7 @@ def straight(args, figures):
 # t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ; a run that
 # stopped short of them (an earlier, shorter study) is continued from its checkpoint.
 TERMINAL_DRIVES = [0.6, 0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
-TERMINAL_T_STAR = 9.0
+TERMINAL_T_STAR = 12.0
 
 
 def terminal_runs(args, drives):
@@ -490,7 +490,8 @@ def main():
             histories(study, runs, figures / "fig13-size-volume-correction.png",
                       "Fig. 13's control: the same runs with the cell's volume held "
                       "(coupling.volume_correction)")
-            fits(runs, figures / "fig14-size-fits-volume-correction.png")
+            fits(runs, figures / "fig14-size-fits-volume-correction.png",
+                 "control: the cell's volume held")
 
 
 if __name__ == "__main__":
