@@ -223,7 +223,9 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
   ASSERT_GT(dead, 100u);
   EXPECT_LE(dead_chem, 1e-15);
   EXPECT_LE(dead_mu, 1e-15);
-  EXPECT_NE(a.fluid.d.mu[box.index(0, 0, 0)], 0.0);  // the corner is dead and has mu_A
+  // Not two zeros compared: the fast kernel did write them (the dead corner has mu_A).
+  ASSERT_TRUE(box.is_dead(box.index(0, 0, 0)));
+  EXPECT_NE(b.fluid.d.mu[box.index(0, 0, 0)], 0.0);
   // The cell moved: the comparison is of a flow, not of a fluid at rest.
   EXPECT_GT(std::abs(a.fluid.now.ux[a.fluid.box.index(6, 10, 10)]), 1e-4);
 }
