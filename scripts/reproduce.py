@@ -10,9 +10,11 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py size     # Figs. 13, 14: its size, 0.625 <= Dmin/D0 <= 1.13, with fits
     scripts/reproduce.py length-volume  # controls: Fig. 12 with the cell's volume held
     scripts/reproduce.py size-volume    #           Figs. 13, 14 with the cell's volume held
-    scripts/reproduce.py grid     # the paper's check: one case on a 1.25 x finer grid (after pipes)
+    scripts/reproduce.py grid     # the paper's check on a 1.25 x finer grid: the circular
+                                  # constricted and the straight pipe (after pipes, terminal)
     scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
     scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 5 drives
+    scripts/reproduce.py similarity  # s = 5 against s = 20 where Re is largest (after pipes, terminal)
     scripts/reproduce.py all
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
@@ -60,19 +62,6 @@ for _base in ("length", "size"):
         STUDIES[_base], sets=STUDIES[_base]["sets"] + ["coupling.volume_correction=true"])
 
 
-# The circular case on a 1.25 x finer grid: every length x 1.25, the same Re, Ca, D0/D, Dmin/D0,
-# Ls/D0 and viscosities (U x 0.8 at D0 x 1.25: the pressure drop x 0.64, the moduli x 1.25) and
-# the same t* (steps x 1.5625).
-FINE = ["lattice.nx=65", "lattice.ny=40", "lattice.nz=40", "pipe.diameter=31.0",
-        "pipe.constriction.start=25.0", "pipe.constriction.half_length=6.25",
-        "pipe.constriction.min_diameter=12.0", "cell.0.diameter=13.75",
-        "cell.0.center=[6.5625,19.5,19.5]", "fluid.pressure_drop=5.578e-5",
-        "cell.0.stretch_modulus=5.7e-5", "cell.0.local_area_modulus=5.7e-5",
-        "cell.0.global_area_modulus=5.7e-5", "cell.0.volume_modulus=5.7e-5",
-        "cell.0.bending_modulus=5.7e-5", "run.steps=34400", "run.output_every=160",
-        "run.snapshot_every=3200"]
-
-
 class Run:
     """One run of a sweep: its value, summary, case and time series."""
 
@@ -98,6 +87,11 @@ class Run:
         # The Re of the case itself: the run's is s times larger (similarity scaling).
         self.re_max = float(np.max(np.array([float(r["cell0_ux"]) for r in rows]))) * \
             self.case["cell"][0]["diameter"] / self.case["fluid"]["viscosity_inner"] / s
+
+    def re_of_run(self, mask):
+        """The largest Re of the run itself (s times the case's) over the rows of mask."""
+        return float(np.max(self.u[mask])) * self.summary["u_max_poiseuille"] * \
+            self.case["cell"][0]["diameter"] / self.case["fluid"]["viscosity_inner"]
 
     def peak_gamma(self):
         """Index of the largest Gamma of the first passage."""
@@ -227,41 +221,6 @@ def fits(runs, path, note="half resolution, similarity factor 20"):
           % (a, b, r2_g, math.exp(d), c, r2_u))
 
 
-def grid(args, figures):
-    """The paper's grid check: the circular case of `pipes` against the same case on a 1.25 x
-    finer grid, Gamma(t*) and u/U_max(t*) overlaid, and their largest values compared."""
-    fine = Path(args.out) / "grid" / "fine"
-    if not args.plot_only and not (fine / "summary.json").exists():
-        cmd = [args.rbcflow, "run", str(CASE), "--out", str(fine), "--quiet"]
-        if args.threads:
-            cmd += ["--threads", str(args.threads)]
-        for s in FINE:
-            cmd += ["--set", s]
-        print("$", " ".join(cmd), flush=True)
-        subprocess.run(cmd, check=False)
-    runs = [Run(Path(args.out) / "pipes" / "pipe.shape=circular", "standard (half the paper's)"),
-            Run(fine, "1.25 x finer")]
-    dest = Path(args.figures) / "data" / "grid"
-    dest.mkdir(parents=True, exist_ok=True)
-    for r, name in zip(runs, ("standard", "fine")):
-        shutil.copy(r.folder / "timeseries.csv", dest / (name + ".timeseries.csv"))
-        shutil.copy(r.folder / "summary.json", dest / (name + ".summary.json"))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for style, r in zip(("k-", "r--"), runs):
-        axes[0].plot(r.t, r.gamma, style, label=r.value)
-        axes[1].plot(r.t[1:], r.u[1:], style, label=r.value)
-    axes[0].set_ylabel("Γ")
-    axes[1].set_ylabel("u / U_max")
-    finish(fig, axes, "t* = m U_max / D0", "Grid check: the circular constricted pipe on the "
-           "standard grid and on a 1.25 x finer one", figures / "grid-check.png")
-    a, b = runs
-    print("grid: max Gamma %.4f / %.4f (%+.1f %%), max u/U_max %.4f / %.4f (%+.1f %%), "
-          "t* of max Gamma %.2f / %.2f" % (
-              a.max_gamma(), b.max_gamma(), 100 * (b.max_gamma() / a.max_gamma() - 1),
-              a.max_u(), b.max_u(), 100 * (b.max_u() / a.max_u() - 1),
-              a.t[a.peak_gamma()], b.t[b.peak_gamma()]))
-
-
 STRAIGHT = ROOT / "cases" / "straight-pipe-0.8.toml"
 
 
@@ -316,50 +275,75 @@ def straight(args, figures):
 # range; the base drive of cases/straight-pipe-0.8.toml gives 0.05), each run to the same t*
 # (its steps from its U_max), with the volume correction (the cell loses 5 % of its volume by
 # t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ; a run that
-# stopped short of them (an earlier, shorter study) is continued from its checkpoint.
+# stopped short of them (an earlier, shorter study) is continued from its checkpoint. A run whose
+# Gamma still changes by more than TERMINAL_STEADY over its last t* is not at its terminal state:
+# it is continued by TERMINAL_T_STAR_MORE at a time, up to TERMINAL_T_STAR_MAX.
 TERMINAL_DRIVES = [0.6, 0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
 TERMINAL_T_STAR = 12.0
+TERMINAL_T_STAR_MORE = 4.0
+TERMINAL_T_STAR_MAX = 20.0
+TERMINAL_STEADY = 0.01  # relative change of Gamma per t*
+
+
+def change_over_last_t_star(t, x):
+    """Mean of x over the last 0.5 t* against its mean over the half t* one t* earlier, - 1."""
+    last = t >= t[-1] - 0.5
+    prev = (t >= t[-1] - 1.5) & (t < t[-1] - 1.0)
+    return float(np.mean(x[last])) / float(np.mean(x[prev])) - 1
 
 
 def terminal_runs(args, drives):
-    """Runs (or continues) the straight-pipe case at each drive to TERMINAL_T_STAR, --jobs at
-    once; returns the Run of each drive that has a summary."""
+    """Runs (or continues) the straight-pipe case at each drive to TERMINAL_T_STAR and on until
+    Gamma is steady (or TERMINAL_T_STAR_MAX), --jobs at once; returns the Run of each drive that
+    has a summary."""
     case = tomllib.loads(STRAIGHT.read_text())
     fl, pipe, cell = case["fluid"], case["pipe"], case["cell"][0]
     s = case["similarity"]["factor"]
     base = fl["pressure_drop"]
 
-    def steps_for(f):  # to TERMINAL_T_STAR at the Hagen-Poiseuille U_max of the drive
+    def steps_for(f, t_star):  # to t_star at the Hagen-Poiseuille U_max of the drive
         u_max = s * f * base / case["lattice"]["nx"] * (pipe["diameter"] / 2) ** 2 / (
             4 * fl["viscosity_outer"])
-        return 250 * math.ceil(TERMINAL_T_STAR * cell["diameter"] / u_max / 250)
+        return 250 * math.ceil(t_star * cell["diameter"] / u_max / 250)
 
-    folders, pending = [], []
-    threads = str(max(1, (args.threads or 2) // args.jobs))
-    for f in drives:
-        folder = Path(args.out) / "terminal" / ("drive=%g" % f)
-        folders.append(folder)
-        n = steps_for(f)
+    def command(folder, f):  # None: the run has reached its terminal state
         summary = folder / "summary.json"
-        if args.plot_only:
-            continue
         if not summary.exists():
-            pending.append([args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet",
-                            "--threads", threads, "--set", "fluid.pressure_drop=%.6g" % (f * base),
-                            "--set", "run.steps=%d" % n,
-                            "--set", "run.snapshot_every=%d" % (250 * math.ceil(n / 12 / 250)),
-                            "--set", "coupling.volume_correction=true"])
-        elif json.loads(summary.read_text())["steps_done"] < n:  # a shorter run: continue it
-            pending.append([args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"),
-                            "--steps", str(n), "--out", str(folder), "--quiet", "--threads",
-                            threads])
-    running = []
-    while pending or running:  # --jobs at once, longest first
-        while pending and len(running) < args.jobs:
-            print("$", " ".join(pending[0]), flush=True)
-            running.append(subprocess.Popen(pending.pop(0)))
+            n = steps_for(f, TERMINAL_T_STAR)
+            return [args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet",
+                    "--threads", threads, "--set", "fluid.pressure_drop=%.6g" % (f * base),
+                    "--set", "run.steps=%d" % n,
+                    "--set", "run.snapshot_every=%d" % (250 * math.ceil(n / 12 / 250)),
+                    "--set", "coupling.volume_correction=true"]
+        done = json.loads(summary.read_text())["steps_done"]
+        t_star = TERMINAL_T_STAR
+        while done >= steps_for(f, t_star):
+            r = Run(folder, "%g" % f)
+            if (abs(change_over_last_t_star(r.t, r.gamma)) <= TERMINAL_STEADY
+                    or t_star + TERMINAL_T_STAR_MORE > TERMINAL_T_STAR_MAX):
+                return None
+            t_star += TERMINAL_T_STAR_MORE
+        return [args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"), "--steps",
+                str(steps_for(f, t_star)), "--out", str(folder), "--quiet", "--threads", threads]
+
+    folders = [Path(args.out) / "terminal" / ("drive=%g" % f) for f in drives]
+    threads = str(max(1, (args.threads or 2) // args.jobs))
+    running, failed = {}, set()  # folder -> process; a run is looked at again when it ends
+    while not args.plot_only:
+        for folder, f in zip(folders, drives):
+            if folder in running or folder in failed or len(running) >= args.jobs:
+                continue
+            todo = command(folder, f)
+            if todo:
+                print("$", " ".join(todo), flush=True)
+                running[folder] = subprocess.Popen(todo)
+        if not running:
+            break
         time.sleep(1)
-        running = [p for p in running if p.poll() is None]
+        for folder in [k for k, q in running.items() if q.poll() is not None]:
+            if running.pop(folder).returncode != 0:
+                print("run in %s failed; not continued" % folder, flush=True)
+                failed.add(folder)
     return [Run(folder, "%g" % f) for folder, f in zip(folders, drives)
             if (folder / "summary.json").exists()]
 
@@ -380,13 +364,12 @@ def terminal(args, figures):
         shutil.copy(r.folder / "summary.json", dest / (r.folder.name + ".summary.json"))
         u_max = r.summary["u_max_poiseuille"]
         last = r.t >= r.t[-1] - 0.5  # the terminal values: means over the last 0.5 t*
-        prev = (r.t >= r.t[-1] - 1.5) & (r.t < r.t[-1] - 1.0)
         u_t, g_t = float(np.mean(r.u[last])), float(np.mean(r.gamma[last]))
         rows.append({"drive": r.value, "status": r.summary["status"], "t_star": r.t[-1],
                      "u_t_over_u_max": u_t, "u_t_mm_s": u_t * u_max * scale, "gamma_t": g_t,
                      "re": u_t * u_max * cell["diameter"] / fl["viscosity_inner"] / s,
-                     "u_change_last_t_star": u_t / float(np.mean(r.u[prev])) - 1,
-                     "gamma_change_last_t_star": g_t / float(np.mean(r.gamma[prev])) - 1,
+                     "u_change_last_t_star": change_over_last_t_star(r.t, r.u),
+                     "gamma_change_last_t_star": change_over_last_t_star(r.t, r.gamma),
                      "volume_drift": r.summary["cells"][0]["volume_drift"],
                      "area_drift": r.summary["cells"][0]["area_drift"]})
     with open(dest / "terminal.csv", "w", newline="") as f:
@@ -427,6 +410,156 @@ def terminal(args, figures):
             q.values()))
 
 
+def run_variants(args, variants):
+    """Runs each (folder, case, sets) that has no summary.json yet, --jobs at once."""
+    threads = str(max(1, (args.threads or 2) // args.jobs))
+    pending = []
+    for folder, case, sets in variants:
+        if args.plot_only or (folder / "summary.json").exists():
+            continue
+        cmd = [args.rbcflow, "run", str(case), "--out", str(folder), "--quiet", "--threads",
+               threads]
+        for q in sets:
+            cmd += ["--set", q]
+        pending.append(cmd)
+    running = []
+    while pending or running:
+        while pending and len(running) < args.jobs:
+            print("$", " ".join(pending[0]), flush=True)
+            running.append(subprocess.Popen(pending.pop(0)))
+        time.sleep(1)
+        running = [q for q in running if q.poll() is None]
+
+
+def compare_runs(name, pairs, dest, path, title):
+    """Each (case, reference Run, other Run): Gamma(t*) and u/U_max(t*) overlaid, one
+    row of panels a case; the other run's outputs kept in dest as CASE-NAME.*; printed: the
+    largest differences from t* = 0.3 and from t* = 1 (the other run interpolated to the
+    reference's rows; the flow's start-up takes as many steps at any s, so more t* at a larger s)
+    and the largest values with their t*."""
+    dest.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(len(pairs), 2, figsize=(11, 3.6 * len(pairs)), squeeze=False)
+    print("%s: case, rows compared (to t*), largest difference of Gamma and of u/U_max from t* = 0.3"
+          " and from t* = 1, largest Gamma (t*) reference / other, largest u/U_max (t*) reference / other, Re of "
+          "the run" % name)
+    for (case, ref, other), ax in zip(pairs, axes):
+        shutil.copy(other.folder / "timeseries.csv", dest / ("%s-%s.timeseries.csv" % (case, name)))
+        shutil.copy(other.folder / "summary.json", dest / ("%s-%s.summary.json" % (case, name)))
+        end = other.t[-1]  # compared up to the other run's end
+        keep = ref.t <= end + 1e-9
+        t, late = ref.t[keep], ref.t[keep] >= 0.3
+        diff, diff1 = {}, {}
+        for k, (label, mine, theirs) in enumerate([("Γ", ref.gamma, other.gamma),
+                                                   ("u / U_max", ref.u, other.u)]):
+            rel = np.abs(np.interp(t, other.t, theirs) / np.where(t > 0, mine[keep], 1) - 1)
+            diff[label], diff1[label] = np.max(rel[late]), np.max(rel[t >= 1.0])
+            ax[k].plot(t, mine[keep], "k-", label=ref.value)
+            ax[k].plot(other.t, theirs, "r--", label=other.value)
+            ax[k].set_ylabel(label)
+            ax[k].set_title("%s: largest difference from t* = 0.3 %.2f %%, from t* = 1 %.2f %%"
+                            % (case, 100 * diff[label], 100 * diff1[label]), fontsize=9)
+        ig, jg = int(np.argmax(ref.gamma[keep])), int(np.argmax(other.gamma))
+        iu, ju = 1 + int(np.argmax(ref.u[keep][1:])), 1 + int(np.argmax(other.u[1:]))
+        print("  %-8s %d (%.2f)  %.2f %%  %.2f %%, %.2f %%  %.2f %%  %.4f (%.2f) / %.4f (%.2f)  "
+              "%.4f (%.2f) / %.4f (%.2f)  Re %.3g / %.3g" % (
+                  case, int(np.sum(keep)), end, 100 * diff["Γ"], 100 * diff["u / U_max"],
+                  100 * diff1["Γ"], 100 * diff1["u / U_max"],
+                  ref.gamma[ig], ref.t[ig], other.gamma[jg], other.t[jg], ref.u[iu], ref.t[iu],
+                  other.u[ju], other.t[ju], ref.re_of_run(keep),
+                  other.re_of_run(other.t >= 0)))
+    finish(fig, list(axes.flat), "t* = m U_max / D0", title, path)
+
+
+# The circular case on a 1.25 x finer grid: every length x 1.25, the same Re, Ca, D0/D, Dmin/D0,
+# Ls/D0 and viscosities (U x 0.8 at D0 x 1.25: the pressure drop x 0.64, the moduli x 1.25) and
+# the same t* (steps x 1.5625).
+FINE = ["lattice.nx=65", "lattice.ny=40", "lattice.nz=40", "pipe.diameter=31.0",
+        "pipe.constriction.start=25.0", "pipe.constriction.half_length=6.25",
+        "pipe.constriction.min_diameter=12.0", "cell.0.diameter=13.75",
+        "cell.0.center=[6.5625,19.5,19.5]", "fluid.pressure_drop=5.578e-5",
+        "cell.0.stretch_modulus=5.7e-5", "cell.0.local_area_modulus=5.7e-5",
+        "cell.0.global_area_modulus=5.7e-5", "cell.0.volume_modulus=5.7e-5",
+        "cell.0.bending_modulus=5.7e-5", "run.steps=34400", "run.output_every=160",
+        "run.snapshot_every=3200"]
+# The straight pipe of Figs. 6 and 8 at Fig. 6's drive on the paper's own grid, 1.25 x finer than
+# cases/straight-pipe-0.8.toml's, the same way (every length x 1.25, the pressure drop x 0.64, the
+# moduli x 1.25), to t* = GRID_STRAIGHT_T_STAR (the disk becoming a parachute; the whole run to
+# t* = 12 would take 3 x its 1.5 h here).
+GRID_STRAIGHT_T_STAR = 3.0
+
+
+def fine_straight(ref):
+    """The --set list of the straight pipe's finer run, from its run on the standard grid."""
+    c = ref.case
+    moduli = ["stretch_modulus", "local_area_modulus", "global_area_modulus", "volume_modulus"]
+    steps = 250 * math.ceil(1.5625 * GRID_STRAIGHT_T_STAR * c["cell"][0]["diameter"] /
+                            ref.summary["u_max_poiseuille"] / 250)
+    return (["lattice.nx=100", "lattice.ny=45", "lattice.nz=45", "pipe.diameter=37.2",
+             "pipe.points_per_ring=100", "cell.0.diameter=32.0", "cell.0.center=[30.0,22.0,22.0]",
+             "fluid.pressure_drop=%.6g" % (0.64 * c["fluid"]["pressure_drop"]),
+             "run.steps=%d" % steps, "run.output_every=625", "run.snapshot_every=0",
+             "run.checkpoint_every=0"] +
+            ["cell.0.%s=%.6g" % (m, 1.25 * c["cell"][0][m]) for m in moduli])
+
+
+def grid(args, figures):
+    """The paper's grid check: the circular case of `pipes` against the same case on a 1.25 x
+    finer grid, and the straight pipe at Fig. 6's drive against the paper's grid (1.25 x finer),
+    Gamma(t*) and u/U_max(t*) overlaid, their largest values compared."""
+    out = Path(args.out)
+    circular = Run(out / "pipes" / "pipe.shape=circular", "standard (half the paper's)")
+    straight = Run(out / "terminal" / ("drive=%g" % STRAIGHT_FIG6_DRIVE), "standard (0.8 of the paper's)")
+    fine = [out / "grid" / "fine", out / "grid" / "straight-fine"]
+    run_variants(args, [(fine[0], CASE, FINE), (fine[1], STRAIGHT, fine_straight(straight))])
+    dest = Path(args.figures) / "data" / "grid"
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(circular.folder / "timeseries.csv", dest / "standard.timeseries.csv")
+    shutil.copy(circular.folder / "summary.json", dest / "standard.summary.json")
+    compare_runs("fine", [("circular", circular, Run(fine[0], "1.25 x finer")),
+                          ("straight", straight, Run(fine[1], "1.25 x finer (the paper's)"))],
+                 dest, figures / "grid-check.png",
+                 "Grid check: the circular constricted pipe and the straight pipe (Fig. 6's drive)"
+                 " on the standard grid and on a 1.25 x finer one")
+
+
+# The similarity factor checked where the runs' Re is largest, beyond the 0.52 that the test
+# app.similarity_factor_20_is_sound covers: the circular constricted pipe of Figs. 10-11 (Re of
+# the run up to 1.35, in the throat) and the straight pipe at Fig. 8's largest drive (up to 3.0 by
+# t* = 3), each run again at s = SIMILARITY_S over the same t* as its run at s = 20 (20 / s times
+# the steps, its rows 20 / s times as far apart: the same t* row by row).
+SIMILARITY_S = 5.0
+SIMILARITY_CHECKS = [  # name, case, --set, the s = 20 run, compared up to t* (None: all of it)
+    ("circular", CASE, [], Path("pipes") / "pipe.shape=circular", None),
+    ("straight", STRAIGHT, ["fluid.pressure_drop=%.6g" % (
+        TERMINAL_DRIVES[-1] * tomllib.loads(STRAIGHT.read_text())["fluid"]["pressure_drop"])],
+     Path("terminal") / ("drive=%g" % TERMINAL_DRIVES[-1]), 3.0),
+]
+
+
+def similarity(args, figures):
+    """Gamma(t*) and u/U_max(t*) at s = 5 against s = 20, from t* = 0.3 (before it the flow's
+    viscous start-up differs: it takes the same steps at any s)."""
+    variants, pairs = [], []
+    for name, case, sets, base, t_end in SIMILARITY_CHECKS:
+        ref = Run(Path(args.out) / base, "s = 20")
+        ratio = ref.summary["similarity_factor"] / SIMILARITY_S
+        every = ref.case["run"]["output_every"]
+        rows = len(ref.t) if t_end is None else int(np.argmax(ref.t >= t_end)) + 1
+        folder = Path(args.out) / "similarity" / name
+        variants.append((folder, case, sets + [
+            "similarity.factor=%g" % SIMILARITY_S,
+            "run.steps=%d" % round(ratio * every * (rows - 1)),
+            "run.output_every=%d" % round(ratio * every), "run.snapshot_every=0",
+            "run.checkpoint_every=0"]))
+        pairs.append((name, ref, folder))
+    run_variants(args, variants)
+    compare_runs("s5", [(name, ref, Run(folder, "s = %g" % SIMILARITY_S))
+                        for name, ref, folder in pairs],
+                 Path(args.figures) / "data" / "similarity", figures / "similarity-checks.png",
+                 "The similarity factor: each case at s = 20 and at s = %g (the same Ca)"
+                 % SIMILARITY_S)
+
+
 def report(study, runs):
     print("%s: value, status (through the constriction), first passage: max Gamma (t*), max u/U_max (t*), "
           "final Gamma, Re of the case, volume drift, last t*, largest volume correction / U_max"
@@ -441,7 +574,8 @@ def report(study, runs):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("study", choices=list(STUDIES) + ["grid", "straight", "terminal", "all"])
+    p.add_argument("study", choices=list(STUDIES) + ["grid", "straight", "terminal", "similarity",
+                                                     "all"])
     p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
     p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
     p.add_argument("--rbcflow", default=str(ROOT / "build" / "rbcflow"))
@@ -451,7 +585,7 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    extra = ["grid", "straight", "terminal"]
+    extra = ["straight", "terminal", "grid", "similarity"]  # grid and similarity read the others
     for study in (list(STUDIES) + extra if args.study == "all" else [args.study]):
         if study == "grid":
             grid(args, figures)
@@ -461,6 +595,9 @@ def main():
             continue
         if study == "terminal":
             terminal(args, figures)
+            continue
+        if study == "similarity":
+            similarity(args, figures)
             continue
         if not args.plot_only:
             run_sweep(study, args)
