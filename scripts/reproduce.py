@@ -15,6 +15,7 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
     scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 5 drives
     scripts/reproduce.py similarity  # s = 5 against s = 20 where Re is largest (after pipes, terminal)
+    scripts/reproduce.py bending  # control of Fig. 8: its largest drive with a bending modulus
     scripts/reproduce.py all
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
@@ -272,24 +273,35 @@ def straight(args, figures):
 
 
 # Fig. 8: the straight pipe at five pressure drops, Re of the case 0.04 ... 0.13 (the paper's
-# range; the base drive of cases/straight-pipe-0.8.toml gives 0.05), each run to the same t*
-# (its steps from its U_max), with the volume correction (the cell loses 5 % of its volume by
+# range; the base drive of cases/straight-pipe-0.8.toml gives 0.05), each run to at least the same
+# t* (its steps from its U_max), with the volume correction (the cell loses 5 % of its volume by
 # t* = 1 without it). Run as separate `rbcflow run`s because the step counts differ; a run that
 # stopped short of them (an earlier, shorter study) is continued from its checkpoint. A run whose
-# Gamma still changes by more than TERMINAL_STEADY over its last t* is not at its terminal state:
-# it is continued by TERMINAL_T_STAR_MORE at a time, up to TERMINAL_T_STAR_MAX.
+# Gamma still changes by more than TERMINAL_STEADY over its last TERMINAL_T_STAR_MORE t* is not
+# at its terminal state: it is continued by TERMINAL_T_STAR_MORE at a time, up to
+# TERMINAL_T_STAR_MAX. (Over 4 t*, not 1: Gamma falls in steps, with plateaus of 1-2 t*.)
 TERMINAL_DRIVES = [0.6, 0.8, 1.4, 2.0, 2.6]  # times the case's pressure drop
 TERMINAL_T_STAR = 12.0
 TERMINAL_T_STAR_MORE = 4.0
-TERMINAL_T_STAR_MAX = 20.0
-TERMINAL_STEADY = 0.01  # relative change of Gamma per t*
+TERMINAL_T_STAR_MAX = 24.0
+TERMINAL_STEADY = 0.02  # relative change of Gamma over the last TERMINAL_T_STAR_MORE
 
 
-def change_over_last_t_star(t, x):
-    """Mean of x over the last 0.5 t* against its mean over the half t* one t* earlier, - 1."""
+def change_over_last(t, x, span=1.0):
+    """Mean of x over the last 0.5 t* against its mean over the half t* span earlier, - 1."""
     last = t >= t[-1] - 0.5
-    prev = (t >= t[-1] - 1.5) & (t < t[-1] - 1.0)
+    prev = (t >= t[-1] - span - 0.5) & (t < t[-1] - span)
     return float(np.mean(x[last])) / float(np.mean(x[prev])) - 1
+
+
+def straight_steps(f, t_star):
+    """Steps of cases/straight-pipe-0.8.toml at f times its drive to t_star (at the
+    Hagen-Poiseuille U_max), a multiple of 250."""
+    case = tomllib.loads(STRAIGHT.read_text())
+    fl, pipe, cell = case["fluid"], case["pipe"], case["cell"][0]
+    u_max = case["similarity"]["factor"] * f * fl["pressure_drop"] / case["lattice"]["nx"] * (
+        pipe["diameter"] / 2) ** 2 / (4 * fl["viscosity_outer"])
+    return 250 * math.ceil(t_star * cell["diameter"] / u_max / 250)
 
 
 def terminal_runs(args, drives):
@@ -297,19 +309,12 @@ def terminal_runs(args, drives):
     Gamma is steady (or TERMINAL_T_STAR_MAX), --jobs at once; returns the Run of each drive that
     has a summary."""
     case = tomllib.loads(STRAIGHT.read_text())
-    fl, pipe, cell = case["fluid"], case["pipe"], case["cell"][0]
-    s = case["similarity"]["factor"]
-    base = fl["pressure_drop"]
-
-    def steps_for(f, t_star):  # to t_star at the Hagen-Poiseuille U_max of the drive
-        u_max = s * f * base / case["lattice"]["nx"] * (pipe["diameter"] / 2) ** 2 / (
-            4 * fl["viscosity_outer"])
-        return 250 * math.ceil(t_star * cell["diameter"] / u_max / 250)
+    base = case["fluid"]["pressure_drop"]
 
     def command(folder, f):  # None: the run has reached its terminal state
         summary = folder / "summary.json"
         if not summary.exists():
-            n = steps_for(f, TERMINAL_T_STAR)
+            n = straight_steps(f, TERMINAL_T_STAR)
             return [args.rbcflow, "run", str(STRAIGHT), "--out", str(folder), "--quiet",
                     "--threads", threads, "--set", "fluid.pressure_drop=%.6g" % (f * base),
                     "--set", "run.steps=%d" % n,
@@ -317,14 +322,14 @@ def terminal_runs(args, drives):
                     "--set", "coupling.volume_correction=true"]
         done = json.loads(summary.read_text())["steps_done"]
         t_star = TERMINAL_T_STAR
-        while done >= steps_for(f, t_star):
+        while done >= straight_steps(f, t_star):
             r = Run(folder, "%g" % f)
-            if (abs(change_over_last_t_star(r.t, r.gamma)) <= TERMINAL_STEADY
+            if (abs(change_over_last(r.t, r.gamma, TERMINAL_T_STAR_MORE)) <= TERMINAL_STEADY
                     or t_star + TERMINAL_T_STAR_MORE > TERMINAL_T_STAR_MAX):
                 return None
             t_star += TERMINAL_T_STAR_MORE
         return [args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"), "--steps",
-                str(steps_for(f, t_star)), "--out", str(folder), "--quiet", "--threads", threads]
+                str(straight_steps(f, t_star)), "--out", str(folder), "--quiet", "--threads", threads]
 
     folders = [Path(args.out) / "terminal" / ("drive=%g" % f) for f in drives]
     threads = str(max(1, (args.threads or 2) // args.jobs))
@@ -365,27 +370,34 @@ def terminal(args, figures):
         u_max = r.summary["u_max_poiseuille"]
         last = r.t >= r.t[-1] - 0.5  # the terminal values: means over the last 0.5 t*
         u_t, g_t = float(np.mean(r.u[last])), float(np.mean(r.gamma[last]))
+        at12 = (r.t >= TERMINAL_T_STAR - 0.5) & (r.t <= TERMINAL_T_STAR + 1e-6)  # every run's t*
         rows.append({"drive": r.value, "status": r.summary["status"], "t_star": r.t[-1],
                      "u_t_over_u_max": u_t, "u_t_mm_s": u_t * u_max * scale, "gamma_t": g_t,
                      "re": u_t * u_max * cell["diameter"] / fl["viscosity_inner"] / s,
-                     "u_change_last_t_star": change_over_last_t_star(r.t, r.u),
-                     "gamma_change_last_t_star": change_over_last_t_star(r.t, r.gamma),
+                     "u_change_last_t_star": change_over_last(r.t, r.u),
+                     "gamma_change_last_t_star": change_over_last(r.t, r.gamma),
+                     "gamma_change_last_4_t_star": change_over_last(r.t, r.gamma,
+                                                                    TERMINAL_T_STAR_MORE),
                      "volume_drift": r.summary["cells"][0]["volume_drift"],
-                     "area_drift": r.summary["cells"][0]["area_drift"]})
+                     "area_drift": r.summary["cells"][0]["area_drift"],
+                     "u_12_mm_s": float(np.mean(r.u[at12])) * u_max * scale,
+                     "gamma_12": float(np.mean(r.gamma[at12]))})
     with open(dest / "terminal.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     axes[0].plot([q["u_t_mm_s"] for q in rows], [q["gamma_t"] for q in rows], "kD-",
-                 label="this code (0.8 of the paper's grid)")
+                 label="this code (0.8 of the paper's grid), at each run's end")
+    axes[0].plot([q["u_12_mm_s"] for q in rows], [q["gamma_12"] for q in rows], "D--",
+                 color="0.6", label="the same runs at t* = %g" % TERMINAL_T_STAR)
     for q in rows:
         axes[0].annotate("Re %.3f" % q["re"], (q["u_t_mm_s"], q["gamma_t"]), fontsize=7,
                          textcoords="offset points", xytext=(4, -10))
-    axes[0].set_xlabel("terminal axial velocity Ũ_t, mm/s (D~0 = 8 µm, plasma 1.2 mPa s)")
-    axes[0].set_ylabel("Γ at the terminal state")
+    axes[0].set_xlabel("axial velocity of the cell Ũ, mm/s (D~0 = 8 µm, plasma 1.2 mPa s)")
+    axes[0].set_ylabel("Γ (mean over the last 0.5 t*)")
     axes[0].grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=8, loc="upper left")
     colours = plt.cm.viridis(np.linspace(0, 0.85, len(runs)))
     for colour, r, q in zip(colours, runs, rows):
         label = "Δp x %s, Re %.3f" % (r.value, q["re"])
@@ -404,10 +416,80 @@ def terminal(args, figures):
     plt.close(fig)
     print("wrote", figures / "fig08-terminal-velocity.png")
     print("terminal: drive, status, t*, u_t/U_max, u_t mm/s, Gamma_t, Re, change of u and Gamma "
-          "over the last t*, volume, area")
+          "over the last t*, of Gamma over the last 4 t*, volume, area, at t* = 12")
     for q in rows:
-        print("  %-4s %-9s %.2f  %.4f  %.4f  %.4f  %.4f  %+.4f %+.4f  %+.2e %+.4f" % tuple(
-            q.values()))
+        print("  %-4s %-9s %.2f  %.4f  %.4f  %.4f  %.4f  %+.4f %+.4f %+.4f  %+.2e %+.4f  "
+              "(at t* 12: %.4f mm/s, Gamma %.4f)" % tuple(q.values()))
+
+
+# A control of Fig. 8 (beyond the paper): its largest drive again with a bending modulus equal to
+# the other moduli. The paper's membrane has no bending energy; without it the rear of the
+# parachute folds into the cell after the overshoot and Gamma keeps falling. Does it with one?
+BENDING_DRIVE = TERMINAL_DRIVES[-1]
+BENDING_T_STAR = 20.0
+
+
+def bending(args, figures):
+    """Gamma(t*), u/U_max(t*) and the cell's section at four times, without and with bending."""
+    case = tomllib.loads(STRAIGHT.read_text())
+    plain = Run(Path(args.out) / "terminal" / ("drive=%g" % BENDING_DRIVE), "no bending (the paper's)")
+    folder = Path(args.out) / "bending" / ("drive=%g" % BENDING_DRIVE)
+    run_variants(args, [(folder, STRAIGHT, [
+        "fluid.pressure_drop=%.6g" % (BENDING_DRIVE * case["fluid"]["pressure_drop"]),
+        "cell.0.bending_modulus=%.6g" % case["cell"][0]["stretch_modulus"],
+        "run.steps=%d" % straight_steps(BENDING_DRIVE, BENDING_T_STAR),
+        "run.snapshot_every=%d" % plain.case["run"]["snapshot_every"],
+        "run.checkpoint_every=0"])])
+    bent = Run(folder, "bending modulus = the others")
+    dest = Path(args.figures) / "data" / "bending"
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(folder / "timeseries.csv", dest / "timeseries.csv")
+    shutil.copy(folder / "summary.json", dest / "summary.json")
+    fig = plt.figure(figsize=(12, 7.5))
+    axes = [fig.add_subplot(2, 2, 1), fig.add_subplot(2, 2, 2)]
+    end = bent.t[-1] + 1e-9
+    for style, r in (("k-", plain), ("r--", bent)):
+        keep = r.t <= end
+        axes[0].plot(r.t[keep], r.gamma[keep], style, label=r.value)
+        axes[1].plot(r.t[keep][1:], r.u[keep][1:], style, label=r.value)
+    axes[0].set_ylabel("Γ")
+    axes[1].set_ylabel("u / U_max")
+    for ax in axes:
+        ax.set_xlabel("t* = m U_max / D0")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    print("bending: t*, Gamma without / with bending, u/U_max without / with")
+    for k, r in enumerate((plain, bent)):
+        ax = fig.add_subplot(2, 2, 3 + k)
+        snaps = []
+        for f in sorted(r.folder.glob("cell_*.vtp")):
+            step = int(f.stem.split("_")[1])
+            if step * r.summary["u_max_poiseuille"] / r.summary["t_star_length"] > end:
+                continue
+            points, triangles = read_vtp(f)
+            points = points.copy()
+            points[:, 0] += 40.0 - points[:, 0].mean()  # each centred at x = 40
+            snaps.append((step, 40.0, points, triangles))
+        n = len(snaps)
+        chosen = [snaps[i][:2] for i in sorted({n // 4, n // 2, (3 * n) // 4, n - 1})]
+        draw_wall(ax, r.case["pipe"], r.case["lattice"]["nx"])
+        draw_sections(ax, snaps, chosen, lambda step, r=r: "t* = %.2f" % (
+            step * r.summary["u_max_poiseuille"] / r.summary["t_star_length"]))
+        ax.set_aspect("equal")
+        ax.set_xlim(20, 60)
+        ax.set_title(r.value + ", centred at x = 40", fontsize=9)
+        ax.legend(fontsize=7, loc="center left")
+    for t in (6.0, 9.0, 12.0, 16.0, 20.0):
+        if t <= end:
+            print("  %5.1f  %.4f / %.4f  %.4f / %.4f" % (
+                t, np.interp(t, plain.t, plain.gamma), np.interp(t, bent.t, bent.gamma),
+                np.interp(t, plain.t, plain.u), np.interp(t, bent.t, bent.u)))
+    fig.suptitle("Fig. 8's control: its largest drive (Δp x %g) without and with a bending "
+                 "modulus" % BENDING_DRIVE, fontsize=11)
+    fig.tight_layout()
+    fig.savefig(figures / "fig08-bending-control.png", dpi=110)
+    plt.close(fig)
+    print("wrote", figures / "fig08-bending-control.png")
 
 
 def run_variants(args, variants):
@@ -575,7 +657,7 @@ def report(study, runs):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("study", choices=list(STUDIES) + ["grid", "straight", "terminal", "similarity",
-                                                     "all"])
+                                                     "bending", "all"])
     p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
     p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
     p.add_argument("--rbcflow", default=str(ROOT / "build" / "rbcflow"))
@@ -585,7 +667,7 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    extra = ["straight", "terminal", "grid", "similarity"]  # grid and similarity read the others
+    extra = ["straight", "terminal", "grid", "similarity", "bending"]  # grid and similarity read the others
     for study in (list(STUDIES) + extra if args.study == "all" else [args.study]):
         if study == "grid":
             grid(args, figures)
@@ -598,6 +680,9 @@ def main():
             continue
         if study == "similarity":
             similarity(args, figures)
+            continue
+        if study == "bending":
+            bending(args, figures)
             continue
         if not args.plot_only:
             run_sweep(study, args)
