@@ -15,7 +15,7 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
     scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 5 drives
     scripts/reproduce.py similarity  # s = 5 against s = 20 where Re is largest (after pipes, terminal)
-    scripts/reproduce.py bending  # control of Fig. 8: its largest drive with a bending modulus
+    scripts/reproduce.py bending  # control of Fig. 8: three drives with a bending modulus
     scripts/reproduce.py all
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
@@ -422,51 +422,72 @@ def terminal(args, figures):
               "(at t* 12: %.4f mm/s, Gamma %.4f)" % tuple(q.values()))
 
 
-# A control of Fig. 8 (beyond the paper): its largest drive again with a bending modulus equal to
-# the other moduli. The paper's membrane has no bending energy; without it the rear of the
-# parachute folds into the cell after the overshoot and Gamma keeps falling. Does it with one?
-BENDING_DRIVE = TERMINAL_DRIVES[-1]
-BENDING_T_STAR = 20.0
+# A control of Fig. 8 (beyond the paper): drives again with a bending modulus equal to the other
+# moduli. The paper's membrane has no bending energy; without it the rear of the parachute folds
+# into the cell after the overshoot and Gamma keeps falling. Does it with one? Each drive to the
+# t* given (the largest first and longest: it showed the steady state from t* = 9).
+BENDING_RUNS = {2.6: 20.0, 2.0: 10.0, 1.4: 10.0}  # drive (times the case's) -> t*
+BENDING_SECTIONS = 2.6  # the drive whose sections are drawn
 
 
 def bending(args, figures):
-    """Gamma(t*), u/U_max(t*) and the cell's section at four times, without and with bending."""
+    """Gamma(t*) and u/U_max(t*) of each drive without and with bending, and the sections of one
+    drive's cell at four times, without and with."""
     case = tomllib.loads(STRAIGHT.read_text())
-    plain = Run(Path(args.out) / "terminal" / ("drive=%g" % BENDING_DRIVE), "no bending (the paper's)")
-    folder = Path(args.out) / "bending" / ("drive=%g" % BENDING_DRIVE)
-    run_variants(args, [(folder, STRAIGHT, [
-        "fluid.pressure_drop=%.6g" % (BENDING_DRIVE * case["fluid"]["pressure_drop"]),
-        "cell.0.bending_modulus=%.6g" % case["cell"][0]["stretch_modulus"],
-        "run.steps=%d" % straight_steps(BENDING_DRIVE, BENDING_T_STAR),
-        "run.snapshot_every=%d" % plain.case["run"]["snapshot_every"],
-        "run.checkpoint_every=0"])])
-    bent = Run(folder, "bending modulus = the others")
+    out = Path(args.out)
+    plain, bent = {}, {}
+    variants = []
+    for f, t_star in BENDING_RUNS.items():
+        plain[f] = Run(out / "terminal" / ("drive=%g" % f), "no bending (the paper's)")
+        variants.append((out / "bending" / ("drive=%g" % f), STRAIGHT, [
+            "fluid.pressure_drop=%.6g" % (f * case["fluid"]["pressure_drop"]),
+            "cell.0.bending_modulus=%.6g" % case["cell"][0]["stretch_modulus"],
+            "run.steps=%d" % straight_steps(f, t_star),
+            "run.snapshot_every=%d" % plain[f].case["run"]["snapshot_every"],
+            "run.checkpoint_every=0"]))
+    run_variants(args, variants)
     dest = Path(args.figures) / "data" / "bending"
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(folder / "timeseries.csv", dest / "timeseries.csv")
-    shutil.copy(folder / "summary.json", dest / "summary.json")
+    for f, (folder, _, _) in zip(BENDING_RUNS, variants):
+        bent[f] = Run(folder, "bending modulus = the others")
+        shutil.copy(folder / "timeseries.csv", dest / ("drive=%g.timeseries.csv" % f))
+        shutil.copy(folder / "summary.json", dest / ("drive=%g.summary.json" % f))
     fig = plt.figure(figsize=(12, 7.5))
     axes = [fig.add_subplot(2, 2, 1), fig.add_subplot(2, 2, 2)]
-    end = bent.t[-1] + 1e-9
-    for style, r in (("k-", plain), ("r--", bent)):
-        keep = r.t <= end
-        axes[0].plot(r.t[keep], r.gamma[keep], style, label=r.value)
-        axes[1].plot(r.t[keep][1:], r.u[keep][1:], style, label=r.value)
+    colours = plt.cm.viridis(np.linspace(0.3, 0.85, len(BENDING_RUNS)))
+    print("bending: drive, t*, Gamma without / with bending, u/U_max without / with, u with in mm/s")
+    for colour, f in zip(colours, sorted(BENDING_RUNS)):
+        end = bent[f].t[-1] + 1e-9
+        for style, r, what in (("-", plain[f], "no bending"), ("--", bent[f], "bending")):
+            keep = r.t <= end
+            axes[0].plot(r.t[keep], r.gamma[keep], style, color=colour,
+                         label="Δp x %g, %s" % (f, what))
+            axes[1].plot(r.t[keep][1:], r.u[keep][1:], style, color=colour,
+                         label="Δp x %g, %s" % (f, what))
+        mm_s = bent[f].summary["u_max_poiseuille"] * \
+            bent[f].summary["units"]["velocity_mm_s_per_lattice_unit"]
+        for t in (6.0, 9.0, 10.0, 12.0, 16.0, 20.0):
+            if t <= end:
+                print("  %-4g %5.1f  %.4f / %.4f  %.4f / %.4f  %.3f" % (
+                    f, t, np.interp(t, plain[f].t, plain[f].gamma),
+                    np.interp(t, bent[f].t, bent[f].gamma), np.interp(t, plain[f].t, plain[f].u),
+                    np.interp(t, bent[f].t, bent[f].u), np.interp(t, bent[f].t, bent[f].u) * mm_s))
     axes[0].set_ylabel("Γ")
     axes[1].set_ylabel("u / U_max")
     for ax in axes:
         ax.set_xlabel("t* = m U_max / D0")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    print("bending: t*, Gamma without / with bending, u/U_max without / with")
-    for k, r in enumerate((plain, bent)):
+        ax.legend(fontsize=7)
+    f = BENDING_SECTIONS
+    end = bent[f].t[-1] + 1e-9
+    for k, r in enumerate((plain[f], bent[f])):
         ax = fig.add_subplot(2, 2, 3 + k)
         snaps = []
-        for f in sorted(r.folder.glob("cell_*.vtp")):
-            step = int(f.stem.split("_")[1])
+        for g in sorted(r.folder.glob("cell_*.vtp")):
+            step = int(g.stem.split("_")[1])
             if step * r.summary["u_max_poiseuille"] / r.summary["t_star_length"] > end:
                 continue
-            points, triangles = read_vtp(f)
+            points, triangles = read_vtp(g)
             points = points.copy()
             points[:, 0] += 40.0 - points[:, 0].mean()  # each centred at x = 40
             snaps.append((step, 40.0, points, triangles))
@@ -477,15 +498,9 @@ def bending(args, figures):
             step * r.summary["u_max_poiseuille"] / r.summary["t_star_length"]))
         ax.set_aspect("equal")
         ax.set_xlim(20, 60)
-        ax.set_title(r.value + ", centred at x = 40", fontsize=9)
+        ax.set_title("Δp x %g, %s, centred at x = 40" % (f, r.value), fontsize=9)
         ax.legend(fontsize=7, loc="center left")
-    for t in (6.0, 9.0, 12.0, 16.0, 20.0):
-        if t <= end:
-            print("  %5.1f  %.4f / %.4f  %.4f / %.4f" % (
-                t, np.interp(t, plain.t, plain.gamma), np.interp(t, bent.t, bent.gamma),
-                np.interp(t, plain.t, plain.u), np.interp(t, bent.t, bent.u)))
-    fig.suptitle("Fig. 8's control: its largest drive (Δp x %g) without and with a bending "
-                 "modulus" % BENDING_DRIVE, fontsize=11)
+    fig.suptitle("Fig. 8's control: the cell without and with a bending modulus", fontsize=11)
     fig.tight_layout()
     fig.savefig(figures / "fig08-bending-control.png", dpi=110)
     plt.close(fig)
@@ -521,9 +536,9 @@ def compare_runs(name, pairs, dest, path, title):
     and the largest values with their t*."""
     dest.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(len(pairs), 2, figsize=(11, 3.6 * len(pairs)), squeeze=False)
-    print("%s: case, rows compared (to t*), largest difference of Gamma and of u/U_max from t* = 0.3"
-          " and from t* = 1, largest Gamma (t*) reference / other, largest u/U_max (t*) reference / other, Re of "
-          "the run" % name)
+    print("%s: case, rows compared (to t*), largest difference of Gamma and of u/U_max from "
+          "t* = 0.3 and from t* = 1, largest Gamma (t*) reference / other, largest u/U_max (t*) "
+          "reference / other, Re of the run" % name)
     for (case, ref, other), ax in zip(pairs, axes):
         shutil.copy(other.folder / "timeseries.csv", dest / ("%s-%s.timeseries.csv" % (case, name)))
         shutil.copy(other.folder / "summary.json", dest / ("%s-%s.summary.json" % (case, name)))
@@ -565,8 +580,8 @@ FINE = ["lattice.nx=65", "lattice.ny=40", "lattice.nz=40", "pipe.diameter=31.0",
         "run.snapshot_every=3200"]
 # The straight pipe of Figs. 6 and 8 at Fig. 6's drive on the paper's own grid, 1.25 x finer than
 # cases/straight-pipe-0.8.toml's, the same way (every length x 1.25, the pressure drop x 0.64, the
-# moduli x 1.25), to t* = GRID_STRAIGHT_T_STAR (the disk becoming a parachute; the whole run to
-# t* = 12 would take 3 x its 1.5 h here).
+# moduli x 1.25), to t* = GRID_STRAIGHT_T_STAR (the disk becoming a parachute: 32 min on one
+# thread here; to t* = 12 it would take 4 x as long).
 GRID_STRAIGHT_T_STAR = 3.0
 
 
