@@ -671,7 +671,7 @@ def report(study, runs):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("study", choices=list(STUDIES) + ["grid", "straight", "terminal", "similarity",
+    p.add_argument("study", choices=list(STUDIES) + ["straight", "terminal", "grid", "similarity",
                                                      "bending", "all"])
     p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
     p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
@@ -682,22 +682,13 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    extra = ["straight", "terminal", "grid", "similarity", "bending"]  # grid and similarity read the others
-    for study in (list(STUDIES) + extra if args.study == "all" else [args.study]):
-        if study == "grid":
-            grid(args, figures)
-            continue
-        if study == "straight":
-            straight(args, figures)
-            continue
-        if study == "terminal":
-            terminal(args, figures)
-            continue
-        if study == "similarity":
-            similarity(args, figures)
-            continue
-        if study == "bending":
-            bending(args, figures)
+    # Studies that are not sweeps, in the order "all" runs them (grid, similarity and bending
+    # read the runs of the others).
+    extra = {"straight": straight, "terminal": terminal, "grid": grid, "similarity": similarity,
+             "bending": bending}
+    for study in (list(STUDIES) + list(extra) if args.study == "all" else [args.study]):
+        if study in extra:
+            extra[study](args, figures)
             continue
         if not args.plot_only:
             run_sweep(study, args)
