@@ -426,7 +426,7 @@ def terminal(args, figures):
 # moduli. The paper's membrane has no bending energy; without it the rear of the parachute folds
 # into the cell after the overshoot and Gamma keeps falling. Does it with one? Each drive to the
 # t* given (the largest first and longest: it showed the steady state from t* = 9).
-BENDING_RUNS = {2.6: 20.0, 2.0: 10.0, 1.4: 10.0}  # drive (times the case's) -> t*
+BENDING_RUNS = {2.6: 20.0, 2.0: 12.0, 1.4: 12.0}  # drive (times the case's) -> t*
 BENDING_SECTIONS = 2.6  # the drive whose sections are drawn
 
 
@@ -466,7 +466,7 @@ def bending(args, figures):
                          label="Δp x %g, %s" % (f, what))
         mm_s = bent[f].summary["u_max_poiseuille"] * \
             bent[f].summary["units"]["velocity_mm_s_per_lattice_unit"]
-        for t in (6.0, 9.0, 10.0, 12.0, 16.0, 20.0):
+        for t in (6.0, 9.0, 10.0, 11.0, 12.0, 16.0, 20.0):
             if t <= end:
                 print("  %-4g %5.1f  %.4f / %.4f  %.4f / %.4f  %.3f" % (
                     f, t, np.interp(t, plain[f].t, plain[f].gamma),
