@@ -128,14 +128,38 @@ def load(study, args):
             if (folder / r["folder"] / "summary.json").exists()]
 
 
+def snapshots(folder, move_x):
+    """The cell snapshots of a run as (step, centroid x, points, triangles), each cell's x
+    coordinates replaced by move_x(x) (to unwrap the periodic box or to centre the cells)."""
+    snaps = []
+    for f in sorted(Path(folder).glob("cell_*.vtp")):
+        points, triangles = read_vtp(f)
+        points = points.copy()
+        points[:, 0] = move_x(points[:, 0])
+        snaps.append((int(f.stem.split("_")[1]), float(points[:, 0].mean()), points, triangles))
+    return snaps
+
+
+def into_box(nx):
+    """A move_x for snapshots: the vertices' x is unwrapped; the cell back into the box."""
+    return lambda x: x - nx * math.floor(x.mean() / nx)
+
+
+def keep_run(folder, dest, prefix=""):
+    """A run's small outputs (timeseries.csv, summary.json; not the snapshots) kept in the
+    repository as dest/PREFIXtimeseries.csv and dest/PREFIXsummary.json."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in ("timeseries.csv", "summary.json"):
+        shutil.copy(Path(folder) / name, dest / (prefix + name))
+
+
 def keep_data(study, runs, args):
-    """The small outputs, kept in the repository (not the snapshots)."""
+    """The small outputs of a sweep, kept in the repository."""
     dest = Path(args.figures) / "data" / study
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copy(Path(args.out) / study / "sweep.csv", dest / "sweep.csv")
     for r in runs:
-        shutil.copy(r.folder / "timeseries.csv", dest / (r.folder.name + ".timeseries.csv"))
-        shutil.copy(r.folder / "summary.json", dest / (r.folder.name + ".summary.json"))
+        keep_run(r.folder, dest, r.folder.name + ".")
 
 
 def finish(fig, axes, xlabel, title, path):
@@ -172,13 +196,7 @@ def cross_sections(runs, path, title):
         pipe = r.case["pipe"]
         nx = r.case["lattice"]["nx"]
         u_max, length = r.summary["u_max_poiseuille"], r.summary["t_star_length"]
-        snaps = []
-        for f in sorted(r.folder.glob("cell_*.vtp")):
-            points, triangles = read_vtp(f)
-            shift = nx * math.floor(points[:, 0].mean() / nx)  # x is unwrapped: into the box
-            points = points.copy()
-            points[:, 0] -= shift
-            snaps.append((int(f.stem.split("_")[1]), float(points[:, 0].mean()), points, triangles))
+        snaps = snapshots(r.folder, into_box(nx))
         chosen = pick_snapshots([s[:2] for s in snaps], pipe.get("constriction"))
         draw_wall(ax, pipe, nx)
         draw_sections(ax, snaps, chosen, lambda step: "t* = %.2f" % (step * u_max / length))
@@ -235,18 +253,10 @@ def straight(args, figures):
     a few t*, and its Gamma(t*) and u(t*) (u also in mm/s, [units])."""
     folder = terminal_runs(args, [STRAIGHT_FIG6_DRIVE])[0].folder
     r = Run(folder, "straight")
-    dest = Path(args.figures) / "data" / "straight"
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(folder / "timeseries.csv", dest / "timeseries.csv")
-    shutil.copy(folder / "summary.json", dest / "summary.json")
+    keep_run(folder, Path(args.figures) / "data" / "straight")
     nx, pipe = r.case["lattice"]["nx"], r.case["pipe"]
     u_max, length = r.summary["u_max_poiseuille"], r.summary["t_star_length"]
-    snaps = []
-    for f in sorted(folder.glob("cell_*.vtp")):
-        points, triangles = read_vtp(f)
-        points = points.copy()
-        points[:, 0] -= nx * math.floor(points[:, 0].mean() / nx)
-        snaps.append((int(f.stem.split("_")[1]), float(points[:, 0].mean()), points, triangles))
+    snaps = snapshots(folder, into_box(nx))
     chosen = pick_snapshots([s[:2] for s in snaps], None, count=5)
     fig = plt.figure(figsize=(11, 7))
     ax = fig.add_subplot(2, 1, 1)
@@ -365,8 +375,7 @@ def terminal(args, figures):
     mm_s = [r.summary["units"]["velocity_mm_s_per_lattice_unit"] for r in runs]
     rows = []
     for r, scale in zip(runs, mm_s):
-        shutil.copy(r.folder / "timeseries.csv", dest / (r.folder.name + ".timeseries.csv"))
-        shutil.copy(r.folder / "summary.json", dest / (r.folder.name + ".summary.json"))
+        keep_run(r.folder, dest, r.folder.name + ".")
         u_max = r.summary["u_max_poiseuille"]
         last = r.t >= r.t[-1] - 0.5  # the terminal values: means over the last 0.5 t*
         u_t, g_t = float(np.mean(r.u[last])), float(np.mean(r.gamma[last]))
@@ -419,7 +428,8 @@ def terminal(args, figures):
           "over the last t*, of Gamma over the last 4 t*, volume, area, at t* = 12")
     for q in rows:
         print("  %-4s %-9s %.2f  %.4f  %.4f  %.4f  %.4f  %+.4f %+.4f %+.4f  %+.2e %+.4f  "
-              "(at t* 12: %.4f mm/s, Gamma %.4f)" % tuple(q.values()))
+              "(at t* %g: %.4f mm/s, Gamma %.4f)" % (
+                  tuple(q.values())[:-2] + (TERMINAL_T_STAR,) + tuple(q.values())[-2:]))
 
 
 # A control of Fig. 8 (beyond the paper): drives again with a bending modulus equal to the other
@@ -450,8 +460,7 @@ def bending(args, figures):
     dest.mkdir(parents=True, exist_ok=True)
     for f, (folder, _, _) in zip(BENDING_RUNS, variants):
         bent[f] = Run(folder, "bending modulus = the others")
-        shutil.copy(folder / "timeseries.csv", dest / ("drive=%g.timeseries.csv" % f))
-        shutil.copy(folder / "summary.json", dest / ("drive=%g.summary.json" % f))
+        keep_run(folder, dest, "drive=%g." % f)
     fig = plt.figure(figsize=(12, 7.5))
     axes = [fig.add_subplot(2, 2, 1), fig.add_subplot(2, 2, 2)]
     colours = plt.cm.viridis(np.linspace(0.3, 0.85, len(BENDING_RUNS)))
@@ -482,15 +491,8 @@ def bending(args, figures):
     end = bent[f].t[-1] + 1e-9
     for k, r in enumerate((plain[f], bent[f])):
         ax = fig.add_subplot(2, 2, 3 + k)
-        snaps = []
-        for g in sorted(r.folder.glob("cell_*.vtp")):
-            step = int(g.stem.split("_")[1])
-            if step * r.summary["u_max_poiseuille"] / r.summary["t_star_length"] > end:
-                continue
-            points, triangles = read_vtp(g)
-            points = points.copy()
-            points[:, 0] += 40.0 - points[:, 0].mean()  # each centred at x = 40
-            snaps.append((step, 40.0, points, triangles))
+        snaps = [q for q in snapshots(r.folder, lambda x: x + 40.0 - x.mean())  # at x = 40
+                 if q[0] * r.summary["u_max_poiseuille"] / r.summary["t_star_length"] <= end]
         n = len(snaps)
         chosen = [snaps[i][:2] for i in sorted({n // 4, n // 2, (3 * n) // 4, n - 1})]
         draw_wall(ax, r.case["pipe"], r.case["lattice"]["nx"])
@@ -508,11 +510,21 @@ def bending(args, figures):
 
 
 def run_variants(args, variants):
-    """Runs each (folder, case, sets) that has no summary.json yet, --jobs at once."""
+    """Runs each (folder, case, sets), --jobs at once: a run without summary.json from the start,
+    one that stopped short of the run.steps in sets (a shorter study, an interrupted run)
+    continued from its checkpoint."""
     threads = str(max(1, (args.threads or 2) // args.jobs))
     pending = []
     for folder, case, sets in variants:
-        if args.plot_only or (folder / "summary.json").exists():
+        if args.plot_only:
+            continue
+        steps = [int(q.split("=", 1)[1]) for q in sets if q.startswith("run.steps=")]
+        if (folder / "summary.json").exists():
+            done = json.loads((folder / "summary.json").read_text())["steps_done"]
+            if steps and done < steps[-1]:
+                pending.append([args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"),
+                                "--steps", str(steps[-1]), "--out", str(folder), "--quiet",
+                                "--threads", threads])
             continue
         cmd = [args.rbcflow, "run", str(case), "--out", str(folder), "--quiet", "--threads",
                threads]
@@ -540,8 +552,7 @@ def compare_runs(name, pairs, dest, path, title):
           "t* = 0.3 and from t* = 1, largest Gamma (t*) reference / other, largest u/U_max (t*) "
           "reference / other, Re of the run" % name)
     for (case, ref, other), ax in zip(pairs, axes):
-        shutil.copy(other.folder / "timeseries.csv", dest / ("%s-%s.timeseries.csv" % (case, name)))
-        shutil.copy(other.folder / "summary.json", dest / ("%s-%s.summary.json" % (case, name)))
+        keep_run(other.folder, dest, "%s-%s." % (case, name))
         end = other.t[-1]  # compared up to the other run's end
         keep = ref.t <= end + 1e-9
         t, late = ref.t[keep], ref.t[keep] >= 0.3
@@ -609,9 +620,7 @@ def grid(args, figures):
     fine = [out / "grid" / "fine", out / "grid" / "straight-fine"]
     run_variants(args, [(fine[0], CASE, FINE), (fine[1], STRAIGHT, fine_straight(straight))])
     dest = Path(args.figures) / "data" / "grid"
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(circular.folder / "timeseries.csv", dest / "standard.timeseries.csv")
-    shutil.copy(circular.folder / "summary.json", dest / "standard.summary.json")
+    keep_run(circular.folder, dest, "standard.")
     compare_runs("fine", [("circular", circular, Run(fine[0], "1.25 x finer")),
                           ("straight", straight, Run(fine[1], "1.25 x finer (the paper's)"))],
                  dest, figures / "grid-check.png",
