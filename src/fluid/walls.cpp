@@ -152,13 +152,13 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   w.separable = ibm::build_separable_stencil(grid, points.x, points.y, points.z);
   w.iterations = iterations;
   for (int a = 0; a < 3; ++a) {
-    w.u_star[a].resize(w.stencil.nodes.size());
     w.g_nodes[a].resize(w.stencil.nodes.size());
     w.g_points[a].resize(w.stencil.points);
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
   }
   w.g_packed.assign(4 * w.stencil.points, 0.0);
+  w.g_next.assign(4 * w.stencil.points, 0.0);
   build_point_operator(w);
   w.correct_pressure = correct_pressure;
   if (correct_pressure) build_divergence(box, w);
@@ -174,17 +174,6 @@ ibm::Vector3 of(std::vector<double> (&v)[3]) {
 }
 ibm::ConstVector3 of_const(const std::vector<double> (&v)[3]) {
   return {{v[0].data(), v[1].data(), v[2].data()}};
-}
-
-// u(x) = u*(x) + G(x) at the reached nodes, G spread from the point forces (Eqs. 21-22).
-void correct(WallForcing& w, Fields& f) {
-  ibm::spread(w.stencil, of_const(w.g_points), of(w.g_nodes));
-  const std::vector<std::size_t>& nodes = w.stencil.nodes;
-  real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
-#pragma omp parallel for schedule(static)
-  for (std::size_t m = 0; m < nodes.size(); ++m)
-    for (int a = 0; a < 3; ++a)
-      u[a][nodes[m]] = real(w.u_star[a][m] + w.g_nodes[a][m]);
 }
 
 ibm::LatticeVector3 velocity(const Fields& f) {
@@ -242,51 +231,59 @@ RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const do
   r[2] = sum[2];
 }
 
-// a_g = A g_points: the velocity that spreading g_points adds, interpolated back (Eqs. 21-23).
-void apply_point_operator(WallForcing& w) {
-  const double* g = w.g_packed.data();
+// One iteration of Eqs. 21-24 on the points: next = G - (U_0 + A G), with A G (the velocity that
+// spreading G adds, interpolated back) kept in a_g. In a split box the shared points' A G are
+// summed over the ranks and their next taken again.
+void iterate(WallForcing& w, const double* g, double* next) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.stencil.points; ++k) {
     double r[3];
     point_row(w, k, g, r);
-    w.a_g[0][k] = r[0];
-    w.a_g[1][k] = r[1];
-    w.a_g[2][k] = r[2];
+    for (int a = 0; a < 3; ++a) {
+      w.a_g[a][k] = r[a];
+      next[4 * k + std::size_t(a)] = g[4 * k + std::size_t(a)] - (w.u_points[a][k] + r[a]);
+    }
   }
+  if (!w.exchange || w.shared_count == 0) return;
   sum_shared(w, w.a_g);
+  for (std::size_t k : w.shared_local)
+    for (int a = 0; a < 3; ++a)
+      next[4 * k + std::size_t(a)] = g[4 * k + std::size_t(a)] - (w.u_points[a][k] + w.a_g[a][k]);
 }
 
-// G_k = v (g_points and g_packed both: the spread reads the one, A the other).
-RBCFLOW_WALL_INLINE void set_g(WallForcing& w, std::size_t k, int a, double v) {
-  w.g_points[a][k] = v;
-  w.g_packed[4 * k + std::size_t(a)] = v;
+// u = u* + G at the reached nodes, G spread from the points (Eqs. 21-22; u still holds u*).
+void correct(WallForcing& w, Fields& f) {
+  ibm::spread(w.stencil, of_const(w.g_points), of(w.g_nodes));
+  const std::vector<std::size_t>& nodes = w.stencil.nodes;
+  real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
+#pragma omp parallel for schedule(static)
+  for (std::size_t m = 0; m < nodes.size(); ++m)
+    for (int a = 0; a < 3; ++a)
+      u[a][nodes[m]] = real(u[a][nodes[m]] + w.g_nodes[a][m]);
 }
 
 }  // namespace
 
 void apply_wall_forcing(WallForcing& w, Fields& f) {
-  const std::vector<std::size_t>& nodes = w.stencil.nodes;
-  const real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
-#pragma omp parallel for schedule(static)
-  for (std::size_t m = 0; m < nodes.size(); ++m)
-    for (int a = 0; a < 3; ++a)
-      w.u_star[a][m] = u[a][nodes[m]];
   interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
   const std::size_t points = w.stencil.points;
+  double* g = w.g_packed.data();
+  double* next = w.g_next.data();
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < points; ++k)
     for (int a = 0; a < 3; ++a)
-      set_g(w, k, a, -w.u_points[a][k]);  // Eq. 20, wall velocity 0
+      g[4 * k + std::size_t(a)] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   for (int l = 0; l < w.iterations; ++l) {
-    apply_point_operator(w);  // Eqs. 21-23: U_l = U_0 + A G_l
-#pragma omp parallel for schedule(static)
-    for (std::size_t k = 0; k < points; ++k)
-      for (int a = 0; a < 3; ++a)
-        set_g(w, k, a, w.g_points[a][k] - (w.u_points[a][k] + w.a_g[a][k]));  // Eq. 24
+    iterate(w, g, next);  // Eqs. 21-24: G_{l+1} = G_l - (U_0 + A G_l)
+    std::swap(g, next);
   }
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < points; ++k)
+    for (int a = 0; a < 3; ++a)
+      w.g_points[a][k] = g[4 * k + std::size_t(a)];
   correct(w, f);  // u = u* + G_L (Eqs. 21-22)
   if (!w.correct_pressure) return;
-    // p -= div G / 6: the next step's pressure update sees div(u* + G); this takes div G back out.
+  // p -= div G / 6: the next step's pressure update sees div(u* + G); this takes div G back out.
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.div_node.size(); ++k) {
     double div = 0;

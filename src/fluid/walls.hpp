@@ -30,10 +30,11 @@ struct WallForcing {
   std::vector<std::size_t> a_begin;
   std::vector<std::uint32_t> a_point;
   std::vector<double> a_weight;
-  // Work arrays: velocity before the forcing at the reached nodes, the force at the points and
-  // its spread onto the nodes, the interpolated velocity at the points, A G.
-  std::vector<double> u_star[3], g_points[3], g_nodes[3], u_points[3], a_g[3];
-  std::vector<double> g_packed;  // g_points again, (x, y, z, 0) per point: what A reads
+  // Work arrays: the force at the points and spread onto the reached nodes, the interpolated
+  // velocity at the points, A G.
+  std::vector<double> g_points[3], g_nodes[3], u_points[3], a_g[3];
+  // G_l and G_{l+1} of the iterations, (x, y, z, 0) per point: what A reads.
+  std::vector<double> g_packed, g_next;
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
   // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it
   // reaches: div_node[k] gets the sum over j in [div_begin[k], div_begin[k + 1]) of
@@ -59,8 +60,8 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
 
 // u = u* + G with G from the multi-direct forcing iterations of Eqs. 20-24, done on the points:
 // U_0 = the interpolation of u* (Eq. 17), G_0 = -U_0 (Eq. 20), G_{l+1} = G_l - (U_0 + A G_l)
-// (Eqs. 21-24, the velocity after spreading G_l interpolated), then G_L spread (Eq. 22). The
-// lattice is read once and written once. The paper's method
+// (Eqs. 21-24, the velocity after spreading G_l interpolated), then G_L spread and added to u
+// (Eq. 22). The lattice is read once and written once, at the reached nodes. The paper's method
 // leaves p alone (Suzuki & Inamuro 2011); then the scheme's continuity holds for u* and the flux
 // of u through a constriction's sections varies by the wall force's share (about 8 %, see
 // docs/validation.md). With correct_pressure, p -= div G / 6 removes the divergence that G adds.
