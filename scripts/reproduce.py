@@ -15,7 +15,9 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py straight # Fig. 6: the cell becoming a parachute in the straight pipe
     scripts/reproduce.py terminal # Fig. 8: Gamma against the terminal velocity (mm/s), 5 drives
     scripts/reproduce.py similarity  # s = 5 against s = 20 where Re is largest (after pipes, terminal)
-    scripts/reproduce.py bending  # control of Fig. 8: three drives with a bending modulus
+    scripts/reproduce.py bending  # control of Fig. 8: the drives again with a bending modulus
+    scripts/reproduce.py length-flow  # control of Fig. 12: the flow rate held, not the drop
+                                      # (after length)
     scripts/reproduce.py all
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
@@ -436,8 +438,9 @@ def terminal(args, figures):
 # moduli. The paper's membrane has no bending energy; without it the rear of the parachute folds
 # into the cell after the overshoot and Gamma keeps falling. Does it with one? Each drive to the
 # t* given (the largest first and longest: it showed the steady state from t* = 9).
-BENDING_RUNS = {2.6: 20.0, 2.0: 12.0, 1.4: 12.0}  # drive (times the case's) -> t*
+BENDING_RUNS = {2.6: 20.0, 2.0: 12.0, 1.4: 12.0, 0.8: 12.0}  # drive (times the case's) -> t*
 BENDING_SECTIONS = 2.6  # the drive whose sections are drawn
+BENDING_AT = 12.0  # the t* of the Gamma-U panel (every drive's bending run gets there)
 
 
 def bending(args, figures):
@@ -461,8 +464,9 @@ def bending(args, figures):
     for f, (folder, _, _) in zip(BENDING_RUNS, variants):
         bent[f] = Run(folder, "bending modulus = the others")
         keep_run(folder, dest, "drive=%g." % f)
-    fig = plt.figure(figsize=(12, 7.5))
-    axes = [fig.add_subplot(2, 2, 1), fig.add_subplot(2, 2, 2)]
+    fig = plt.figure(figsize=(15, 7.5))
+    grid = fig.add_gridspec(2, 6)
+    axes = [fig.add_subplot(grid[0, 0:2]), fig.add_subplot(grid[0, 2:4])]
     colours = plt.cm.viridis(np.linspace(0.3, 0.85, len(BENDING_RUNS)))
     print("bending: drive, t*, Gamma without / with bending, u/U_max without / with, u with in mm/s")
     for colour, f in zip(colours, sorted(BENDING_RUNS)):
@@ -487,10 +491,37 @@ def bending(args, figures):
         ax.set_xlabel("t* = m U_max / D0")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
+    # Fig. 8 at t* = BENDING_AT, without and with bending: the drives whose bending run got there.
+    ax = fig.add_subplot(grid[0, 4:6])
+    at = [f for f in sorted(BENDING_RUNS) if bent[f].t[-1] >= BENDING_AT - 1e-9]
+    print("bending: Fig. 8 at t* = %g (drives that got there), Gamma and U in mm/s without / with "
+          "bending, and least-squares lines Gamma = a + b U" % BENDING_AT)
+    for r_of, style, what in ((plain, "o-", "no bending (the paper's)"),
+                              (bent, "s--", "bending modulus = the others")):
+        u_mm, g = [], []
+        for f in at:
+            r = r_of[f]
+            mm_s = r.summary["u_max_poiseuille"] * \
+                r.summary["units"]["velocity_mm_s_per_lattice_unit"]
+            u_mm.append(float(np.interp(BENDING_AT, r.t, r.u)) * mm_s)
+            g.append(float(np.interp(BENDING_AT, r.t, r.gamma)))
+        ax.plot(u_mm, g, style, label=what)
+        if len(at) >= 2:
+            b, a = np.polyfit(u_mm, g, 1)
+            r2 = 1 - np.sum((np.array(g) - (a + b * np.array(u_mm))) ** 2) / \
+                np.sum((np.array(g) - np.mean(g)) ** 2)
+            print("  %-28s U %s  Gamma %s  fit %.3f + %.4f U, R^2 %.3f" % (
+                what, " ".join("%.2f" % v for v in u_mm), " ".join("%.3f" % v for v in g),
+                a, b, r2))
+    ax.set_xlabel("Ũ at t* = %g, mm/s" % BENDING_AT)
+    ax.set_ylabel("Γ at t* = %g" % BENDING_AT)
+    ax.set_title("Fig. 8 at t* = %g, without and with bending" % BENDING_AT, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     f = BENDING_SECTIONS
     end = bent[f].t[-1] + 1e-9
     for k, r in enumerate((plain[f], bent[f])):
-        ax = fig.add_subplot(2, 2, 3 + k)
+        ax = fig.add_subplot(grid[1, 3 * k:3 * k + 3])
         snaps = [q for q in snapshots(r.folder, lambda x: x + 40.0 - x.mean())  # at x = 40
                  if q[0] * r.summary["u_max_poiseuille"] / r.summary["t_star_length"] <= end]
         n = len(snaps)
@@ -507,6 +538,57 @@ def bending(args, figures):
     fig.savefig(figures / "fig08-bending-control.png", dpi=110)
     plt.close(fig)
     print("wrote", figures / "fig08-bending-control.png")
+
+
+# A control of Fig. 12 (beyond the paper): the same lengths with the flow rate held instead of the
+# pressure drop. Each run's pressure drop is the case's times Q_ref / Q, Q the flow rate of its run
+# in `length` while the cell is in the wide part (LENGTH_FLOW_WINDOW; Stokes flow, Q in proportion
+# to the drop) and Q_ref the shortest constriction's. The runs then carry the shortest's flow, so
+# t* and u are taken in units of its U_max, the same for every run (factor: a run's own U_max over
+# it), over the same steps.
+LENGTH_FLOW_WINDOW = (1.0, 3.0)
+
+
+def length_flow(args, figures):
+    base = load("length", args)
+    if not base:
+        raise SystemExit("length-flow needs the runs of `scripts/reproduce.py length` first")
+
+    def flow(r):
+        with open(r.folder / "timeseries.csv", newline="") as f:
+            rows = [q for q in csv.DictReader(f)
+                    if LENGTH_FLOW_WINDOW[0] <= float(q["t_star"]) <= LENGTH_FLOW_WINDOW[1]]
+        return float(np.mean([float(q["flow_rate"]) for q in rows]))
+
+    q_ref = max(flow(r) for r in base)
+    out = Path(args.out) / "length-flow"
+    variants, folders = [], []
+    print("length-flow: value, flow rate with the case's drive (t* %g-%g), drive factor" %
+          LENGTH_FLOW_WINDOW)
+    for r in base:
+        factor = q_ref / flow(r)
+        print("  %-6s %.4f  %.4f" % (r.value, flow(r), factor))
+        if factor == 1.0:  # the reference: its run in `length` is this one
+            folders.append(r.folder)
+            continue
+        folders.append(out / r.folder.name)
+        variants.append((folders[-1], CASE, [
+            "pipe.constriction.half_length=%s" % r.value] + STUDIES["length"]["sets"] + [
+            "fluid.pressure_drop=%.6g" % (factor * r.case["fluid"]["pressure_drop"]),
+            "run.steps=%d" % STUDIES["length"]["steps"]]))
+    run_variants(args, variants)
+    runs = [Run(folder, r.value) for folder, r in zip(folders, base)]
+    u_ref = min(r.summary["u_max_poiseuille"] for r in runs)  # the shortest's: the least drive
+    dest = Path(args.figures) / "data" / "length-flow"
+    dest.mkdir(parents=True, exist_ok=True)
+    for r in runs:
+        keep_run(r.folder, dest, r.folder.name + ".")
+        factor = r.summary["u_max_poiseuille"] / u_ref
+        r.t, r.u = r.t / factor, r.u * factor  # in units of the shortest's U_max
+    report("length-flow (t* and u in units of the shortest constriction's U_max)", runs)
+    histories("length", runs, figures / "fig12-length-flow-held.png",
+              "Fig. 12's control: the flow rate held instead of the pressure drop "
+              "(t* and u in units of the shortest constriction's U_max)")
 
 
 def run_variants(args, variants):
@@ -681,7 +763,7 @@ def report(study, runs):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("study", choices=list(STUDIES) + ["straight", "terminal", "grid", "similarity",
-                                                     "bending", "all"])
+                                                     "bending", "length-flow", "all"])
     p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
     p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
     p.add_argument("--rbcflow", default=str(ROOT / "build" / "rbcflow"))
@@ -691,10 +773,10 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    # Studies that are not sweeps, in the order "all" runs them (grid, similarity and bending
-    # read the runs of the others).
+    # Studies that are not sweeps, in the order "all" runs them (grid, similarity, bending and
+    # length-flow read the runs of the others).
     extra = {"straight": straight, "terminal": terminal, "grid": grid, "similarity": similarity,
-             "bending": bending}
+             "bending": bending, "length-flow": length_flow}
     for study in (list(STUDIES) + list(extra) if args.study == "all" else [args.study]):
         if study in extra:
             extra[study](args, figures)
