@@ -438,7 +438,7 @@ def terminal(args, figures):
 # moduli. The paper's membrane has no bending energy; without it the rear of the parachute folds
 # into the cell after the overshoot and Gamma keeps falling. Does it with one? Each drive to the
 # t* given (the largest first and longest: it showed the steady state from t* = 9).
-BENDING_RUNS = {2.6: 20.0, 2.0: 12.0, 1.4: 12.0, 0.8: 12.0}  # drive (times the case's) -> t*
+BENDING_RUNS = {2.6: 20.0, 2.0: 12.0, 1.4: 12.0, 0.8: 12.0, 0.6: 12.0}  # drive (times the case's) -> t*
 BENDING_SECTIONS = 2.6  # the drive whose sections are drawn
 BENDING_AT = 12.0  # the t* of the Gamma-U panel (every drive's bending run gets there)
 
