@@ -91,6 +91,11 @@ class Run:
         self.re_max = float(np.max(np.array([float(r["cell0_ux"]) for r in rows]))) * \
             self.case["cell"][0]["diameter"] / self.case["fluid"]["viscosity_inner"] / s
 
+    def mm_s(self):
+        """mm/s per unit of u/U_max ([units])."""
+        return self.summary["u_max_poiseuille"] * \
+            self.summary["units"]["velocity_mm_s_per_lattice_unit"]
+
     def re_of_run(self, mask):
         """The largest Re of the run itself (s times the case's) over the rows of mask."""
         return float(np.max(self.u[mask])) * self.summary["u_max_poiseuille"] * \
@@ -215,6 +220,12 @@ def cross_sections(runs, path, title):
     print("wrote", path)
 
 
+def r_squared(y, fitted):
+    """The coefficient of determination of a fit: 1 - residual / total sum of squares."""
+    y, fitted = np.asarray(y), np.asarray(fitted)
+    return float(1 - np.sum((y - fitted) ** 2) / np.sum((y - y.mean()) ** 2))
+
+
 def fits(runs, path, note="half resolution, similarity factor 20"):
     """Fig. 14: the largest Gamma against Dmin/D0 with a linear fit, the largest axial velocity
     with an exponential fit, and their R^2: of every run that got through the constriction (a run
@@ -224,9 +235,9 @@ def fits(runs, path, note="half resolution, similarity factor 20"):
     g = np.array([r.max_gamma() for r in done])
     u = np.array([r.max_u() for r in done])
     a, b = np.polyfit(x, g, 1)
-    r2_g = 1 - np.sum((g - (a * x + b)) ** 2) / np.sum((g - g.mean()) ** 2)
+    r2_g = r_squared(g, a * x + b)
     c, d = np.polyfit(x, np.log(u), 1)  # u = exp(d) exp(c x)
-    r2_u = 1 - np.sum((u - np.exp(d + c * x)) ** 2) / np.sum((u - u.mean()) ** 2)
+    r2_u = r_squared(u, np.exp(d + c * x))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     xf = np.linspace(x.min(), x.max(), 100)
     axes[0].plot(x, g, "ko")
@@ -374,16 +385,15 @@ def terminal(args, figures):
     runs = terminal_runs(args, TERMINAL_DRIVES)
     dest = Path(args.figures) / "data" / "terminal"
     dest.mkdir(parents=True, exist_ok=True)
-    mm_s = [r.summary["units"]["velocity_mm_s_per_lattice_unit"] for r in runs]
     rows = []
-    for r, scale in zip(runs, mm_s):
+    for r in runs:
         keep_run(r.folder, dest, r.folder.name + ".")
         u_max = r.summary["u_max_poiseuille"]
         last = r.t >= r.t[-1] - 0.5  # the terminal values: means over the last 0.5 t*
         u_t, g_t = float(np.mean(r.u[last])), float(np.mean(r.gamma[last]))
         at12 = (r.t >= TERMINAL_T_STAR - 0.5) & (r.t <= TERMINAL_T_STAR + 1e-6)  # every run's t*
         rows.append({"drive": r.value, "status": r.summary["status"], "t_star": r.t[-1],
-                     "u_t_over_u_max": u_t, "u_t_mm_s": u_t * u_max * scale, "gamma_t": g_t,
+                     "u_t_over_u_max": u_t, "u_t_mm_s": u_t * r.mm_s(), "gamma_t": g_t,
                      "re": u_t * u_max * cell["diameter"] / fl["viscosity_inner"] / s,
                      "u_change_last_t_star": change_over_last(r.t, r.u),
                      "gamma_change_last_t_star": change_over_last(r.t, r.gamma),
@@ -391,7 +401,7 @@ def terminal(args, figures):
                                                                     TERMINAL_T_STAR_MORE),
                      "volume_drift": r.summary["cells"][0]["volume_drift"],
                      "area_drift": r.summary["cells"][0]["area_drift"],
-                     "u_12_mm_s": float(np.mean(r.u[at12])) * u_max * scale,
+                     "u_12_mm_s": float(np.mean(r.u[at12])) * r.mm_s(),
                      "gamma_12": float(np.mean(r.gamma[at12]))})
     with open(dest / "terminal.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -460,7 +470,6 @@ def bending(args, figures):
             "run.checkpoint_every=0"]))
     run_variants(args, variants)
     dest = Path(args.figures) / "data" / "bending"
-    dest.mkdir(parents=True, exist_ok=True)
     for f, (folder, _, _) in zip(BENDING_RUNS, variants):
         bent[f] = Run(folder, "bending modulus = the others")
         keep_run(folder, dest, "drive=%g." % f)
@@ -477,8 +486,7 @@ def bending(args, figures):
                          label="Δp x %g, %s" % (f, what))
             axes[1].plot(r.t[keep][1:], r.u[keep][1:], style, color=colour,
                          label="Δp x %g, %s" % (f, what))
-        mm_s = bent[f].summary["u_max_poiseuille"] * \
-            bent[f].summary["units"]["velocity_mm_s_per_lattice_unit"]
+        mm_s = bent[f].mm_s()
         for t in (6.0, 9.0, 10.0, 11.0, 12.0, 16.0, 20.0):
             if t <= end:
                 print("  %-4g %5.1f  %.4f / %.4f  %.4f / %.4f  %.3f" % (
@@ -500,16 +508,12 @@ def bending(args, figures):
                               (bent, "s--", "bending modulus = the others")):
         u_mm, g = [], []
         for f in at:
-            r = r_of[f]
-            mm_s = r.summary["u_max_poiseuille"] * \
-                r.summary["units"]["velocity_mm_s_per_lattice_unit"]
-            u_mm.append(float(np.interp(BENDING_AT, r.t, r.u)) * mm_s)
-            g.append(float(np.interp(BENDING_AT, r.t, r.gamma)))
+            u_mm.append(float(np.interp(BENDING_AT, r_of[f].t, r_of[f].u)) * r_of[f].mm_s())
+            g.append(float(np.interp(BENDING_AT, r_of[f].t, r_of[f].gamma)))
         ax.plot(u_mm, g, style, label=what)
         if len(at) >= 2:
             b, a = np.polyfit(u_mm, g, 1)
-            r2 = 1 - np.sum((np.array(g) - (a + b * np.array(u_mm))) ** 2) / \
-                np.sum((np.array(g) - np.mean(g)) ** 2)
+            r2 = r_squared(g, a + b * np.array(u_mm))
             print("  %-28s U %s  Gamma %s  fit %.3f + %.4f U, R^2 %.3f" % (
                 what, " ".join("%.2f" % v for v in u_mm), " ".join("%.3f" % v for v in g),
                 a, b, r2))
@@ -560,14 +564,14 @@ def length_flow(args, figures):
                     if LENGTH_FLOW_WINDOW[0] <= float(q["t_star"]) <= LENGTH_FLOW_WINDOW[1]]
         return float(np.mean([float(q["flow_rate"]) for q in rows]))
 
-    q_ref = max(flow(r) for r in base)
+    q = [flow(r) for r in base]
     out = Path(args.out) / "length-flow"
     variants, folders = [], []
     print("length-flow: value, flow rate with the case's drive (t* %g-%g), drive factor" %
           LENGTH_FLOW_WINDOW)
-    for r in base:
-        factor = q_ref / flow(r)
-        print("  %-6s %.4f  %.4f" % (r.value, flow(r), factor))
+    for r, q_r in zip(base, q):
+        factor = max(q) / q_r
+        print("  %-6s %.4f  %.4f" % (r.value, q_r, factor))
         if factor == 1.0:  # the reference: its run in `length` is this one
             folders.append(r.folder)
             continue
@@ -580,7 +584,6 @@ def length_flow(args, figures):
     runs = [Run(folder, r.value) for folder, r in zip(folders, base)]
     u_ref = min(r.summary["u_max_poiseuille"] for r in runs)  # the shortest's: the least drive
     dest = Path(args.figures) / "data" / "length-flow"
-    dest.mkdir(parents=True, exist_ok=True)
     for r in runs:
         keep_run(r.folder, dest, r.folder.name + ".")
         factor = r.summary["u_max_poiseuille"] / u_ref
@@ -760,10 +763,15 @@ def report(study, runs):
             r.t[-1], r.summary.get("volume_correction_max_over_u_max", "-")))
 
 
+# Studies that are not sweeps, in the order "all" runs them (grid, similarity, bending and
+# length-flow read the runs of the others).
+EXTRA = {"straight": straight, "terminal": terminal, "grid": grid, "similarity": similarity,
+         "bending": bending, "length-flow": length_flow}
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("study", choices=list(STUDIES) + ["straight", "terminal", "grid", "similarity",
-                                                     "bending", "length-flow", "all"])
+    p.add_argument("study", choices=list(STUDIES) + list(EXTRA) + ["all"])
     p.add_argument("--out", default=str(ROOT / "out" / "reproduce"), help="the runs' folder")
     p.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
     p.add_argument("--rbcflow", default=str(ROOT / "build" / "rbcflow"))
@@ -773,13 +781,9 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    # Studies that are not sweeps, in the order "all" runs them (grid, similarity, bending and
-    # length-flow read the runs of the others).
-    extra = {"straight": straight, "terminal": terminal, "grid": grid, "similarity": similarity,
-             "bending": bending, "length-flow": length_flow}
-    for study in (list(STUDIES) + list(extra) if args.study == "all" else [args.study]):
-        if study in extra:
-            extra[study](args, figures)
+    for study in (list(STUDIES) + list(EXTRA) if args.study == "all" else [args.study]):
+        if study in EXTRA:
+            EXTRA[study](args, figures)
             continue
         if not args.plot_only:
             run_sweep(study, args)

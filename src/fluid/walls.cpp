@@ -231,24 +231,32 @@ RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const do
   r[2] = sum[2];
 }
 
-// One iteration of Eqs. 21-24 on the points: next = G - (U_0 + A G), with A G (the velocity that
-// spreading G adds, interpolated back) kept in a_g. In a split box the shared points' A G are
-// summed over the ranks and their next taken again.
+// One iteration of Eqs. 21-24 on the points: next = G - (U_0 + A G), A G being the velocity that
+// spreading G adds, interpolated back. In a split box a shared point's row of A holds this slab's
+// nodes only: its A G (in a_g) is summed over the ranks and its next taken again.
 void iterate(WallForcing& w, const double* g, double* next) {
+  auto update = [&](std::size_t k, const double* ag) __attribute__((always_inline)) {
+    for (int a = 0; a < 3; ++a)
+      next[4 * k + std::size_t(a)] = g[4 * k + std::size_t(a)] - (w.u_points[a][k] + ag[a]);
+  };
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.stencil.points; ++k) {
     double r[3];
     point_row(w, k, g, r);
-    for (int a = 0; a < 3; ++a) {
-      w.a_g[a][k] = r[a];
-      next[4 * k + std::size_t(a)] = g[4 * k + std::size_t(a)] - (w.u_points[a][k] + r[a]);
-    }
+    update(k, r);
   }
   if (!w.exchange || w.shared_count == 0) return;
-  sum_shared(w, w.a_g);
-  for (std::size_t k : w.shared_local)
+  for (std::size_t k : w.shared_local) {
+    double r[3];
+    point_row(w, k, g, r);
     for (int a = 0; a < 3; ++a)
-      next[4 * k + std::size_t(a)] = g[4 * k + std::size_t(a)] - (w.u_points[a][k] + w.a_g[a][k]);
+      w.a_g[a][k] = r[a];
+  }
+  sum_shared(w, w.a_g);
+  for (std::size_t k : w.shared_local) {
+    const double ag[3] = {w.a_g[0][k], w.a_g[1][k], w.a_g[2][k]};
+    update(k, ag);
+  }
 }
 
 // u = u* + G at the reached nodes, G spread from the points (Eqs. 21-22; u still holds u*).

@@ -31,7 +31,7 @@ struct WallForcing {
   std::vector<std::uint32_t> a_point;
   std::vector<double> a_weight;
   // Work arrays: the force at the points and spread onto the reached nodes, the interpolated
-  // velocity at the points, A G.
+  // velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_points[3], g_nodes[3], u_points[3], a_g[3];
   // G_l and G_{l+1} of the iterations, (x, y, z, 0) per point: what A reads.
   std::vector<double> g_packed, g_next;
