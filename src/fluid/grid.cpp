@@ -70,7 +70,7 @@ void Box::set_dead(std::vector<unsigned char> mask) {
             if (edge) {
               r.edge.push_back(x);
               if (!slab.split() && (x == 0 || x == nx - 1)) {
-                r.edge_wrap.push_back(x);
+                r.edge_wrap.push_back({x, x + 1, pattern});
               } else if (!r.edge_runs.empty() && r.edge_runs.back().end == x &&
                          r.edge_runs.back().dead == pattern) {
                 ++r.edge_runs.back().end;

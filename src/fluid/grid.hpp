@@ -41,14 +41,13 @@ struct Row {
   // The edge nodes again, for the fast kernel: in runs [begin, end) of one pattern of dead
   // neighbours (bit i: the neighbour along c_i carries no flow, as fd_neighbour finds it), which
   // a pass takes in one vectorised loop like the bulk (along a pipe's axis whole rows are edge
-  // nodes); except those at x = 0 and nx - 1 of a box that is not split, whose neighbours wrap
-  // (edge_wrap, node by node).
+  // nodes); those at x = 0 and nx - 1 of a box that is not split, whose neighbours wrap, as runs
+  // of one node (edge_wrap).
   struct EdgeRun {
     int begin, end;
     std::uint16_t dead;
   };
-  std::vector<EdgeRun> edge_runs;
-  std::vector<int> edge_wrap;
+  std::vector<EdgeRun> edge_runs, edge_wrap;
 };
 
 // The whole box, or one slab of it along x (lattice::Slab): then nx counts the owned planes and

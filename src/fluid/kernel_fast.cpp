@@ -129,21 +129,23 @@ RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const Deriv
     add_c<ez>(syz, uy);
     add_c<ey>(syz, uz);
   });
+  // Products with 1/10 and 1/5, not divisions (within an ulp of the reference's quotients): a
+  // vector division takes 16 cycles, and these were 10 of them a node, half of the pass's time.
   const double phi = f.phi[n];
-  gx /= 10.0;
-  gy /= 10.0;
-  gz /= 10.0;
-  const double lap = (sum - 14.0 * phi) / 5.0;  // Eq. 16
+  gx *= 0.1;
+  gy *= 0.1;
+  gz *= 0.1;
+  const double lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
   const double grad2 = gx * gx + gy * gy + gz * gz;
   d.gx[n] = gx;
   d.gy[n] = gy;
   d.gz[n] = gz;
-  d.sxx[n] = sxx / 10.0;
-  d.syy[n] = syy / 10.0;
-  d.szz[n] = szz / 10.0;
-  d.sxy[n] = sxy / 10.0;
-  d.sxz[n] = sxz / 10.0;
-  d.syz[n] = syz / 10.0;
+  d.sxx[n] = sxx * 0.1;
+  d.syy[n] = syy * 0.1;
+  d.szz[n] = szz * 0.1;
+  d.sxy[n] = sxy * 0.1;
+  d.sxz[n] = sxz * 0.1;
+  d.syz[n] = syz * 0.1;
   // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
   d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2;
   d.mu[n] = viscosity(p, phi);
@@ -161,38 +163,25 @@ RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, N
     vy += mu * dot_c<I>(d.sxy[m], d.syy[m], d.syz[m]);
     vz += mu * dot_c<I>(d.sxz[m], d.syz[m], d.szz[m]);
   });
-  d.vx[n] = vx / 10.0;
-  d.vy[n] = vy / 10.0;
-  d.vz[n] = vz / 10.0;
+  d.vx[n] = vx * 0.1;
+  d.vy[n] = vy * 0.1;
+  d.vz[n] = vz * 0.1;
 }
 
-// Where the population arriving along c_I comes from: node m with direction sign * c_I (sign -1:
-// bounced back at its own node), body force included (body = 1) or not, and the pressure jump
-// of the periodic x boundary added to g.
-struct Source {
-  std::size_t m;
-  double sign, body, jump_g;
-};
-
 struct StreamConstants {
-  double kappa, rest_trace;
+  double kappa, rest_trace, pressure_drop;
   double cb[Q];  // 3 E_i c_i . body_force
 };
 
-// f^c_I and g^c_I (Eqs. 10-11) of the population that arrives along c_I from s.
-struct Pair {
-  double f, g;
-};
-// The three parts of a population, each read by its own sweep in the bulk so that a loop holds
-// few streams (17 fields in one loop leave x86's 16 address registers short): f^c_I (Eq. 10); the
-// part of g^c_I (Eq. 11) from p, u, V and the body force; the part from S.
+// The population that leaves node m along c_I (Eqs. 10-11, without the body force, which the
+// pull adds), in three parts that its own sweeps compute: f^c_I (Eq. 10); the part of g^c_I
+// (Eq. 11) from p, u and V; the part from S.
 template <int I>
 RBCFLOW_INLINE double f_part(const StreamConstants& k, const In f,
-                             const DerivedView<const real> d, const Source s) {
+                             const DerivedView<const real> d, std::size_t m) {
   constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
   constexpr double E = lattice::E[I], c2 = double(ex * ex + ey * ey + ez * ez);
-  const std::size_t m = s.m;
-  const double cu = s.sign * dot_c<I>(f.ux[m], f.uy[m], f.uz[m]);
+  const double cu = dot_c<I>(f.ux[m], f.uy[m], f.uz[m]);
   const double gx = d.gx[m], gy = d.gy[m], gz = d.gz[m];
   const double cg = dot_c<I>(gx, gy, gz);
   const double Gcc = 4.5 * cg * cg - 1.5 * (gx * gx + gy * gy + gz * gz) * c2;  // Eq. 14
@@ -201,23 +190,19 @@ RBCFLOW_INLINE double f_part(const StreamConstants& k, const In f,
   return fi;
 }
 template <int I>
-RBCFLOW_INLINE double g_flow_part(const StreamConstants& k, const In f,
-                                  const DerivedView<const real> d, const Source s) {
+RBCFLOW_INLINE double g_flow_part(const In f, const DerivedView<const real> d, std::size_t m) {
   constexpr double E = lattice::E[I];
-  const std::size_t m = s.m;
   const double ux = f.ux[m], uy = f.uy[m], uz = f.uz[m];
-  const double cu = s.sign * dot_c<I>(ux, uy, uz);
+  const double cu = dot_c<I>(ux, uy, uz);
   const double uu = ux * ux + uy * uy + uz * uz;
-  const double cv = s.sign * dot_c<I>(d.vx[m], d.vy[m], d.vz[m]);
-  return E * (3.0 * f.p[m] + 3.0 * cu - 1.5 * uu + 4.5 * cu * cu) + 3.0 * E * cv +
-         s.body * k.cb[I] + s.jump_g;
+  const double cv = dot_c<I>(d.vx[m], d.vy[m], d.vz[m]);
+  return E * (3.0 * f.p[m] + 3.0 * cu - 1.5 * uu + 4.5 * cu * cu) + 3.0 * E * cv;
 }
 template <int I>
 RBCFLOW_INLINE double g_stress_part(const StreamConstants& k, const DerivedView<const real> d,
-                                    const Source s) {
+                                    std::size_t m) {
   constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
   constexpr double E = lattice::E[I];
-  const std::size_t m = s.m;
   // S_ab c_a c_b.
   double Scc = 0.0;
   if constexpr (ex != 0) Scc += d.sxx[m];
@@ -231,56 +216,6 @@ RBCFLOW_INLINE double g_stress_part(const StreamConstants& k, const DerivedView<
   double gi = 0.75 * E * Scc;
   if constexpr (I == 0) gi -= k.rest_trace * (d.sxx[m] + d.syy[m] + d.szz[m]);
   return gi;
-}
-template <int I>
-RBCFLOW_INLINE Pair population(const StreamConstants& k, const In f,
-                               const DerivedView<const real> d, const Source s) {
-  return {f_part<I>(k, f, d, s), g_flow_part<I>(k, f, d, s) + g_stress_part<I>(k, d, s)};
-}
-
-// The moments a node sums its arrivals into (Eqs. 7-9, p times 3), in double whatever the
-// fields' precision, stored once per node and step: rows of them (RowSums, pointers into a
-// buffer along x) or one node's (Moments, in registers).
-struct RowSums {
-  double* __restrict phi;
-  double* __restrict p;
-  double* __restrict ux;
-  double* __restrict uy;
-  double* __restrict uz;
-};
-// Adds the population arriving along c_I to the moments at x.
-template <int I>
-RBCFLOW_INLINE void arrive_g(const RowSums a, int x, double g) {
-  a.p[x] += g;
-  add_c<lattice::cx[I]>(a.ux[x], g);
-  add_c<lattice::cy[I]>(a.uy[x], g);
-  add_c<lattice::cz[I]>(a.uz[x], g);
-}
-
-struct Moments {
-  double phi = 0, p = 0, ux = 0, uy = 0, uz = 0;
-};
-
-// Eqs. 5-11 at one node n: the moments of the 15 populations pulled from src(I).
-template <class Src>
-RBCFLOW_INLINE void stream_at(const StreamConstants& k, const In f,
-                              const DerivedView<const real> d, const Out next, std::size_t n,
-                              Src&& src) {
-  Moments m;
-  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-    constexpr int I = decltype(ic)::value;
-    const Pair q = population<I>(k, f, d, src(I));
-    m.phi += q.f;
-    m.p += q.g;
-    add_c<lattice::cx[I]>(m.ux, q.g);
-    add_c<lattice::cy[I]>(m.uy, q.g);
-    add_c<lattice::cz[I]>(m.uz, q.g);
-  });
-  next.phi[n] = real(m.phi);
-  next.p[n] = real(m.p / 3.0);
-  next.ux[n] = real(m.ux);
-  next.uy[n] = real(m.uy);
-  next.uz[n] = real(m.uz);
 }
 
 // The finite-difference neighbours of the nodes of row (y, z): per direction, the index of the
@@ -309,20 +244,19 @@ struct FdRow {
   }
 };
 
-// bulk(x0, x1, dead) for the interior [x0, x1) of every run of a row (no periodic wrap, dead = 0)
-// and for every run of edge nodes (dead: its pattern of dead neighbours, Row::EdgeRun);
-// general(x) for the ends of a run at x = 0 and nx - 1 and the edge nodes there.
-template <class Bulk, class General>
-RBCFLOW_INLINE void over_row(const Box& box, const Row& r, Bulk&& bulk, General&& general) {
-  for (const auto& [a, b] : r.runs) {
-    bulk(a == 0 ? 1 : a, b == box.nx ? box.nx - 1 : b, std::uint16_t(0));
-    if (a == 0) general(0);
-    if (b == box.nx && box.nx > 1) general(box.nx - 1);
-  }
+// bulk(x0, x1, dead) for every run of a row: the runs of nodes with no dead neighbour (dead = 0)
+// and the runs of edge nodes (dead: their pattern of dead neighbours, Row::EdgeRun), those at
+// x = 0 and nx - 1 of a whole box one node each (Row::edge_wrap). A run may begin at x = 0 or end
+// at nx - 1 of a whole box, where the neighbours wrap across the periodic x boundary: the pull
+// of collide and stream reads the populations' wrap columns there.
+template <class Bulk>
+RBCFLOW_INLINE void over_row(const Row& r, Bulk&& bulk) {
+  for (const auto& [a, b] : r.runs)
+    bulk(a, b, std::uint16_t(0));
   for (const Row::EdgeRun& e : r.edge_runs)
     bulk(e.begin, e.end, e.dead);
-  for (int x : r.edge_wrap)
-    general(x);
+  for (const Row::EdgeRun& e : r.edge_wrap)
+    bulk(e.begin, e.end, e.dead);
 }
 
 // fn(y, z) for every row of the box, in tiles of rows along y that are swept along z, each tile by
@@ -349,24 +283,33 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too) {
   for_rows(box, [&](int y, int z) {
     const FdRow t(box, y, z);
     const std::size_t row = box.index(0, y, z);
-    over_row(
-        box, box.row(y, z),
-        [&](int x0, int x1, std::uint16_t pattern) __attribute__((always_inline)) {
-          const FdRow u = pattern == 0 ? t : t.with_dead(pattern, row);
+    const Row& r = box.row(y, z);
+    auto bulk = [&](int x0, int x1, std::uint16_t pattern) __attribute__((always_inline)) {
+      const FdRow u = pattern == 0 ? t : t.with_dead(pattern, row);
 #pragma omp simd
-          for (int x = x0; x < x1; ++x)
-            node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-              return FdNeighbour{u.at[i] + std::size_t(x), u.sign[i]};
-            });
-        },
-        [&](int x) __attribute__((always_inline)) {
-          node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-            const Neighbour nb = fd_neighbour(box, x, y, z, i);
-            return FdNeighbour{nb.m, nb.sign};
-          });
+      for (int x = x0; x < x1; ++x)
+        node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+          return FdNeighbour{u.at[i] + std::size_t(x), u.sign[i]};
         });
+    };
+    auto general = [&](int x) __attribute__((always_inline)) {
+      node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+        const Neighbour nb = fd_neighbour(box, x, y, z, i);
+        return FdNeighbour{nb.m, nb.sign};
+      });
+    };
+    // The nodes at x = 0 and nx - 1 of a whole box, whose neighbours wrap, one by one.
+    for (const auto& [x0, x1] : r.runs) {
+      bulk(x0 == 0 ? 1 : x0, x1 == box.nx ? box.nx - 1 : x1, 0);
+      if (x0 == 0) general(0);
+      if (x1 == box.nx && box.nx > 1) general(box.nx - 1);
+    }
+    for (const Row::EdgeRun& e : r.edge_runs)
+      bulk(e.begin, e.end, e.dead);
+    for (const Row::EdgeRun& e : r.edge_wrap)
+      general(e.begin);
     if (dead_too)
-      for (int x : box.row(y, z).dead)
+      for (int x : r.dead)
         dead(row + std::size_t(x));
   });
 }
@@ -410,10 +353,13 @@ namespace {
 // adds), computed once per node and pulled from by the 9 rows around each: f^c_I and g^c_I for
 // all 15 directions of a row of nx nodes, for up to 3 planes z. The rows of a plane are the
 // tile's rows and the row on each side; the tile is sized so that the 3 planes stay in L2.
+// In a whole box each row of populations has a column x = -1 and x = nx beyond its ends: the
+// populations that cross the periodic x boundary (wrap_columns), so that the pull of the nodes
+// at x = 0 and nx - 1 is the bulk's.
 struct Populations {
-  int nx = 0, rows = 0;
-  std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x]
-  std::vector<double> sums;  // the moments of one row, 5 nx (RowSums)
+  static constexpr int pad = 8;  // columns before x = 0 and after nx - 1 (x = -1 and nx used)
+  int nx = 0, rows = 0, stride = 0;
+  std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x + pad]
   int plane_z[3];            // the plane each slot holds (-1: none)
   std::vector<int> row_y;    // the y of each row slot
   std::vector<int> slot_of_y;  // ny entries, -1 where the tile has no such row
@@ -421,19 +367,14 @@ struct Populations {
   void reset(const Box& box, int max_rows) {
     nx = box.nx;
     rows = max_rows;
-    data.resize(std::size_t(3) * rows * 2 * Q * nx);
-    sums.resize(std::size_t(5) * nx);
+    stride = nx + 2 * pad;
+    data.resize(std::size_t(3) * rows * 2 * Q * std::size_t(stride));
     slot_of_y.assign(std::size_t(box.ny), -1);
     for (int& z : plane_z)
       z = -1;
   }
   double* at(int plane, int row, int component) {
-    return data.data() + ((std::size_t(plane) * rows + row) * 2 * Q + component) * nx;
-  }
-  RowSums row_sums() {
-    double* s = sums.data();
-    const std::size_t n = std::size_t(nx);
-    return {s, s + n, s + 2 * n, s + 3 * n, s + 4 * n};
+    return data.data() + ((std::size_t(plane) * rows + row) * 2 * Q + component) * stride + pad;
   }
 };
 
@@ -455,6 +396,26 @@ void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
     z = -1;
 }
 
+// The populations that cross the periodic x boundary of a whole box into the columns beyond
+// a row's ends: x = -1 holds those of x = nx - 1 that move along +x, x = nx those of x = 0 that
+// move along -x, g with the pressure jump (outlet -> inlet gains 3 E_I dp, back loses it).
+void wrap_columns(const Populations& pop, double* base, double dp) {
+  const std::size_t stride = std::size_t(pop.stride);
+  const std::ptrdiff_t last = pop.nx - 1, beyond = pop.nx;
+  for (int i = 0; i < Q; ++i) {
+    double* const f = base + std::size_t(i) * stride;
+    double* const g = base + std::size_t(Q + i) * stride;
+    const double jump = 3.0 * lattice::E[i] * dp;
+    if (lattice::cx[i] == 1) {
+      f[-1] = f[last];
+      g[-1] = g[last] + jump;
+    } else if (lattice::cx[i] == -1) {
+      f[beyond] = f[0];
+      g[beyond] = g[0] - jump;
+    }
+  }
+}
+
 // The populations of every row slot of plane z into plane slot ps: per row one sweep for the
 // 15 f^c and one for the 15 g^c, each field read once per node.
 void compute_plane(const Box& box, const StreamConstants& k, const In f,
@@ -464,24 +425,24 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
     if (r.runs.empty() && r.edge.empty()) continue;  // all dead: nothing pulls from it
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
     double* const base = pop.at(ps, rs, 0);
-    const std::size_t stride = std::size_t(pop.nx);
+    const std::size_t stride = std::size_t(pop.stride);
 #pragma omp simd
     for (int x = 0; x < box.nx; ++x) {
-      const Source src{row + std::size_t(x), 1.0, 0.0, 0.0};
+      const std::size_t m = row + std::size_t(x);
       for_directions<0>([&](auto ic) __attribute__((always_inline)) {
         constexpr int I = decltype(ic)::value;
-        base[I * stride + std::size_t(x)] = f_part<I>(k, f, d, src);
+        base[I * stride + std::size_t(x)] = f_part<I>(k, f, d, m);
       });
     }
 #pragma omp simd
     for (int x = 0; x < box.nx; ++x) {
-      const Source src{row + std::size_t(x), 1.0, 0.0, 0.0};
+      const std::size_t m = row + std::size_t(x);
       for_directions<0>([&](auto ic) __attribute__((always_inline)) {
         constexpr int I = decltype(ic)::value;
-        base[(Q + I) * stride + std::size_t(x)] =
-            g_flow_part<I>(k, f, d, src) + g_stress_part<I>(k, d, src);
+        base[(Q + I) * stride + std::size_t(x)] = g_flow_part<I>(f, d, m) + g_stress_part<I>(k, d, m);
       });
     }
+    if (!box.slab.split()) wrap_columns(pop, base, k.pressure_drop);
   }
 }
 
@@ -507,52 +468,53 @@ std::array<int, 3> ensure_planes(const Box& box, const StreamConstants& k, const
   return slot;
 }
 
-// The bulk [x0, x1) of row (y, z): the moments of the populations pulled from pop (Eqs. 5-9),
-// one sweep per direction, summed in double in a row buffer (in L1), stored once.
+// The nodes [x0, x1) of row (y, z), dead: their pattern of dead neighbours: the moments of the
+// 15 populations pulled from pop (Eqs. 5-9), summed in registers in direction order and stored
+// once. Across the periodic x boundary of a whole box the pull reads the wrap columns.
 RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
                               std::size_t row, int y, int z, int x0, int x1, std::uint16_t dead,
                               const std::array<int, 3>& planes, Populations& pop) {
-  const RowSums a = pop.row_sums();
-#pragma omp simd
-  for (int x = x0; x < x1; ++x)
-    a.phi[x] = a.p[x] = a.ux[x] = a.uy[x] = a.uz[x] = 0.0;
+  // Per direction, where the arrivals of x come from (pf[x], pg[x]) and the body force they gain.
+  const double* pf[Q];
+  const double* pg[Q];
+  double body[Q];
   const int own = pop.slot_of_y[std::size_t(y)];
-  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-    constexpr int I = decltype(ic)::value;
-    constexpr int cx = lattice::cx[I], cy = lattice::cy[I], cz = lattice::cz[I];
-    // Half-way bounce-back at a wall of the box or from a dead node (its source x - c_I is the
+  for (int i = 0; i < Q; ++i) {
+    const int cx = lattice::cx[i], cy = lattice::cy[i], cz = lattice::cz[i];
+    // Half-way bounce-back at a wall of the box or from a dead node (its source x - c_i is the
     // neighbour along c_opposite, bit `opposite` of `dead`): the population that left this node
-    // along -c_I, without body force (model.md §3).
+    // along -c_i, without body force (model.md §3).
     const bool wall = box.y.outside(y, -cy) || box.z.outside(z, -cz) ||
-                      ((dead >> lattice::opposite[I]) & 1u) != 0;
-    const double* __restrict pf;
-    const double* __restrict pg;
-    double body = 0.0;
-    int shift = 0;
+                      ((dead >> lattice::opposite[i]) & 1u) != 0;
     if (wall) {
-      pf = pop.at(planes[1], own, lattice::opposite[I]);
-      pg = pop.at(planes[1], own, Q + lattice::opposite[I]);
+      pf[i] = pop.at(planes[1], own, lattice::opposite[i]);
+      pg[i] = pop.at(planes[1], own, Q + lattice::opposite[i]);
+      body[i] = 0.0;
     } else {
       const int rs = pop.slot_of_y[std::size_t(box.y.neighbour(y, -cy))];
-      pf = pop.at(planes[std::size_t(1 - cz)], rs, I);
-      pg = pop.at(planes[std::size_t(1 - cz)], rs, Q + I);
-      body = k.cb[I];
-      shift = -cx;
+      pf[i] = pop.at(planes[std::size_t(1 - cz)], rs, i) - cx;
+      pg[i] = pop.at(planes[std::size_t(1 - cz)], rs, Q + i) - cx;
+      body[i] = k.cb[i];
     }
-#pragma omp simd
-    for (int x = x0; x < x1; ++x) {
-      a.phi[x] += pf[x + shift];
-      arrive_g<I>(a, x, pg[x + shift] + body);
-    }
-  });
+  }
 #pragma omp simd
   for (int x = x0; x < x1; ++x) {
+    double phi = 0.0, p = 0.0, ux = 0.0, uy = 0.0, uz = 0.0;
+    for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+      constexpr int I = decltype(ic)::value;
+      phi += pf[I][x];
+      const double g = pg[I][x] + body[I];
+      p += g;
+      add_c<lattice::cx[I]>(ux, g);
+      add_c<lattice::cy[I]>(uy, g);
+      add_c<lattice::cz[I]>(uz, g);
+    });
     const std::size_t n = row + std::size_t(x);
-    next.phi[n] = real(a.phi[x]);
-    next.p[n] = real(a.p[x] / 3.0);
-    next.ux[n] = real(a.ux[x]);
-    next.uy[n] = real(a.uy[x]);
-    next.uz[n] = real(a.uz[x]);
+    next.phi[n] = real(phi);
+    next.p[n] = real(p * (1.0 / 3.0));
+    next.ux[n] = real(ux);
+    next.uy[n] = real(uy);
+    next.uz[n] = real(uz);
   }
 }
 
@@ -563,12 +525,11 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
   const In f(fields);
   const DerivedView<const real> d(derived);
   const Out next(next_fields);
-  StreamConstants k{p.phase.kappa, p.exact_pressure_moment ? 0.25 : 0.0, {}};
+  StreamConstants k{p.phase.kappa, p.exact_pressure_moment ? 0.25 : 0.0, p.pressure_drop, {}};
   for (int i = 0; i < Q; ++i)
     k.cb[i] = 3.0 * lattice::E[i] *
               (lattice::cx[i] * p.body_force[0] + lattice::cy[i] * p.body_force[1] +
                lattice::cz[i] * p.body_force[2]);
-  const double dp = p.pressure_drop;
   const int nx = box.nx;
   // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node)
   // in about 1 MB of the core's L2.
@@ -588,28 +549,9 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
         const std::array<int, 3> planes = ensure_planes(box, k, f, d, z, pop);
         for (int y = ya; y < yb; ++y) {
           const std::size_t row = box.index(0, y, z);
-          over_row(
-              box, box.row(y, z),
-              [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
-                pull_bulk(box, k, next, row, y, z, x0, x1, dead, planes, pop);
-              },
-              [&](int x) __attribute__((always_inline)) {
-                stream_at(k, f, d, next, row + std::size_t(x),
-                          [&](int i) __attribute__((always_inline)) {
-                            const int xs = x - lattice::cx[i];
-                            const std::size_t m =
-                                box.index(box.wrap_x(xs), box.y.neighbour(y, -lattice::cy[i]),
-                                          box.z.neighbour(z, -lattice::cz[i]));
-                            if (box.y.outside(y, -lattice::cy[i]) ||
-                                box.z.outside(z, -lattice::cz[i]) || box.is_dead(m)) {
-                              return Source{row + std::size_t(x), -1.0, 0.0, 0.0};
-                            }
-                            // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp,
-                            // back loses it.
-                            const double jump = xs < 0 ? 1.0 : (xs >= nx ? -1.0 : 0.0);
-                            return Source{m, 1.0, 1.0, jump * 3.0 * lattice::E[i] * dp};
-                          });
-              });
+          over_row(box.row(y, z), [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
+            pull_bulk(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+          });
           for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
             const std::size_t n = row + std::size_t(x);
             next.phi[n] = f.phi[n];

@@ -57,7 +57,8 @@ struct Fluid {
 // Viscosity from phi: mu_A + (mu_B - mu_A) clip((phi - phi_min)/(phi_max - phi_min), 0, 1).
 inline double viscosity(const FluidParams& p, double phi) {
   const Coexistence& c = p.coexistence;
-  const double s = std::clamp((phi - c.phi_min) / (c.phi_max - c.phi_min), 0.0, 1.0);
+  // A product with the reciprocal, which a loop computes once, not a division per node.
+  const double s = std::clamp((phi - c.phi_min) * (1.0 / (c.phi_max - c.phi_min)), 0.0, 1.0);
   return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
 }
 
