@@ -362,6 +362,7 @@ struct Populations {
   std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x + pad]
   int plane_z[3];            // the plane each slot holds (-1: none)
   std::vector<int> row_y;    // the y of each row slot
+  std::vector<int> row_cy;   // per row slot: 0, or the c_y of the only directions pulled from it
   std::vector<int> slot_of_y;  // ny entries, -1 where the tile has no such row
 
   void reset(const Box& box, int max_rows) {
@@ -383,15 +384,23 @@ void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
   for (int y : pop.row_y)
     pop.slot_of_y[std::size_t(y)] = -1;
   pop.row_y.clear();
-  auto add = [&](int y) {
-    if (pop.slot_of_y[std::size_t(y)] >= 0) return;
+  pop.row_cy.clear();
+  auto add = [&](int y, int cy) {
+    if (const int slot = pop.slot_of_y[std::size_t(y)]; slot >= 0) {
+      // Already there: a tile row (all directions), or the row both below and above the tile
+      // (periodic y, ny = tile + 1): pulled from along c_y = +1 and -1.
+      if (pop.row_cy[std::size_t(slot)] != cy) pop.row_cy[std::size_t(slot)] = 0;
+      return;
+    }
     pop.slot_of_y[std::size_t(y)] = int(pop.row_y.size());
     pop.row_y.push_back(y);
+    pop.row_cy.push_back(cy);
   };
   for (int y = ya; y < yb; ++y)
-    add(y);
-  if (!box.y.outside(ya, -1)) add(box.y.neighbour(ya, -1));
-  if (!box.y.outside(yb - 1, 1)) add(box.y.neighbour(yb - 1, 1));
+    add(y, 0);
+  // The row below the tile is pulled from along c_y = +1 only, the row above along c_y = -1.
+  if (!box.y.outside(ya, -1)) add(box.y.neighbour(ya, -1), 1);
+  if (!box.y.outside(yb - 1, 1)) add(box.y.neighbour(yb - 1, 1), -1);
   for (int& z : pop.plane_z)
     z = -1;
 }
@@ -418,6 +427,40 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
 
 // The populations of every row slot of plane z into plane slot ps: per row one sweep for the
 // 15 f^c and one for the 15 g^c, each field read once per node.
+// The populations of the node row at `row` into base (Populations::at): per row one sweep for
+// the 15 f^c and one for the 15 g^c, each field read once per node; only those along c_y = Cy
+// unless Cy = 0: a row next to the tile is pulled from by the tile's row beside it alone, along
+// the 5 directions that point from it into the tile.
+// (Function templates, not lambdas, in the loops: a closure there would not vectorise.)
+template <int Cy, int... I>
+RBCFLOW_INLINE void store_f(std::integer_sequence<int, I...>, const StreamConstants& k,
+                            const In f, const DerivedView<const real> d, std::size_t m,
+                            double* out, std::size_t stride) {
+  ((Cy == 0 || lattice::cy[I] == Cy ? void(out[I * stride] = f_part<I>(k, f, d, m)) : void()), ...);
+}
+template <int Cy, int... I>
+RBCFLOW_INLINE void store_g(std::integer_sequence<int, I...>, const StreamConstants& k,
+                            const In f, const DerivedView<const real> d, std::size_t m,
+                            double* out, std::size_t stride) {
+  ((Cy == 0 || lattice::cy[I] == Cy
+        ? void(out[I * stride] = g_flow_part<I>(f, d, m) + g_stress_part<I>(k, d, m))
+        : void()),
+   ...);
+}
+template <int Cy>
+void compute_row(const Box& box, const StreamConstants& k, const In f,
+                 const DerivedView<const real> d, std::size_t row, double* base,
+                 std::size_t stride) {
+  constexpr auto directions = std::make_integer_sequence<int, Q>{};
+#pragma omp simd
+  for (int x = 0; x < box.nx; ++x)
+    store_f<Cy>(directions, k, f, d, row + std::size_t(x), base + x, stride);
+#pragma omp simd
+  for (int x = 0; x < box.nx; ++x)
+    store_g<Cy>(directions, k, f, d, row + std::size_t(x), base + Q * stride + x, stride);
+}
+
+// The populations of every row slot of plane z into plane slot ps.
 void compute_plane(const Box& box, const StreamConstants& k, const In f,
                    const DerivedView<const real> d, int z, int ps, Populations& pop) {
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
@@ -426,21 +469,10 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
     double* const base = pop.at(ps, rs, 0);
     const std::size_t stride = std::size_t(pop.stride);
-#pragma omp simd
-    for (int x = 0; x < box.nx; ++x) {
-      const std::size_t m = row + std::size_t(x);
-      for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-        constexpr int I = decltype(ic)::value;
-        base[I * stride + std::size_t(x)] = f_part<I>(k, f, d, m);
-      });
-    }
-#pragma omp simd
-    for (int x = 0; x < box.nx; ++x) {
-      const std::size_t m = row + std::size_t(x);
-      for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-        constexpr int I = decltype(ic)::value;
-        base[(Q + I) * stride + std::size_t(x)] = g_flow_part<I>(f, d, m) + g_stress_part<I>(k, d, m);
-      });
+    switch (pop.row_cy[std::size_t(rs)]) {
+      case 1: compute_row<1>(box, k, f, d, row, base, stride); break;
+      case -1: compute_row<-1>(box, k, f, d, row, base, stride); break;
+      default: compute_row<0>(box, k, f, d, row, base, stride);
     }
     if (!box.slab.split()) wrap_columns(pop, base, k.pressure_drop);
   }

@@ -124,6 +124,16 @@ TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);  // the steps changed the flow
 }
 
+// The rows next to a tile get the populations of the 5 directions that point into it only;
+// with periodic y and ny = 3, long rows make tiles of 2 rows, and the one row left is the row
+// both below and above the first tile, pulled from along c_y = +1 and -1.
+TEST(FastKernel, RowBelowAndAboveATileAgreesWithTheReference) {
+  const fluid::Fluid start = drop_in_channel(300, 3, 4, fluid::Face::periodic, fluid::Face::wall);
+  const auto [a, b] = step_both(start, 10);
+  EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
+  EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);
+}
+
 namespace {
 
 // Each of the three passes of the fast kernel against the reference, from the same state.
