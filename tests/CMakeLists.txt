@@ -18,7 +18,7 @@ rbcflow_test(test_pipe_flow numerics fluid/test_pipe_flow.cpp)
 rbcflow_test(test_geometry unit geometry/test_pipe.cpp)
 rbcflow_test(test_ibm unit ibm/test_kernels.cpp)
 rbcflow_test(test_io unit io/test_case.cpp io/test_output.cpp io/test_vtp.cpp io/test_checkpoint.cpp)
-rbcflow_test(test_app unit app/test_cli.cpp app/test_mesh_cli.cpp)
+rbcflow_test(test_app unit app/test_cli.cpp app/test_mesh_cli.cpp perf/test_machine.cpp)
 rbcflow_test(test_cell_runs numerics app/test_cell_runs.cpp)
 rbcflow_test(test_kernel unit app/test_kernel.cpp)
 rbcflow_test(test_membrane unit membrane/test_mesh.cpp membrane/test_shape.cpp
@@ -44,7 +44,7 @@ set_tests_properties(cli.version cli.bad_case_exit_2 cli.check_first_case cli.me
 # rbcflow bench on a small box: the table and the JSON line last; a bad size is bad input.
 add_test(NAME cli.bench_small COMMAND rbcflow bench --size 32,24,24 --steps 2 --threads 1)
 set_tests_properties(cli.bench_small PROPERTIES LABELS unit
-                     PASS_REGULAR_EXPRESSION "\"mlups_fluid\":[0-9.e+]+,.*\"mlups_total\":[0-9.e+]+,.*\"threads\":1")
+                     PASS_REGULAR_EXPRESSION "\"mlups_fluid\":[0-9.e+]+,.*\"mlups_total\":[0-9.e+]+,.*\"statistic\":\"median of the steps\".*\"threads\":1")
 add_test(NAME cli.bench_bad_size_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> bench --size 32,24; test $? -eq 2")
 set_tests_properties(cli.bench_bad_size_exit_2 PROPERTIES LABELS unit)

@@ -42,6 +42,7 @@ double seconds_since(clock_type::time_point t) {
   return std::chrono::duration<double>(clock_type::now() - t).count();
 }
 
+
 struct Machine {
   perf::Bandwidth bandwidth;
   double fma_gflops;
@@ -84,24 +85,24 @@ std::vector<Phase> time_fluid(const BenchOptions& o) {
   fluid::Fluid fl = drop_in_channel(o);
   for (int s = 0; s < 2; ++s)
     fluid::step(fl);
-  double t[3] = {0, 0, 0};
+  std::vector<double> t[3];
   for (long s = 0; s < o.steps; ++s) {
     auto t0 = clock_type::now();
     fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
-    t[0] += seconds_since(t0);
+    t[0].push_back(seconds_since(t0));
     t0 = clock_type::now();
     fluid::fast::compute_viscous_force(fl.box, fl.d);
-    t[1] += seconds_since(t0);
+    t[1].push_back(seconds_since(t0));
     t0 = clock_type::now();
     fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
-    t[2] += seconds_since(t0);
+    t[2].push_back(seconds_since(t0));
     std::swap(fl.now, fl.next);
   }
-  const double n = double(fl.box.size()), steps = double(o.steps);
-  return {{"fluid: derivatives (Eqs. 13-16)", t[0] / steps, n, n * kDerivativesBytes,
+  const double n = double(fl.box.size());
+  return {{"fluid: derivatives (Eqs. 13-16)", perf::median(t[0]), n, n * kDerivativesBytes,
            n * kDerivativesFlops},
-          {"fluid: viscous force", t[1] / steps, n, n * kViscousBytes, n * kViscousFlops},
-          {"fluid: collide and stream (Eqs. 5-11)", t[2] / steps, n, n * kCollideBytes,
+          {"fluid: viscous force", perf::median(t[1]), n, n * kViscousBytes, n * kViscousFlops},
+          {"fluid: collide and stream (Eqs. 5-11)", perf::median(t[2]), n, n * kCollideBytes,
            n * kCollideFlops}};
 }
 
@@ -109,11 +110,14 @@ Phase time_reference(const BenchOptions& o) {
   fluid::Fluid fl = drop_in_channel(o);
   fl.kernel = fluid::Kernel::reference;
   const long steps = std::max(2L, o.steps / 4);
-  const auto t0 = clock_type::now();
-  for (long s = 0; s < steps; ++s)
+  std::vector<double> t;
+  for (long s = 0; s < steps; ++s) {
+    const auto t0 = clock_type::now();
     fluid::step(fl);
+    t.push_back(seconds_since(t0));
+  }
   const double n = double(fl.box.size());
-  return {"fluid step, reference kernel", seconds_since(t0) / double(steps), n,
+  return {"fluid step, reference kernel", perf::median(t), n,
           n * (kDerivativesBytes + kViscousBytes + kCollideBytes), 0.0};
 }
 
@@ -147,13 +151,18 @@ PipeTimes time_pipe(const BenchOptions& o) {
   for (int s = 0; s < 2; ++s)
     time_step(sim);
   PipeTimes r;
-  const auto t0 = clock_type::now();
-  for (long s = 0; s < o.steps; ++s)
-    time_step(sim, &r.t);
-  r.total = seconds_since(t0) / double(o.steps);
-  r.t.fluid /= double(o.steps);
-  r.t.walls /= double(o.steps);
-  r.t.cells /= double(o.steps);
+  std::vector<double> fluid, walls, cells, total;
+  for (long s = 0; s < o.steps; ++s) {
+    StepTimes t;
+    const auto t0 = clock_type::now();
+    time_step(sim, &t);
+    total.push_back(seconds_since(t0));
+    fluid.push_back(t.fluid);
+    walls.push_back(t.walls);
+    cells.push_back(t.cells);
+  }
+  r.total = perf::median(total);
+  r.t = {perf::median(fluid), perf::median(walls), perf::median(cells)};
   r.nodes = double(sim.fluid.box.size());
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   r.operator_entries =
@@ -201,7 +210,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
                     pipe.nodes, 0, 0});
   phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
 
-  out << "\n| phase | ms/step | MLUPS | GB/s | GFLOP/s | bound ms | of bound |\n"
+  out << "\nms/step: the median over the steps of each phase\n"
+         "\n| phase | ms/step | MLUPS | GB/s | GFLOP/s | bound ms | of bound |\n"
          "|---|---|---|---|---|---|---|\n";
   for (const Phase& p : phases) {
     const double b = p.bound_seconds(m);
@@ -223,6 +233,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["threads"] = threads;
   j["precision"] = sizeof(lattice::real) == sizeof(double) ? "double" : "single";
   j["steps"] = o.steps;
+  j["statistic"] = "median of the steps";
   j["mlups_fluid"] = fluid_total.mlups();
   j["mlups_fluid_reference"] = reference.mlups();
   j["mlups_total"] = 1e-6 * pipe.nodes / pipe.total;

@@ -6,7 +6,6 @@
 #include <chrono>
 #include <memory>
 
-
 namespace perf {
 
 namespace {
@@ -109,6 +108,15 @@ double measure_fma_gflops(double seconds) {
     best = std::min(best, now() - t);
   }
   return flops_per_iteration * double(iterations) * threads / best / 1e9;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const std::size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(h), v.end());
+  const double upper = v[h];
+  if (v.size() % 2 == 1) return upper;
+  return 0.5 * (*std::max_element(v.begin(), v.begin() + std::ptrdiff_t(h)) + upper);
 }
 
 }  // namespace perf

@@ -2,6 +2,7 @@
 // What this machine can do: memory bandwidth (STREAM-like copy and triad) and the double-precision
 // FMA peak, measured on the spot, so that a kernel's speed can be set against its bound.
 #include <cstddef>
+#include <vector>
 
 namespace perf {
 
@@ -20,5 +21,11 @@ double measure_fma_gflops(double seconds = 0.2);
 
 // The vector width in doubles the FMA probe used (8: AVX-512, 4: AVX2, 1: scalar).
 int fma_vector_doubles();
+
+// The median of v (the mean of the two middle values for an even count; 0 for none). rbcflow
+// bench reports every phase's time per step as the median over its steps: on a shared machine
+// steps are slowed by other work (here the steps of one run spread by 20-40 %, a few by more),
+// and the median is less moved by the slowest of them than the mean.
+double median(std::vector<double> v);
 
 }  // namespace perf
