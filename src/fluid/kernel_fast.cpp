@@ -129,8 +129,8 @@ RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const Deriv
     add_c<ez>(syz, uy);
     add_c<ey>(syz, uz);
   });
-  // Products with 1/10 and 1/5, not divisions (within an ulp of the reference's quotients): a
-  // vector division takes 16 cycles, and these were 10 of them a node, half of the pass's time.
+  // Products with 1/10 and 1/5, not divisions (within an ulp of the reference's quotients): 10
+  // vector divisions a node fewer (the pass about 5 % faster, docs/performance.md).
   const double phi = f.phi[n];
   gx *= 0.1;
   gy *= 0.1;
