@@ -174,8 +174,8 @@ struct StreamConstants {
 };
 
 // The population that leaves node m along c_I (Eqs. 10-11, without the body force, which the
-// pull adds), in three parts that its own sweeps compute: f^c_I (Eq. 10); the part of g^c_I
-// (Eq. 11) from p, u and V; the part from S.
+// pull adds), in three parts: f^c_I (Eq. 10); the part of g^c_I (Eq. 11) from p, u and V; the
+// part from S.
 template <int I>
 RBCFLOW_INLINE double f_part(const StreamConstants& k, const In f,
                              const DerivedView<const real> d, std::size_t m) {
@@ -425,12 +425,10 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
   }
 }
 
-// The populations of every row slot of plane z into plane slot ps: per row one sweep for the
-// 15 f^c and one for the 15 g^c, each field read once per node.
-// The populations of the node row at `row` into base (Populations::at): per row one sweep for
-// the 15 f^c and one for the 15 g^c, each field read once per node; only those along c_y = Cy
-// unless Cy = 0: a row next to the tile is pulled from by the tile's row beside it alone, along
-// the 5 directions that point from it into the tile.
+// The populations of the node row at `row` into base (Populations::at): the 15 f^c and the 15
+// g^c in one sweep, each field read once per node (two sweeps, f and g, measured 6 % slower);
+// only those along c_y = Cy unless Cy = 0: a row next to the tile is pulled from by the tile's
+// row beside it alone, along the 5 directions that point from it into the tile.
 // (Function templates, not lambdas, in the loops: a closure there would not vectorise.)
 template <int Cy, int... I>
 RBCFLOW_INLINE void store_f(std::integer_sequence<int, I...>, const StreamConstants& k,
@@ -453,11 +451,10 @@ void compute_row(const Box& box, const StreamConstants& k, const In f,
                  std::size_t stride) {
   constexpr auto directions = std::make_integer_sequence<int, Q>{};
 #pragma omp simd
-  for (int x = 0; x < box.nx; ++x)
+  for (int x = 0; x < box.nx; ++x) {
     store_f<Cy>(directions, k, f, d, row + std::size_t(x), base + x, stride);
-#pragma omp simd
-  for (int x = 0; x < box.nx; ++x)
     store_g<Cy>(directions, k, f, d, row + std::size_t(x), base + Q * stride + x, stride);
+  }
 }
 
 // The populations of every row slot of plane z into plane slot ps.
