@@ -7,9 +7,13 @@
 //  * the bulk of a row is one branch-free loop along x that the compiler vectorises; walls of the
 //    box only change per-row constants (the neighbour row, the mirror sign, bounce-back), and so
 //    do dead neighbours for the runs of nodes next to them that share one pattern of dead
-//    neighbours (Row::EdgeRun: along a pipe's axis whole rows); the nodes across the periodic x
-//    boundary take the same node functions with a general neighbour lookup.
-// tests/fluid/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
+//    neighbours (Row::EdgeRun: along a pipe's axis whole rows); in the finite-difference passes
+//    the nodes across the periodic x boundary take the same node functions with a general
+//    neighbour lookup;
+//  * collide and stream computes each node's 30 populations once, into planes of a tile that stay
+//    in L2 (with columns beyond the row's ends for the periodic x boundary), and each node sums
+//    the 15 it pulls in registers.
+// tests/app/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
 #include <algorithm>
 #include <array>
 #include <cstddef>
