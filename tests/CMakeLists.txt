@@ -107,7 +107,9 @@ if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
   add_test(NAME mpi.one_process
            COMMAND rbcflow run ${split_case} --quiet --threads 1 --out ${mpi_out}/one)
   set_tests_properties(mpi.one_process PROPERTIES FIXTURES_SETUP mpi_one)
-  foreach(ranks 1 2 3)
+  # 6 ranks: slabs of 4 planes, one of them inside the constriction, where a ghost plane carries
+  # flow in rows whose own planes are all dead (collide must compute its populations there).
+  foreach(ranks 1 2 3 6)
     add_test(NAME mpi.ranks_${ranks}_same_timeseries
              COMMAND sh -c "${mpirun} -np ${ranks} $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --out ${mpi_out}/ranks${ranks} && ${compare} ${mpi_out}/one/timeseries.csv ${mpi_out}/ranks${ranks}/timeseries.csv --min-rows 6")
     set_tests_properties(mpi.ranks_${ranks}_same_timeseries PROPERTIES FIXTURES_REQUIRED mpi_one

@@ -42,7 +42,6 @@ double seconds_since(clock_type::time_point t) {
   return std::chrono::duration<double>(clock_type::now() - t).count();
 }
 
-
 struct Machine {
   perf::Bandwidth bandwidth;
   double fma_gflops;

@@ -1,5 +1,5 @@
-// The fast form of the three fluid passes (Eqs. 5-16), the same arithmetic as the plain ones in
-// two_phase.cpp (the reference), arranged for speed:
+// The fast form of the three fluid passes (Eqs. 5-16), the same equations as the plain ones in
+// two_phase.cpp (the reference), arranged for speed (and products with 1/10 where it divides):
 //  * each node gathers all of its 14 (or 15) neighbours at once, the accumulators in registers,
 //    instead of one sweep of the row per direction;
 //  * the directions are unrolled at compile time, so that every c_i component is a constant and
@@ -355,13 +355,15 @@ namespace {
 
 // The populations of a tile's source rows (Eqs. 10-11, without the body force, which the pull
 // adds), computed once per node and pulled from by the 9 rows around each: f^c_I and g^c_I for
-// all 15 directions of a row of nx nodes, for up to 3 planes z. The rows of a plane are the
-// tile's rows and the row on each side; the tile is sized so that the 3 planes stay in L2.
+// the 15 directions of a row of nx nodes (5 for the rows beside the tile, compute_row), for up
+// to 3 planes z. The rows of a plane are the tile's rows and the row on each side; the tile is
+// sized so that the 3 planes stay in L2.
 // In a whole box each row of populations has a column x = -1 and x = nx beyond its ends: the
 // populations that cross the periodic x boundary (wrap_columns), so that the pull of the nodes
 // at x = 0 and nx - 1 is the bulk's.
 struct Populations {
-  static constexpr int pad = 8;  // columns before x = 0 and after nx - 1 (x = -1 and nx used)
+  static constexpr int pad = 8;  // columns before x = 0 and after nx - 1: a cache line of
+                                 // doubles (x = -1 and nx are used)
   int nx = 0, rows = 0, stride = 0;
   std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x + pad]
   int plane_z[3];            // the plane each slot holds (-1: none)
@@ -466,8 +468,12 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
                    const DerivedView<const real> d, int z, int ps, Populations& pop) {
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
     const Row& r = box.row(pop.row_y[std::size_t(rs)], z);
-    if (r.runs.empty() && r.edge.empty()) continue;  // all dead: nothing pulls from it
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
+    // All dead: nothing pulls from it. (A slab's Row holds its own planes only; a ghost plane's
+    // node, from the next slab, can carry flow where all of them are dead.)
+    if (r.runs.empty() && r.edge.empty() &&
+        (!box.slab.split() || (box.is_dead(row) && box.is_dead(row + std::size_t(box.nx - 1)))))
+      continue;
     double* const base = pop.at(ps, rs, 0);
     const std::size_t stride = std::size_t(pop.stride);
     switch (pop.row_cy[std::size_t(rs)]) {
@@ -582,9 +588,10 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
         const std::array<int, 3> planes = ensure_planes(box, k, f, d, z, pop);
         for (int y = ya; y < yb; ++y) {
           const std::size_t row = box.index(0, y, z);
-          over_row(box.row(y, z), [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
-            pull_bulk(box, k, next, row, y, z, x0, x1, dead, planes, pop);
-          });
+          over_row(box.row(y, z),
+                   [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
+                     pull_bulk(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+                   });
           for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
             const std::size_t n = row + std::size_t(x);
             next.phi[n] = f.phi[n];

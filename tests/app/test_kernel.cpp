@@ -193,6 +193,41 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
   expect_passes_agree(sim.fluid);
 }
 
+// Long rows cut the collide pass into tiles of 2 rows, so that the rows beside a tile (which
+// hold 5 populations only) lie next to the pipe's dead nodes and its edge runs.
+TEST(FastKernel, LongConstrictedPipeInSmallTilesAgreesWithTheReference) {
+  const io::Case c = io::parse_case(R"(
+[lattice]
+nx = 300
+ny = 14
+nz = 14
+[fluid]
+viscosity_outer = 0.1
+viscosity_inner = 0.03
+pressure_drop = 2e-2
+[boundary]
+y = "wall"
+z = "wall"
+[pipe]
+diameter = 8.0
+[pipe.constriction]
+start = 120.0
+half_length = 30.0
+min_diameter = 5.0
+)",
+                                    "kernel");
+  app::Simulation a = app::make_simulation(c), b = app::make_simulation(c);
+  ASSERT_FALSE(a.fluid.box.dead.empty());
+  a.fluid.kernel = fluid::Kernel::reference;
+  b.fluid.kernel = fluid::Kernel::fast;
+  for (int s = 0; s < 10; ++s) {
+    app::time_step(a);
+    app::time_step(b);
+  }
+  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), 1e-12);
+  EXPECT_GT(fluid::max_speed(a.fluid.box, a.fluid.now), 1e-5);  // the pipe flows
+}
+
 TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
   const auto [a, b] = step_both(drop_in_channel(), 100);
   EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
