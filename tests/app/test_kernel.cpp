@@ -113,6 +113,18 @@ std::pair<fluid::Fluid, fluid::Fluid> step_both(const fluid::Fluid& start, int s
   return {std::move(a), std::move(b)};
 }
 
+// The case's simulation stepped `steps` times with the reference kernel and with the fast one.
+std::pair<app::Simulation, app::Simulation> simulate_both(const io::Case& c, int steps) {
+  app::Simulation a = app::make_simulation(c), b = app::make_simulation(c);
+  a.fluid.kernel = fluid::Kernel::reference;
+  b.fluid.kernel = fluid::Kernel::fast;
+  for (int s = 0; s < steps; ++s) {
+    app::time_step(a);
+    app::time_step(b);
+  }
+  return {std::move(a), std::move(b)};
+}
+
 }  // namespace
 
 // Rows long enough for several tiles of the collide pass (their edge rows pull from the next
@@ -216,14 +228,8 @@ half_length = 30.0
 min_diameter = 5.0
 )",
                                     "kernel");
-  app::Simulation a = app::make_simulation(c), b = app::make_simulation(c);
+  const auto [a, b] = simulate_both(c, 10);
   ASSERT_FALSE(a.fluid.box.dead.empty());
-  a.fluid.kernel = fluid::Kernel::reference;
-  b.fluid.kernel = fluid::Kernel::fast;
-  for (int s = 0; s < 10; ++s) {
-    app::time_step(a);
-    app::time_step(b);
-  }
   EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), 1e-12);
   EXPECT_GT(fluid::max_speed(a.fluid.box, a.fluid.now), 1e-5);  // the pipe flows
 }
@@ -235,16 +241,9 @@ TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
 }
 
 TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
-  const io::Case c = io::parse_case(kPipeWithCell, "kernel");
-  app::Simulation a = app::make_simulation(c), b = app::make_simulation(c);
+  const auto [a, b] = simulate_both(io::parse_case(kPipeWithCell, "kernel"), 100);
   ASSERT_TRUE(a.walls.has_value());
   ASSERT_FALSE(a.fluid.box.dead.empty());
-  a.fluid.kernel = fluid::Kernel::reference;
-  b.fluid.kernel = fluid::Kernel::fast;
-  for (int s = 0; s < 100; ++s) {
-    app::time_step(a);
-    app::time_step(b);
-  }
   const double d = fields_difference(b.fluid.now, a.fluid.now);
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3e", d);
