@@ -8,8 +8,8 @@
 //    box only change per-row constants (the neighbour row, the mirror sign, bounce-back), and so
 //    do dead neighbours for the runs of nodes next to them that share one pattern of dead
 //    neighbours (Row::EdgeRun: along a pipe's axis whole rows); in the finite-difference passes
-//    the nodes across the periodic x boundary take the same node functions with a general
-//    neighbour lookup;
+//    the nodes at the periodic x ends take the same node functions one by one, their neighbours
+//    along x at the other end of the neighbour rows;
 //  * collide and stream computes each node's 30 populations once, into planes of a tile that stay
 //    in L2 (with columns beyond the row's ends for the periodic x boundary), and each node sums
 //    the 15 it pulls in registers.
@@ -296,22 +296,28 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too) {
           return FdNeighbour{u.at[i] + std::size_t(x), u.sign[i]};
         });
     };
-    auto general = [&](int x) __attribute__((always_inline)) {
-      node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-        const Neighbour nb = fd_neighbour(box, x, y, z, i);
-        return FdNeighbour{nb.m, nb.sign};
+    // A node at x = 0 or nx - 1 of a whole box, on its own: its neighbours along -x (+x) are at
+    // the other end of their rows (the sum wraps modulo 2^64 as at[i] does); a dead one is the
+    // node itself with u reversed (as fd_neighbour).
+    auto end = [&](int x, std::uint16_t pattern) __attribute__((always_inline)) {
+      const std::size_t n = row + std::size_t(x);
+      node(n, [&](int i) __attribute__((always_inline)) {
+        if ((pattern >> i) & 1u) return FdNeighbour{n, -1.0};
+        std::size_t m = t.at[i] + std::size_t(x);
+        if (x == 0 && lattice::cx[i] == -1) m += std::size_t(box.nx);
+        if (x == box.nx - 1 && lattice::cx[i] == 1) m -= std::size_t(box.nx);
+        return FdNeighbour{m, t.sign[i]};
       });
     };
-    // The nodes at x = 0 and nx - 1 of a whole box, whose neighbours wrap, one by one.
     for (const auto& [x0, x1] : r.runs) {
       bulk(x0 == 0 ? 1 : x0, x1 == box.nx ? box.nx - 1 : x1, 0);
-      if (x0 == 0) general(0);
-      if (x1 == box.nx && box.nx > 1) general(box.nx - 1);
+      if (x0 == 0) end(0, 0);
+      if (x1 == box.nx && box.nx > 1) end(box.nx - 1, 0);
     }
     for (const Row::EdgeRun& e : r.edge_runs)
       bulk(e.begin, e.end, e.dead);
     for (const Row::EdgeRun& e : r.edge_wrap)
-      general(e.begin);
+      end(e.begin, e.dead);
     if (dead_too)
       for (int x : r.dead)
         dead(row + std::size_t(x));
