@@ -248,6 +248,7 @@ struct FdRow {
   }
 };
 
+// For collide and stream (the finite-difference passes go over a row in for_fd_nodes):
 // bulk(x0, x1, dead) for every run of a row: the runs of nodes with no dead neighbour (dead = 0)
 // and the runs of edge nodes (dead: their pattern of dead neighbours, Row::EdgeRun), those at
 // x = 0 and nx - 1 of a whole box one node each (Row::edge_wrap). A run may begin at x = 0 or end
