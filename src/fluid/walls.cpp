@@ -152,8 +152,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   w.separable = ibm::build_separable_stencil(grid, points.x, points.y, points.z);
   w.iterations = iterations;
   for (int a = 0; a < 3; ++a) {
-    w.g_nodes[a].resize(w.stencil.nodes.size());
-    w.g_points[a].resize(w.stencil.points);
+    if (correct_pressure) w.g_nodes[a].resize(w.stencil.nodes.size());
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
   }
@@ -172,10 +171,6 @@ namespace {
 ibm::Vector3 of(std::vector<double> (&v)[3]) {
   return {{v[0].data(), v[1].data(), v[2].data()}};
 }
-ibm::ConstVector3 of_const(const std::vector<double> (&v)[3]) {
-  return {{v[0].data(), v[1].data(), v[2].data()}};
-}
-
 ibm::LatticeVector3 velocity(const Fields& f) {
   return {{f.ux.data(), f.uy.data(), f.uz.data()}};
 }
@@ -259,15 +254,31 @@ void iterate(WallForcing& w, const double* g, double* next) {
   }
 }
 
-// u = u* + G at the reached nodes, G spread from the points (Eqs. 21-22; u still holds u*).
-void correct(WallForcing& w, Fields& f) {
-  ibm::spread(w.stencil, of_const(w.g_points), of(w.g_nodes));
-  const std::vector<std::size_t>& nodes = w.stencil.nodes;
+// u = u* + G at the reached nodes, G spread from the points' packed G (Eqs. 21-22; u still holds
+// u*): per node its points' terms in two partial sums, taken in turn, as ibm::spread. With the
+// flux correction G stays at the nodes too (g_nodes).
+void correct(WallForcing& w, const double* g, Fields& f) {
+  const ibm::Stencil& s = w.stencil;
   real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
+  const bool keep = w.correct_pressure;
 #pragma omp parallel for schedule(static)
-  for (std::size_t m = 0; m < nodes.size(); ++m)
+  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
+    Packed s0 = {0, 0, 0, 0}, s1 = s0;
+    std::size_t e = s.node_begin[m];
+    const std::size_t end = s.node_begin[m + 1];
+    for (; e + 2 <= end; e += 2) {
+      add_packed(s0, s.node_weight[e], g, s.node_point[e]);
+      add_packed(s1, s.node_weight[e + 1], g, s.node_point[e + 1]);
+    }
+    if (e < end) add_packed(s0, s.node_weight[e], g, s.node_point[e]);
+    const Packed sum = s0 + s1;
+    const std::size_t n = s.nodes[m];
     for (int a = 0; a < 3; ++a)
-      u[a][nodes[m]] = real(u[a][nodes[m]] + w.g_nodes[a][m]);
+      u[a][n] = real(u[a][n] + sum[a]);
+    if (keep)
+      for (int a = 0; a < 3; ++a)
+        w.g_nodes[a][m] = sum[a];
+  }
 }
 
 }  // namespace
@@ -285,11 +296,7 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
     iterate(w, g, next);  // Eqs. 21-24: G_{l+1} = G_l - (U_0 + A G_l)
     std::swap(g, next);
   }
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < points; ++k)
-    for (int a = 0; a < 3; ++a)
-      w.g_points[a][k] = g[4 * k + std::size_t(a)];
-  correct(w, f);  // u = u* + G_L (Eqs. 21-22)
+  correct(w, g, f);  // u = u* + G_L (Eqs. 21-22)
   if (!w.correct_pressure) return;
   // p -= div G / 6: the next step's pressure update sees div(u* + G); this takes div G back out.
 #pragma omp parallel for schedule(static)

@@ -30,9 +30,9 @@ struct WallForcing {
   std::vector<std::size_t> a_begin;
   std::vector<std::uint32_t> a_point;
   std::vector<double> a_weight;
-  // Work arrays: the force at the points and spread onto the reached nodes, the interpolated
-  // velocity at the points, A G at the shared points of a split box.
-  std::vector<double> g_points[3], g_nodes[3], u_points[3], a_g[3];
+  // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
+  // the interpolated velocity at the points, A G at the shared points of a split box.
+  std::vector<double> g_nodes[3], u_points[3], a_g[3];
   // G_l and G_{l+1} of the iterations, (x, y, z, 0) per point: what A reads.
   std::vector<double> g_packed, g_next;
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 namespace ibm {
@@ -145,6 +146,8 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
       p.wy[q] = a[1].w[q];
       p.wz[q] = a[2].w[q];
     }
+    p.row = j[0][0] >= 0 && j[0][1] == j[0][0] + 1 && j[0][2] == j[0][0] + 2 &&
+            j[0][3] == j[0][0] + 3;
     p.live = 0;
     for (int kz = 0; kz < 4; ++kz)
       for (int ky = 0; ky < 4; ++ky)
@@ -159,29 +162,78 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
   return s;
 }
 
+namespace {
+
+using Packed = double __attribute__((vector_size(32)));
+using Lanes = long long __attribute__((vector_size(32)));
+
+// Four consecutive values of a field, in double.
+Packed four(const lattice::real* v) {
+  lattice::real r[4];
+  std::memcpy(r, v, sizeof r);
+  return Packed{r[0], r[1], r[2], r[3]};
+}
+
+// A point whose x nodes are a line of 4 (Point::row): the 16 lines (ky, kz) as short vectors
+// along x, the 3 components summed per lane over (kz, ky), then the lanes (0 + 1) + (2 + 3).
+// The lanes of nodes that do not count (bits of Point::live) are not added: selected, not
+// multiplied by 0, so that a dead node's value never enters.
+void interpolate_row(const SeparableStencil::Point& p, const lattice::real* const f[3],
+                     double out[3]) {
+  const Lanes bit = {1, 2, 4, 8};
+  const Packed zero = {0, 0, 0, 0};
+  Packed wx;
+  std::memcpy(&wx, p.wx, sizeof wx);
+  Packed u0 = zero, u1 = zero, u2 = zero;
+  for (int kz = 0; kz < 4; ++kz)
+    for (int ky = 0; ky < 4; ++ky) {
+      const long long line = (long long)((p.live >> (4 * ky + 16 * kz)) & 15u);
+      const Lanes live = ((Lanes{} + line) & bit) != 0;
+      const Packed w = (wx * p.wy[ky]) * p.wz[kz];  // Eq. 18, as build_stencil
+      const std::size_t n = p.y[ky] + p.z[kz] + p.x[0];
+      u0 += live ? four(f[0] + n) * w : zero;
+      u1 += live ? four(f[1] + n) * w : zero;
+      u2 += live ? four(f[2] + n) * w : zero;
+    }
+  out[0] = (u0[0] + u0[1]) + (u0[2] + u0[3]);
+  out[1] = (u1[0] + u1[1]) + (u1[2] + u1[3]);
+  out[2] = (u2[0] + u2[1]) + (u2[2] + u2[3]);
+}
+
+// Any point (the x nodes wrap, or are in part another slab's): node by node, one partial sum
+// per plane kz, added (0 + 1) + (2 + 3).
+void interpolate_nodes(const SeparableStencil::Point& p, const lattice::real* const f[3],
+                       double out[3]) {
+  double u[4][3] = {};
+  for (int ky = 0; ky < 4; ++ky)
+    for (int kx = 0; kx < 4; ++kx)
+      for (int kz = 0; kz < 4; ++kz) {  // innermost, so that the four chains interleave
+        const int bit = kx + 4 * ky + 16 * kz;
+        if (!((p.live >> bit) & 1)) continue;
+        const std::size_t n = p.y[ky] + p.z[kz] + p.x[kx];
+        const double w = p.wx[kx] * p.wy[ky] * p.wz[kz];  // Eq. 18, as build_stencil
+        u[kz][0] += f[0][n] * w;
+        u[kz][1] += f[1][n] * w;
+        u[kz][2] += f[2][n] * w;
+      }
+  for (int c = 0; c < 3; ++c)
+    out[c] = (u[0][c] + u[1][c]) + (u[2][c] + u[3][c]);
+}
+
+}  // namespace
+
 void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_points) {
-  const lattice::real* const f0 = field.c[0];
-  const lattice::real* const f1 = field.c[1];
-  const lattice::real* const f2 = field.c[2];
+  const lattice::real* const f[3] = {field.c[0], field.c[1], field.c[2]};
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < s.points.size(); ++k) {
     const SeparableStencil::Point& p = s.points[k];
-    // One partial sum per plane kz (four independent chains of additions instead of one of 64),
-    // added (0 + 1) + (2 + 3): a fixed order.
-    double u[4][3] = {};
-    for (int ky = 0; ky < 4; ++ky)
-      for (int kx = 0; kx < 4; ++kx)
-        for (int kz = 0; kz < 4; ++kz) {  // innermost, so that the four chains interleave
-          const int bit = kx + 4 * ky + 16 * kz;
-          if (!((p.live >> bit) & 1)) continue;
-          const std::size_t n = p.y[ky] + p.z[kz] + p.x[kx];
-          const double w = p.wx[kx] * p.wy[ky] * p.wz[kz];  // Eq. 18, as build_stencil
-          u[kz][0] += f0[n] * w;
-          u[kz][1] += f1[n] * w;
-          u[kz][2] += f2[n] * w;
-        }
+    double u[3];
+    if (p.row)
+      interpolate_row(p, f, u);
+    else
+      interpolate_nodes(p, f, u);
     for (int c = 0; c < 3; ++c)
-      at_points.c[c][k] = (u[0][c] + u[1][c]) + (u[2][c] + u[3][c]);
+      at_points.c[c][k] = u[c];
   }
 }
 

@@ -47,16 +47,17 @@ struct Stencil {
 
 // The same weights of Peskin's kernel in separable form, for interpolation: per point the 4
 // nodes along each axis (x wrapped, y and z as offsets into the field) and their 1-D weights;
-// 152 bytes per point where the Stencil streams 16 per weight (64 per point). Which of the 64
+// 192 bytes per point where the Stencil streams 16 per weight (64 per point). Which of the 64
 // nodes count (a nonzero weight on a live node) is one bit each. interpolate() with it gives the
-// Stencil's sums to round-off: the same products (w_x w_y) w_z in the same order (the compiler may
-// fuse other multiply-adds), on any number of threads the same bits.
+// Stencil's sums to round-off: the same weights (w_x w_y) w_z, summed in another fixed order, on
+// any number of threads the same bits.
 struct SeparableStencil {
   struct Point {
     std::uint32_t x[4];
     std::uint64_t y[4], z[4];
     double wx[4], wy[4], wz[4];
     std::uint64_t live;  // bit kx + 4 ky + 16 kz
+    bool row;            // x[q] = x[0] + q: a line of 4 nodes, taken as one short vector
   };
   std::vector<Point> points;
 };

@@ -168,8 +168,8 @@ TEST(Stencil, OneAndTwoThreadsSpreadIdentically) {
 }
 
 TEST(SeparableStencil, InterpolatesAsTheStencil) {
-  // Points across the periodic x boundary and next to dead nodes; a field that is not zero at the
-  // dead nodes, so that a dead node counted by mistake would show.
+  // Points across the periodic x boundary and next to dead nodes; a field that is NaN at the dead
+  // nodes, so that a dead node counted by mistake, even with a zero weight, would show.
   Grid g = grid(16);
   std::vector<unsigned char> dead(16 * 16 * 16, 0);
   for (std::size_t n = 0; n < dead.size(); n += 7)
@@ -181,10 +181,15 @@ TEST(SeparableStencil, InterpolatesAsTheStencil) {
   p.z.push_back(7.5);
   const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
   const SeparableStencil sep = build_separable_stencil(g, p.x, p.y, p.z);
+  std::size_t rows = 0;  // points taken as lines of 4 nodes along x; the others node by node
+  for (const SeparableStencil::Point& q : sep.points)
+    rows += q.row ? 1 : 0;
+  EXPECT_GT(rows, 250u);
+  EXPECT_FALSE(sep.points.back().row);  // its x nodes wrap: 15, 0, 1, 2
   Three field(dead.size());
   for (std::size_t n = 0; n < dead.size(); ++n)
     for (int a = 0; a < 3; ++a)
-      field.v[a][n] = std::cos(0.37 * double(n) + a);
+      field.v[a][n] = dead[n] ? std::nan("") : std::cos(0.37 * double(n) + a);
   Three u(p.x.size()), v(p.x.size());
   interpolate(s, field.lattice(), u.out());
   interpolate(sep, field.lattice(), v.out());
