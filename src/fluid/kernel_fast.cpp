@@ -599,12 +599,6 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
                    [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
                      pull_bulk(box, k, next, row, y, z, x0, x1, dead, planes, pop);
                    });
-          for (int x : box.row(y, z).dead) {  // dead nodes keep their state (at rest)
-            const std::size_t n = row + std::size_t(x);
-            next.phi[n] = f.phi[n];
-            next.p[n] = f.p[n];
-            next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
-          }
         }
       }
     }

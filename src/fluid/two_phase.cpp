@@ -298,6 +298,10 @@ void step(Fluid& fluid) {
   const NodeForces& m = fluid.membrane;
   Derived& d = fluid.d;
   Fields& f = fluid.now;
+  if (fast && !fluid.dead_state_in_both) {
+    copy_dead_state(fluid.box, f, fluid.next);
+    fluid.dead_state_in_both = true;
+  }
   exchange_ghosts(fluid, {&f.phi, &f.p, &f.ux, &f.uy, &f.uz});
   add_pressure_jump(fluid);
   (fast ? fast::compute_derivatives : reference::compute_derivatives)(fluid.box, fluid.params,
@@ -316,6 +320,18 @@ void step(Fluid& fluid) {
   (fast ? fast::collide_and_stream : reference::collide_and_stream)(fluid.box, fluid.params,
                                                                     fluid.now, fluid.d, fluid.next);
   std::swap(fluid.now, fluid.next);
+}
+
+void copy_dead_state(const Box& box, Fields& f, Fields& next) {
+  if (box.dead.empty()) return;
+#pragma omp parallel for schedule(static)
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    if (!box.dead[n]) continue;
+    f.ux[n] = f.uy[n] = f.uz[n] = 0.0;
+    next.phi[n] = f.phi[n];
+    next.p[n] = f.p[n];
+    next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
+  }
 }
 
 double total_phi(const Box& b, const Fields& f) {

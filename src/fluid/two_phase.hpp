@@ -50,6 +50,9 @@ struct Fluid {
   NodeForces membrane;  // empty without cells
   Kernel kernel = Kernel::fast;
   Exchange* exchange = nullptr;  // a slab of a split box: fills the ghost planes (else nullptr)
+  // Both buffers hold the dead nodes' state (phi and p as they were, u = 0), which no pass
+  // changes: the fast collide then leaves dead nodes alone (step() sets this at its first call).
+  bool dead_state_in_both = false;
 
   Fluid(const Box& b, const FluidParams& p);
 };
@@ -72,12 +75,18 @@ void compute_viscous_force(const Box& box, Derived& d);
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
                         Fields& next);
 }  // namespace reference
-namespace fast {  // the same three passes, the same contracts
+namespace fast {  // the same three passes, the same contracts, except that
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d);
 void compute_viscous_force(const Box& box, Derived& d);
+// collide leaves the dead nodes of next as they are: they must hold the dead state already
+// (copy_dead_state; step() does this once, Fluid::dead_state_in_both).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
                         Fields& next);
 }  // namespace fast
+
+// At every dead node: u = 0 in f, and next gets f's state (phi, p, u = 0), the state that the
+// reference collide writes there each step and keeps.
+void copy_dead_state(const Box& box, Fields& f, Fields& next);
 
 // One full time step of the fluid: the three passes above of fluid.kernel (with fluid.membrane
 // applied between them), then now <-> next. In a slab, the ghost planes of what each pass reads

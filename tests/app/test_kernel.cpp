@@ -179,7 +179,9 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   EXPECT_LE(relative_difference(b.vx, a.vx), 1e-14);
   EXPECT_LE(relative_difference(b.vy, a.vy), 1e-14);
   EXPECT_LE(relative_difference(b.vz, a.vz), 1e-14);
-  fluid::Fields ra(box.size()), rb(box.size());
+  // The fast collide leaves dead nodes alone: its output holds their state already, as in
+  // fluid::step; every other node of it starts at the old state, which the pass must replace.
+  fluid::Fields ra(box.size()), rb = fl.now;
   fluid::reference::collide_and_stream(box, fl.params, fl.now, a, ra);
   fluid::fast::collide_and_stream(box, fl.params, fl.now, a, rb);
   // u is a sum of 15 populations of order E p (0.1) that cancels to order 1e-3: round-off of
@@ -286,6 +288,30 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
   EXPECT_NE(b.fluid.d.mu[box.index(0, 0, 0)], 0.0);
   // The cell moved: the comparison is of a flow, not of a fluid at rest.
   EXPECT_GT(std::abs(a.fluid.now.ux[a.fluid.box.index(6, 10, 10)]), 1e-4);
+}
+
+// The fast collide does not write dead nodes (Fluid::dead_state_in_both): both of its buffers
+// hold their state from the first step on, as the reference's, which writes it every step. After
+// an odd number of steps, so that a buffer that missed it would show (the buffers swap).
+TEST(FastKernel, DeadNodesHoldTheirStateInBothBuffers) {
+  const auto [a, b] = simulate_both(io::parse_case(kPipeWithCell, "kernel"), 7);
+  const fluid::Box& box = a.fluid.box;
+  std::size_t dead = 0, differ = 0;
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    if (!box.is_dead(n)) continue;
+    ++dead;
+    for (const auto* pair : {&a.fluid.now, &a.fluid.next}) {
+      const fluid::Fields& ref = *pair;
+      const fluid::Fields& fast = pair == &a.fluid.now ? b.fluid.now : b.fluid.next;
+      differ += ref.phi[n] != fast.phi[n] || ref.p[n] != fast.p[n] || fast.ux[n] != 0.0 ||
+                fast.uy[n] != 0.0 || fast.uz[n] != 0.0;
+    }
+  }
+  ASSERT_GT(dead, 100u);
+  EXPECT_EQ(differ, 0u);
+  EXPECT_NE(b.fluid.next.phi[box.index(0, 0, 0)], 0.0);  // the state, not zeros compared
+  EXPECT_NEAR(fluid::total_phi(b.fluid), fluid::total_phi(a.fluid),
+              1e-12 * fluid::total_phi(a.fluid));
 }
 
 TEST(FastKernel, ResultsAreTheSameForAnyNumberOfThreads) {
