@@ -33,7 +33,9 @@ constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // r
 // (separable weights: 3 values of velocity gathered; spread: 4 bytes of point index, 8 of weight,
 // 3 x 8 of force gathered; 3 multiply-adds each), then per iteration one product with the
 // point operator A per entry (4 bytes of index, 8 of value, 3 x 8 of G gathered, 3 multiply-adds).
-// The gathers mostly hit cache: an upper bound on bytes.
+// The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its data (A, the weights,
+// u at the reached nodes) stays in the L3, so its bound is the loads it issues
+// (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes.
 constexpr double kWallFlopsPerWeight = 2 * 6, kWallBytesPerWeight = 3 * kValue + 36;
 constexpr double kWallFlopsPerEntry = 6, kWallBytesPerEntry = 36;
 
@@ -45,6 +47,7 @@ double seconds_since(clock_type::time_point t) {
 struct Machine {
   perf::Bandwidth bandwidth;
   double fma_gflops;
+  double loads_per_s;  // from L1, all threads (perf::measure_load_rate)
 };
 
 struct Phase {
@@ -53,9 +56,13 @@ struct Phase {
   double nodes = 0;    // for MLUPS: every node of the box
   double bytes = 0;    // per step (0: not modelled)
   double flops = 0;    // per step
+  double loads = 0;    // per step: load instructions, for a phase whose data stays in cache
   double mlups() const { return nodes / seconds / 1e6; }
+  // The bytes at the memory's bandwidth (not for a phase in cache: loads > 0), the flops at the
+  // FMA peak, the loads at the rate of loads from L1: the largest.
   double bound_seconds(const Machine& m) const {
-    return std::max(bytes / (m.bandwidth.triad_gbs * 1e9), flops / (m.fma_gflops * 1e9));
+    const double memory = loads > 0 ? 0.0 : bytes / (m.bandwidth.triad_gbs * 1e9);
+    return std::max({memory, flops / (m.fma_gflops * 1e9), loads / m.loads_per_s});
   }
 };
 
@@ -142,6 +149,7 @@ struct PipeTimes {
   StepTimes t;
   double total = 0, nodes = 0, weights = 0, vertices = 0;
   double operator_entries = 0;  // entries of A times the iterations
+  double wall_loads = 0;        // fluid::wall_forcing_loads
 };
 
 PipeTimes time_pipe(const BenchOptions& o) {
@@ -166,6 +174,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   r.operator_entries =
       sim.walls ? double(sim.walls->a_weight.size()) * sim.walls->iterations : 0.0;
+  r.wall_loads = sim.walls ? fluid::wall_forcing_loads(*sim.walls) : 0.0;
   r.vertices = double(sim.membranes.cells.at(0).x.size());
   return r;
 }
@@ -184,10 +193,12 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << " steps per phase, " << threads << " thread" << (threads == 1 ? "" : "s")
       << (sizeof(lattice::real) == sizeof(double) ? ", double precision\n"
                                                   : ", fields in single precision\n");
-  const Machine m{perf::measure_bandwidth(), perf::measure_fma_gflops()};
+  const Machine m{perf::measure_bandwidth(), perf::measure_fma_gflops(),
+                  perf::measure_load_rate()};
   out << "machine: memory " << fixed(m.bandwidth.triad_gbs, 1) << " GB/s (triad), "
       << fixed(m.bandwidth.copy_gbs, 1) << " GB/s (copy); FMA peak " << fixed(m.fma_gflops, 1)
-      << " GFLOP/s (" << perf::fma_vector_doubles() << " doubles per vector)\n";
+      << " GFLOP/s (" << perf::fma_vector_doubles() << " doubles per vector); loads from L1 "
+      << fixed(m.loads_per_s / 1e9, 1) << " per ns\n";
 
   std::vector<Phase> phases = time_fluid(o);
   Phase fluid_total{"fluid step (sum of the three passes)", 0, phases[0].nodes, 0, 0};
@@ -204,7 +215,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
                     fluid_total.flops});
   phases.push_back({"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
                     pipe.weights * kWallBytesPerWeight + pipe.operator_entries * kWallBytesPerEntry,
-                    pipe.weights * kWallFlopsPerWeight + pipe.operator_entries * kWallFlopsPerEntry});
+                    pipe.weights * kWallFlopsPerWeight + pipe.operator_entries * kWallFlopsPerEntry,
+                    pipe.wall_loads});
   phases.push_back({"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells,
                     pipe.nodes, 0, 0});
   phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
@@ -245,6 +257,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["fraction_of_bound_fluid"] = fluid_total.bound_seconds(m) / fluid_total.seconds;
   j["triad_gbs"] = m.bandwidth.triad_gbs;
   j["fma_gflops"] = m.fma_gflops;
+  j["loads_per_ns"] = m.loads_per_s / 1e9;
+  j["fraction_of_bound_walls"] = phases[phases.size() - 3].bound_seconds(m) / pipe.t.walls;
   out << j.dump() << "\n";
 }
 

@@ -311,6 +311,17 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   }
 }
 
+double wall_forcing_loads(const WallForcing& w) {
+  double interpolation = 0;
+  for (const ibm::SeparableStencil::Point& p : w.separable.points)
+    interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
+  const double points = double(w.stencil.points);
+  const double iterations = double(w.iterations) * (3.0 * double(w.a_weight.size()) + 6.0 * points);
+  const double correction =
+      3.0 * double(w.stencil.node_weight.size()) + 3.0 * double(w.stencil.nodes.size());
+  return interpolation + iterations + correction;
+}
+
 double wall_slip(WallForcing& w, const Fields& f) {
   interpolate_points(w, f);
   double worst = 0;

@@ -80,18 +80,22 @@ __attribute__((noinline)) void fma_chains(long iterations) {
 constexpr double flops_per_iteration = 16 * kWidth * 2;
 }  // namespace
 
-double measure_fma_gflops(double seconds) {
-  // Calibrate the iteration count on one thread, then run it on every thread at once.
-  long iterations = 1 << 16;
+namespace {
+
+// Units per second of probe(iterations) run on every thread at once (best of 3), the iteration
+// count calibrated on one thread so that a run takes about seconds / 3.
+template <class Probe>
+double all_threads_rate(Probe probe, double units_per_iteration, double seconds) {
+  long iterations = 1 << 10;
   for (;;) {
     const double t = now();
-    fma_chains(iterations);
+    probe(iterations);
     if (now() - t > 0.02) break;
     iterations *= 2;
   }
   const double t_cal = [&] {
     const double t = now();
-    fma_chains(iterations);
+    probe(iterations);
     return now() - t;
   }();
   iterations = std::max(1L, long(double(iterations) * seconds / t_cal / 3.0));
@@ -101,13 +105,69 @@ double measure_fma_gflops(double seconds) {
     const double t = now();
 #pragma omp parallel
     {
-      fma_chains(iterations);
+      probe(iterations);
 #pragma omp single
       threads = omp_get_num_threads();
     }
     best = std::min(best, now() - t);
   }
-  return flops_per_iteration * double(iterations) * threads / best / 1e9;
+  return units_per_iteration * double(iterations) * threads / best;
+}
+
+#if defined(__AVX__)
+constexpr int kLoadDoubles = 4;
+#else
+constexpr int kLoadDoubles = 1;
+#endif
+using Load = double __attribute__((vector_size(kLoadDoubles * sizeof(double))));
+constexpr int kLoadArray = 1024;  // doubles: 8 KB, in L1
+constexpr int kLoadsPerIteration = kLoadArray / kLoadDoubles;
+
+// One vector loaded from p + k vectors, added to acc (the empty asm keeps each vector a
+// separate load: no wider load merged from two).
+__attribute__((always_inline)) inline void add_load(Load& acc, const double* p, int k) {
+  Load v;
+  __builtin_memcpy(&v, p + k * kLoadDoubles, sizeof v);
+  acc += v;
+  asm("" : "+x"(acc));
+}
+
+// Each iteration loads the whole array once, vector by vector, into 8 chains of additions (named,
+// so that they stay in registers).
+__attribute__((noinline)) void load_chains(long iterations) {
+  alignas(64) static thread_local double a[kLoadArray];
+  for (int i = 0; i < kLoadArray; ++i)
+    a[i] = 1e-9 * i;
+  Load s0 = {}, s1 = {}, s2 = {}, s3 = {}, s4 = {}, s5 = {}, s6 = {}, s7 = {};
+  for (long it = 0; it < iterations; ++it) {
+    const double* p = a;
+    asm volatile("" : "+r"(p));  // the array may have changed: load it again
+    for (int i = 0; i < kLoadArray; i += 8 * kLoadDoubles) {
+      add_load(s0, p + i, 0);
+      add_load(s1, p + i, 1);
+      add_load(s2, p + i, 2);
+      add_load(s3, p + i, 3);
+      add_load(s4, p + i, 4);
+      add_load(s5, p + i, 5);
+      add_load(s6, p + i, 6);
+      add_load(s7, p + i, 7);
+    }
+  }
+  const Load sum = ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7));
+  double total = 0;
+  for (int j = 0; j < kLoadDoubles; ++j)
+    total += sum[j];
+  g_sink = total;
+}
+
+}  // namespace
+
+double measure_fma_gflops(double seconds) {
+  return all_threads_rate(fma_chains, flops_per_iteration, seconds) / 1e9;
+}
+
+double measure_load_rate(double seconds) {
+  return all_threads_rate(load_chains, kLoadsPerIteration, seconds);
 }
 
 double median(std::vector<double> v) {

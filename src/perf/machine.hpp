@@ -22,6 +22,11 @@ double measure_fma_gflops(double seconds = 0.2);
 // The vector width in doubles the FMA probe used (8: AVX-512, 4: AVX2, 1: scalar).
 int fma_vector_doubles();
 
+// Loads per second from L1, all threads together: independent loads of 32 bytes (8 without AVX)
+// added into 8 chains. A load of 4, 8 or 32 bytes is one load instruction each; this is the rate
+// at which a kernel that gathers from cache (the wall's point operator) can issue them.
+double measure_load_rate(double seconds = 0.1);
+
 // The median of v (the mean of the two middle values for an even count; 0 for none). rbcflow
 // bench reports every phase's time per step as the median over its steps: on a shared machine
 // steps are slowed by other work (here the steps of one run spread by 20-40 %, a few by more),

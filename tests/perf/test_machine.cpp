@@ -1,5 +1,7 @@
-// perf::median, the statistic rbcflow bench reports per phase.
+// perf::median, the statistic rbcflow bench reports per phase, and the load probe.
 #include <gtest/gtest.h>
+
+#include <omp.h>
 
 #include <vector>
 
@@ -25,3 +27,11 @@ TEST(Median, IgnoresAFewSlowSteps) {
 }
 
 TEST(Median, OfNothingIsZero) { EXPECT_EQ(perf::median({}), 0.0); }
+
+// The load probe's loads are really issued: a rate above 16 a cycle at 4 GHz on each thread would
+// mean that the compiler dropped or merged them. (Not a speed test: a loaded machine is slower.)
+TEST(LoadRate, IsPlausiblePerThread) {
+  const double per_ns = perf::measure_load_rate(0.02) / 1e9;
+  EXPECT_GT(per_ns, 0.05);
+  EXPECT_LT(per_ns, 64.0 * omp_get_max_threads());
+}
