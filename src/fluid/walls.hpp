@@ -68,10 +68,11 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
 void apply_wall_forcing(WallForcing& w, Fields& f);
 
 // The loads (instructions, of 4 to 32 bytes) that apply_wall_forcing issues per step for its data,
-// not counting loop bookkeeping: 48 a point for the interpolation by lines of 4 nodes (3 components,
-// 16 lines; 3 a counted node for the others), per iteration 3 an entry of A (index, weight, G) and
-// 6 a point for the update, and 3 a weight and 3 a node for the spread and correction. Its data
-// stays in cache, so this count (rbcflow bench), not its bytes, bounds its time.
+// not counting loop bookkeeping: 48 a point for the interpolation by lines of 4 nodes (3
+// components, 16 lines; 3 a counted node for the others), per iteration 3 an entry of A (index,
+// weight, G) and 6 a point for the update, and 3 a weight and 3 a node for the spread and
+// correction. Its data stays in cache, so this count (rbcflow bench), not its bytes, bounds its
+// time.
 double wall_forcing_loads(const WallForcing& w);
 
 // Largest |u| interpolated at a wall point (Eq. 17); over all ranks in a split box.
