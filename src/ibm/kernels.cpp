@@ -167,11 +167,13 @@ namespace {
 using Packed = double __attribute__((vector_size(32)));
 using Lanes = long long __attribute__((vector_size(32)));
 
-// Four consecutive values of a field, in double.
-Packed four(const lattice::real* v) {
+// Four consecutive values of a field, in double, times w; added to u where live. (By reference:
+// a vector type returned by value changes the ABI without AVX.)
+void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& live) {
   lattice::real r[4];
   std::memcpy(r, v, sizeof r);
-  return Packed{r[0], r[1], r[2], r[3]};
+  const Packed line = {r[0], r[1], r[2], r[3]};
+  u += live ? line * w : Packed{0, 0, 0, 0};
 }
 
 // A point whose x nodes are a line of 4 (Point::row): the 16 lines (ky, kz) as short vectors
@@ -191,9 +193,9 @@ void interpolate_row(const SeparableStencil::Point& p, const lattice::real* cons
       const Lanes live = ((Lanes{} + line) & bit) != 0;
       const Packed w = (wx * p.wy[ky]) * p.wz[kz];  // Eq. 18, as build_stencil
       const std::size_t n = p.y[ky] + p.z[kz] + p.x[0];
-      u0 += live ? four(f[0] + n) * w : zero;
-      u1 += live ? four(f[1] + n) * w : zero;
-      u2 += live ? four(f[2] + n) * w : zero;
+      add_line(u0, f[0] + n, w, live);
+      add_line(u1, f[1] + n, w, live);
+      add_line(u2, f[2] + n, w, live);
     }
   out[0] = (u0[0] + u0[1]) + (u0[2] + u0[3]);
   out[1] = (u1[0] + u1[1]) + (u1[2] + u1[3]);

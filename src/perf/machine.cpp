@@ -117,7 +117,7 @@ double all_threads_rate(Probe probe, double units_per_iteration, double seconds)
 #if defined(__AVX__)
 constexpr int kLoadDoubles = 4;
 #else
-constexpr int kLoadDoubles = 1;
+constexpr int kLoadDoubles = 2;  // SSE2 (and other targets' 16-byte vectors)
 #endif
 using Load = double __attribute__((vector_size(kLoadDoubles * sizeof(double))));
 constexpr int kLoadArray = 1024;  // doubles: 8 KB, in L1
@@ -129,7 +129,9 @@ __attribute__((always_inline)) inline void add_load(Load& acc, const double* p, 
   Load v;
   __builtin_memcpy(&v, p + k * kLoadDoubles, sizeof v);
   acc += v;
+#if defined(__x86_64__)
   asm("" : "+x"(acc));
+#endif
 }
 
 // Each iteration loads the whole array once, vector by vector, into 8 chains of additions (named,
