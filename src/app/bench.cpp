@@ -31,12 +31,12 @@ constexpr double kViscousFlops = 135, kViscousBytes = 10 * kValue;          // r
 constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // reads 17, writes 5
 // The wall's forcing per step: one interpolation and one spread over the (point, node) weights
 // (separable weights: 3 values of velocity gathered; spread: 4 bytes of point index, 8 of weight,
-// 3 x 8 of force gathered; 3 multiply-adds each), then per iteration one product with the
+// 32 of packed force gathered; 3 multiply-adds each), then per iteration one product with the
 // point operator A per entry (4 bytes of index, 8 of value, 3 x 8 of G gathered, 3 multiply-adds).
 // The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its data (A, the weights,
 // u at the reached nodes) stays in the L3, so its bound is the loads it issues
 // (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes.
-constexpr double kWallFlopsPerWeight = 2 * 6, kWallBytesPerWeight = 3 * kValue + 36;
+constexpr double kWallFlopsPerWeight = 2 * 6, kWallBytesPerWeight = 3 * kValue + 44;
 constexpr double kWallFlopsPerEntry = 6, kWallBytesPerEntry = 36;
 
 using clock_type = std::chrono::steady_clock;
@@ -213,10 +213,11 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   const PipeTimes pipe = time_pipe(o);
   phases.push_back({"pipe + cell: fluid", pipe.t.fluid, pipe.nodes, fluid_total.bytes,
                     fluid_total.flops});
-  phases.push_back({"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
+  const Phase walls{"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
                     pipe.weights * kWallBytesPerWeight + pipe.operator_entries * kWallBytesPerEntry,
                     pipe.weights * kWallFlopsPerWeight + pipe.operator_entries * kWallFlopsPerEntry,
-                    pipe.wall_loads});
+                    pipe.wall_loads};
+  phases.push_back(walls);
   phases.push_back({"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells,
                     pipe.nodes, 0, 0});
   phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
@@ -258,7 +259,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["triad_gbs"] = m.bandwidth.triad_gbs;
   j["fma_gflops"] = m.fma_gflops;
   j["loads_per_ns"] = m.loads_per_s / 1e9;
-  j["fraction_of_bound_walls"] = phases[phases.size() - 3].bound_seconds(m) / pipe.t.walls;
+  j["fraction_of_bound_walls"] = walls.bound_seconds(m) / walls.seconds;
   out << j.dump() << "\n";
 }
 

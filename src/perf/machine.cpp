@@ -114,53 +114,60 @@ double all_threads_rate(Probe probe, double units_per_iteration, double seconds)
   return units_per_iteration * double(iterations) * threads / best;
 }
 
-#if defined(__AVX__)
-constexpr int kLoadDoubles = 4;
-#else
-constexpr int kLoadDoubles = 2;  // SSE2 (and other targets' 16-byte vectors)
-#endif
-using Load = double __attribute__((vector_size(kLoadDoubles * sizeof(double))));
 constexpr int kLoadArray = 1024;  // doubles: 8 KB, in L1
-constexpr int kLoadsPerIteration = kLoadArray / kLoadDoubles;
 
-// One vector loaded from p + k vectors, added to acc (the empty asm keeps each vector a
-// separate load: no wider load merged from two).
-__attribute__((always_inline)) inline void add_load(Load& acc, const double* p, int k) {
-  Load v;
-  __builtin_memcpy(&v, p + k * kLoadDoubles, sizeof v);
-  acc += v;
-#if defined(__x86_64__)
-  asm("" : "+x"(acc));
-#endif
-}
+#if defined(__x86_64__) && defined(__AVX__)
+constexpr int kLoadsPerIteration = kLoadArray / 4;
 
-// Each iteration loads the whole array once, vector by vector, into 8 chains of additions (named,
-// so that they stay in registers).
+// Each iteration loads the whole array once, 32 bytes at a time, into registers that nothing
+// reads: the loads alone (an addition on each would be limited by the adder ports, 2 a cycle on
+// this machine, below its 3 load ports), written as instructions so that none is dropped or merged.
 __attribute__((noinline)) void load_chains(long iterations) {
   alignas(64) static thread_local double a[kLoadArray];
   for (int i = 0; i < kLoadArray; ++i)
     a[i] = 1e-9 * i;
-  Load s0 = {}, s1 = {}, s2 = {}, s3 = {}, s4 = {}, s5 = {}, s6 = {}, s7 = {};
+  for (long it = 0; it < iterations; ++it)
+    for (int i = 0; i < kLoadArray; i += 32)
+      asm volatile(
+          "vmovupd (%0), %%ymm8\n\t"
+          "vmovupd 32(%0), %%ymm9\n\t"
+          "vmovupd 64(%0), %%ymm10\n\t"
+          "vmovupd 96(%0), %%ymm11\n\t"
+          "vmovupd 128(%0), %%ymm12\n\t"
+          "vmovupd 160(%0), %%ymm13\n\t"
+          "vmovupd 192(%0), %%ymm14\n\t"
+          "vmovupd 224(%0), %%ymm15\n\t"
+          :
+          : "r"(a + i)
+          : "xmm8", "xmm9", "xmm10", "xmm11", "xmm12", "xmm13", "xmm14", "xmm15");
+  g_sink = a[kLoadArray / 2];
+}
+#else
+// Without AVX: 16-byte vectors added into 8 chains (a lower estimate where the adds limit).
+using Load = double __attribute__((vector_size(16)));
+constexpr int kLoadsPerIteration = kLoadArray / 2;
+
+__attribute__((noinline)) void load_chains(long iterations) {
+  alignas(64) static thread_local double a[kLoadArray];
+  for (int i = 0; i < kLoadArray; ++i)
+    a[i] = 1e-9 * i;
+  Load s[8] = {};
   for (long it = 0; it < iterations; ++it) {
     const double* p = a;
     asm volatile("" : "+r"(p));  // the array may have changed: load it again
-    for (int i = 0; i < kLoadArray; i += 8 * kLoadDoubles) {
-      add_load(s0, p + i, 0);
-      add_load(s1, p + i, 1);
-      add_load(s2, p + i, 2);
-      add_load(s3, p + i, 3);
-      add_load(s4, p + i, 4);
-      add_load(s5, p + i, 5);
-      add_load(s6, p + i, 6);
-      add_load(s7, p + i, 7);
-    }
+    for (int i = 0; i < kLoadArray; i += 16)
+      for (int k = 0; k < 8; ++k) {
+        Load v;
+        __builtin_memcpy(&v, p + i + 2 * k, sizeof v);
+        s[k] += v;
+      }
   }
-  const Load sum = ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7));
   double total = 0;
-  for (int j = 0; j < kLoadDoubles; ++j)
-    total += sum[j];
+  for (const Load& v : s)
+    total += v[0] + v[1];
   g_sink = total;
 }
+#endif
 
 }  // namespace
 

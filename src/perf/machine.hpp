@@ -22,9 +22,10 @@ double measure_fma_gflops(double seconds = 0.2);
 // The vector width in doubles the FMA probe used (8: AVX-512, 4: AVX2, 1: scalar).
 int fma_vector_doubles();
 
-// Loads per second from L1, all threads together: independent loads of 32 bytes (16 without AVX)
-// added into 8 chains. A load of 4, 8 or 32 bytes is one load instruction each; this is the rate
-// at which a kernel that gathers from cache (the wall's point operator) can issue them.
+// Loads per second from L1, all threads together: independent loads of 32 bytes into registers
+// (with AVX on x86-64; otherwise 16-byte loads each added into one of 8 chains, a lower estimate).
+// A load of 4, 8 or 32 bytes is one load instruction each; this is the rate at which a kernel that
+// gathers from cache (the wall's point operator) can issue them.
 double measure_load_rate(double seconds = 0.1);
 
 // The median of v (the mean of the two middle values for an even count; 0 for none). rbcflow

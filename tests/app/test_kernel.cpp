@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -20,11 +21,13 @@
 
 namespace {
 
-// Largest |a - b| over the largest |b|, of one field.
+// Largest |a - b| over the largest |b|, of one field; infinite where a or b is NaN.
 template <class A>
 double relative_difference(const A& a, const A& b) {
   double diff = 0, scale = 0;
   for (std::size_t n = 0; n < a.size(); ++n) {
+    if (std::isnan(double(a[n])) || std::isnan(double(b[n])))
+      return std::numeric_limits<double>::infinity();
     diff = std::max(diff, std::abs(a[n] - b[n]));
     scale = std::max(scale, std::abs(b[n]));
   }
@@ -180,8 +183,13 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   EXPECT_LE(relative_difference(b.vy, a.vy), 1e-14);
   EXPECT_LE(relative_difference(b.vz, a.vz), 1e-14);
   // The fast collide leaves dead nodes alone: its output holds their state already, as in
-  // fluid::step; every other node of it starts at the old state, which the pass must replace.
-  fluid::Fields ra(box.size()), rb = fl.now;
+  // fluid::step (copy_dead_state); every other node of it starts as NaN, which the pass must
+  // replace.
+  fluid::Fields ra(box.size()), rb(box.size());
+  for (fluid::Field* c : {&rb.phi, &rb.p, &rb.ux, &rb.uy, &rb.uz})
+    std::fill(c->begin(), c->end(), std::numeric_limits<fluid::real>::quiet_NaN());
+  fluid::Fields now = fl.now;
+  fluid::copy_dead_state(box, now, rb);
   fluid::reference::collide_and_stream(box, fl.params, fl.now, a, ra);
   fluid::fast::collide_and_stream(box, fl.params, fl.now, a, rb);
   // u is a sum of 15 populations of order E p (0.1) that cancels to order 1e-3: round-off of

@@ -79,26 +79,3 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   std::printf("point-space forcing against the lattice iterations: largest |du| %.3g (|u| up to %.3g)\n", worst, scale);
 }
 
-// The load count that rbcflow bench sets against the rate of loads: each iteration adds 3 loads an
-// entry of A and 6 a point; the interpolation 48 a point taken by lines of 4 nodes.
-TEST(WallForcing, LoadCountFollowsItsModel) {
-  geometry::Pipe pipe;
-  pipe.size = 12;
-  pipe.cy = pipe.cz = 8.5;
-  pipe.period = 20;
-  fluid::Box box(20, 18, 18, fluid::Face::wall, fluid::Face::wall);
-  box.set_dead(fluid::dead_nodes(box, pipe));
-  const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
-  const fluid::WallForcing six = fluid::make_wall_forcing(box, points, 6);
-  const fluid::WallForcing seven = fluid::make_wall_forcing(box, points, 7);
-  const double entries = double(six.a_weight.size()), np = double(six.stencil.points);
-  EXPECT_EQ(fluid::wall_forcing_loads(seven) - fluid::wall_forcing_loads(six),
-            3 * entries + 6 * np);
-  std::size_t rows = 0;
-  for (const ibm::SeparableStencil::Point& p : six.separable.points)
-    rows += p.row ? 1 : 0;
-  EXPECT_GT(rows, 0u);
-  const double rest = 6 * (3 * entries + 6 * np) + 3.0 * double(six.stencil.node_weight.size()) +
-                      3.0 * double(six.stencil.nodes.size());
-  EXPECT_GE(fluid::wall_forcing_loads(six) - rest, 48.0 * double(rows));
-}

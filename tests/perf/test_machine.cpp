@@ -28,10 +28,10 @@ TEST(Median, IgnoresAFewSlowSteps) {
 
 TEST(Median, OfNothingIsZero) { EXPECT_EQ(perf::median({}), 0.0); }
 
-// The load probe's loads are really issued: a rate above 16 a cycle at 4 GHz on each thread would
-// mean that the compiler dropped or merged them. (Not a speed test: a loaded machine is slower.)
+// The load probe's loads are really issued: more than 4 a cycle at 4 GHz on each thread would
+// mean that some were dropped. (Not a speed test: a loaded machine is slower.)
 TEST(LoadRate, IsPlausiblePerThread) {
   const double per_ns = perf::measure_load_rate(0.02) / 1e9;
   EXPECT_GT(per_ns, 0.05);
-  EXPECT_LT(per_ns, 64.0 * omp_get_max_threads());
+  EXPECT_LT(per_ns, 16.0 * omp_get_max_threads());
 }
