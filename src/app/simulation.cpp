@@ -389,6 +389,15 @@ struct Record {
   double max_volume_correction = 0;
   std::vector<double> max_gamma, max_ux;
   std::vector<double> snapshots;  // steps
+
+  // The maxima with one more row of timeseries.csv.
+  void add_row(const std::vector<coupling::CellState>& cells, double volume_correction) {
+    for (std::size_t k = 0; k < cells.size(); ++k) {
+      max_gamma[k] = std::max(max_gamma[k], cells[k].gamma);
+      max_ux[k] = std::max(max_ux[k], cells[k].velocity.x);
+    }
+    max_volume_correction = std::max(max_volume_correction, volume_correction);
+  }
 };
 
 void save_record(const Record& r, io::Checkpoint& cp) {
@@ -512,7 +521,16 @@ class Runner {
   fluid::Fields whole_now_;  // ... and its fields (rank 0)
   Derived der_;
   std::optional<PhysicalScale> units_;
+  // rec_ holds the maxima of the rows on the output grid (saved in checkpoints: a restart
+  // continues them); a run that ends off the grid writes one more row, which its own summary
+  // counts (summary_record) but a restarted run, which drops that row, does not.
   Record rec_;
+  std::optional<std::pair<std::vector<coupling::CellState>, double>> off_grid_row_;
+  Record summary_record() const {
+    Record r = rec_;
+    if (off_grid_row_) r.add_row(off_grid_row_->first, off_grid_row_->second);
+    return r;
+  }
 };
 
 void Runner::gather_whole() {
@@ -660,6 +678,7 @@ void Runner::log_start() const {
 }
 
 void Runner::write_summary(const std::string& status, const std::string& failure, double wall) {
+  const Record rec = summary_record();
   gather_whole();  // every rank takes part in these two
   const double slip = sim_.walls ? fluid::wall_slip(*sim_.walls, sim_.fluid.now) : NAN;
   if (!root_) return;
@@ -689,8 +708,8 @@ void Runner::write_summary(const std::string& status, const std::string& failure
   if (c_.coupling.volume_correction && !sim_.membranes.cells.empty()) {
     // The largest change of a vertex velocity that kept the volumes (output steps), against
     // U_max: a size the reader can judge the correction by.
-    s["volume_correction_max"] = rec_.max_volume_correction;
-    s["volume_correction_max_over_u_max"] = number_or_null(rec_.max_volume_correction / der_.u_max);
+    s["volume_correction_max"] = rec.max_volume_correction;
+    s["volume_correction_max_over_u_max"] = number_or_null(rec.max_volume_correction / der_.u_max);
   }
   s["pressure_drop_run"] = scaled_.fluid.pressure_drop;
   s["pressure_gradient"] = der_.pressure_gradient;
@@ -717,9 +736,9 @@ void Runner::write_summary(const std::string& status, const std::string& failure
     const io::CellSection& cs = scaled_.cells[k];
     cells.push_back({
         {"final_gamma", number_or_null(st.gamma)},
-        {"max_gamma", number_or_null(rec_.max_gamma[k])},
+        {"max_gamma", number_or_null(rec.max_gamma[k])},
         {"final_ux", number_or_null(st.velocity.x)},
-        {"max_ux", number_or_null(rec_.max_ux[k])},
+        {"max_ux", number_or_null(rec.max_ux[k])},
         {"final_ux_over_u_max", number_or_null(st.velocity.x / der_.u_max)},
         {"re", number_or_null(st.velocity.x * cs.diameter / c_.fluid.viscosity_inner)},
         {"capillary_number", number_or_null(capillary_number(scaled_, k, der_.u_max))},
@@ -742,7 +761,7 @@ void Runner::write_summary(const std::string& status, const std::string& failure
     for (std::size_t k = 0; k < sim_.membranes.cells.size(); ++k) {
       const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
       s["cells"][k]["final_ux_mm_s"] = number_or_null(st.velocity.x * units_->velocity_mm_s);
-      s["cells"][k]["max_ux_mm_s"] = number_or_null(rec_.max_ux[k] * units_->velocity_mm_s);
+      s["cells"][k]["max_ux_mm_s"] = number_or_null(rec.max_ux[k] * units_->velocity_mm_s);
       s["cells"][k]["centroid_um"] = {st.centroid.x * units_->dx_um, st.centroid.y * units_->dx_um,
                                       st.centroid.z * units_->dx_um};
     }
@@ -815,12 +834,10 @@ int Runner::run() {
         if (!failure.empty()) break;
         if (output_step) {  // the maxima of the rows, so that a restart samples the same steps
           if (root_) series->row(series_row(cells));
-          for (std::size_t k = 0; k < ncells; ++k) {
-            rec_.max_gamma[k] = std::max(rec_.max_gamma[k], cells[k].gamma);
-            rec_.max_ux[k] = std::max(rec_.max_ux[k], cells[k].velocity.x);
-          }
-          rec_.max_volume_correction =
-              std::max(rec_.max_volume_correction, sim_.volume_correction);
+          if (every(c_.run.output_every))
+            rec_.add_row(cells, sim_.volume_correction);
+          else  // the last step, off the grid
+            off_grid_row_.emplace(cells, sim_.volume_correction);
         }
         std::string io_error;  // rank 0's writes fail alone; all ranks stop together
         try {
@@ -881,7 +898,8 @@ int Runner::run() {
     for (std::size_t k = 0; k < ncells; ++k) {
       const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
       log_ << "  cell " << k << ": Gamma " << io::format_number(st.gamma) << " (max "
-           << io::format_number(rec_.max_gamma[k]) << "), u " << io::format_number(st.velocity.x)
+           << io::format_number(summary_record().max_gamma[k]) << "), u "
+           << io::format_number(st.velocity.x)
            << " = " << io::format_number(st.velocity.x / der_.u_max) << " U_max, volume "
            << io::format_number(st.volume) << ", area " << io::format_number(st.area) << "\n";
     }

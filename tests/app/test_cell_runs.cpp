@@ -7,6 +7,8 @@
 #include <csignal>
 #include <cstring>
 #include <fstream>
+#include <sstream>
+#include <string>
 #include <thread>
 
 #include "../fluid/steady.hpp"
@@ -223,6 +225,31 @@ TEST(CellRuns, BiconcaveCellInAStraightPipeBecomesAParachute) {
 namespace {
 
 // A small pipe with one cell for the command-line runs.
+std::vector<std::string> split_lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);)
+    lines.push_back(line);
+  return lines;
+}
+
+// The value in column `col` of a CSV row, and the column of a header's name.
+double field_of(const std::string& row, std::size_t col) {
+  std::istringstream in(row);
+  std::string cell;
+  for (std::size_t c = 0; c <= col; ++c)
+    std::getline(in, cell, ',');
+  return std::stod(cell);
+}
+std::size_t column_of(const std::string& header, const std::string& name) {
+  std::istringstream in(header);
+  std::string cell;
+  for (std::size_t c = 0; std::getline(in, cell, ','); ++c)
+    if (cell == name) return c;
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
 std::filesystem::path small_case(const std::filesystem::path& dir, double pressure_drop) {
   std::filesystem::create_directories(dir);
   const std::filesystem::path file = dir / "case.toml";
@@ -269,6 +296,22 @@ TEST(CellRuns, RestartContinuesBitForBit) {
   ASSERT_EQ(
       cli({"run", file.string(), "--out", c25, "--quiet", "--steps", "25", "--threads", "2"}).code,
       0);
+  {  // The first part's summary counts its last row (25); its checkpoint, which the restart
+     // continues, only the rows on the grid (10, 20), as the uninterrupted run has them. (The
+     // cell still speeds up at step 25, so its last row is the largest u.)
+    const std::vector<std::string> rows = split_lines(io::read_file(c25 + "/timeseries.csv"));
+    ASSERT_EQ(rows.size(), 5u);  // header, 0, 10, 20, 25
+    const std::size_t col = column_of(rows[0], "cell0_ux");
+    const double u10 = field_of(rows[2], col), u20 = field_of(rows[3], col),
+                 u25 = field_of(rows[4], col);
+    ASSERT_GT(u25, std::max(u10, u20));
+    EXPECT_EQ(io::read_checkpoint(c25 + "/checkpoint.bin").array("record.max_ux").at(0),
+              std::max(u10, u20));
+    const std::string j = io::read_file(c25 + "/summary.json");
+    const std::size_t at = j.find("\"max_ux\": ");
+    ASSERT_NE(at, std::string::npos);
+    EXPECT_EQ(std::stod(j.substr(at + 10)), u25);
+  }
   ASSERT_EQ(cli({"run", "--restart", c25 + "/checkpoint.bin", "--steps", "60", "--quiet"}).code, 0);
   EXPECT_EQ(io::read_file(a + "/timeseries.csv"), io::read_file(c25 + "/timeseries.csv"));
   const auto summary_cell = [](const std::string& folder) {
