@@ -71,8 +71,8 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 // not counting loop bookkeeping: 48 a point for the interpolation by lines of 4 nodes (3
 // components, 16 lines; 3 a counted node for the others), per iteration 3 an entry of A (index,
 // weight, G) and 6 a point for the update, and 3 a weight and 3 a node for the spread and
-// correction. Its data stays in cache, so this count (rbcflow bench), not its bytes, bounds its
-// time.
+// correction (a build without AVX splits each 32-byte load in two: the count is then low). Its
+// data stays in cache, so this count (rbcflow bench), not its bytes, bounds its time.
 double wall_forcing_loads(const WallForcing& w);
 
 // Largest |u| interpolated at a wall point (Eq. 17); over all ranks in a split box.
