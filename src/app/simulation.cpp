@@ -895,11 +895,11 @@ int Runner::run() {
          << io::format_number(std::round(mlups * 100) / 100) << " MLUPS), centreline u = "
          << io::format_number(fluid::axis_velocity(box, now, xm, cy, cz))
          << " (analytic " << io::format_number(der_.u_max) << ")\n";
+    const Record rec = summary_record();
     for (std::size_t k = 0; k < ncells; ++k) {
       const coupling::CellState st = coupling::measure(sim_.membranes.cells[k]);
       log_ << "  cell " << k << ": Gamma " << io::format_number(st.gamma) << " (max "
-           << io::format_number(summary_record().max_gamma[k]) << "), u "
-           << io::format_number(st.velocity.x)
+           << io::format_number(rec.max_gamma[k]) << "), u " << io::format_number(st.velocity.x)
            << " = " << io::format_number(st.velocity.x / der_.u_max) << " U_max, volume "
            << io::format_number(st.volume) << ", area " << io::format_number(st.area) << "\n";
     }

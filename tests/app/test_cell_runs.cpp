@@ -2,6 +2,8 @@
 // pipe, restart bit for bit, failure detection and interruption.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -307,10 +309,8 @@ TEST(CellRuns, RestartContinuesBitForBit) {
     ASSERT_GT(u25, std::max(u10, u20));
     EXPECT_EQ(io::read_checkpoint(c25 + "/checkpoint.bin").array("record.max_ux").at(0),
               std::max(u10, u20));
-    const std::string j = io::read_file(c25 + "/summary.json");
-    const std::size_t at = j.find("\"max_ux\": ");
-    ASSERT_NE(at, std::string::npos);
-    EXPECT_EQ(std::stod(j.substr(at + 10)), u25);
+    const auto j = nlohmann::json::parse(io::read_file(c25 + "/summary.json"));
+    EXPECT_EQ(j["cells"][0]["max_ux"].get<double>(), u25);
   }
   ASSERT_EQ(cli({"run", "--restart", c25 + "/checkpoint.bin", "--steps", "60", "--quiet"}).code, 0);
   EXPECT_EQ(io::read_file(a + "/timeseries.csv"), io::read_file(c25 + "/timeseries.csv"));
