@@ -33,9 +33,10 @@ constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // r
 // (separable weights: 3 values of velocity gathered; spread: 4 bytes of point index, 8 of weight,
 // 32 of packed force gathered; 3 multiply-adds each), then per iteration one product with the
 // point operator A per entry (4 bytes of index, 8 of value, 3 x 8 of G gathered, 3 multiply-adds).
-// The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its data (A, the weights,
-// u at the reached nodes) stays in the L3, so its bound is the loads it issues
-// (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes.
+// The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its bound is the loads it
+// issues (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes. (Its static
+// data, 26 MB in the paper's box, does come from memory once a step after the fluid's passes:
+// about as long again at the triad; docs/performance.md, part 5 (9).)
 constexpr double kWallFlopsPerWeight = 2 * 6, kWallBytesPerWeight = 3 * kValue + 44;
 constexpr double kWallFlopsPerEntry = 6, kWallBytesPerEntry = 36;
 
@@ -56,7 +57,7 @@ struct Phase {
   double nodes = 0;    // for MLUPS: every node of the box
   double bytes = 0;    // per step (0: not modelled)
   double flops = 0;    // per step
-  double loads = 0;    // per step: load instructions, for a phase whose data stays in cache
+  double loads = 0;    // per step: load instructions, for a phase bounded by its loads
   double mlups() const { return nodes / seconds / 1e6; }
   // The bytes at the memory's bandwidth (not for a phase in cache: loads > 0), the flops at the
   // FMA peak, the loads at the rate of loads from L1: the largest.
@@ -147,9 +148,10 @@ std::string pipe_case(const BenchOptions& o) {
 
 struct PipeTimes {
   StepTimes t;
+  fluid::WallForcing::Times walls;  // the medians of its parts
   double total = 0, nodes = 0, weights = 0, vertices = 0;
   double operator_entries = 0;  // entries of A times the iterations
-  double wall_loads = 0;        // fluid::wall_forcing_loads
+  fluid::WallLoads wall_loads;
 };
 
 PipeTimes time_pipe(const BenchOptions& o) {
@@ -158,7 +160,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
   for (int s = 0; s < 2; ++s)
     time_step(sim);
   PipeTimes r;
-  std::vector<double> fluid, walls, cells, total;
+  std::vector<double> fluid, walls, cells, total, wall_parts[3];
   for (long s = 0; s < o.steps; ++s) {
     StepTimes t;
     const auto t0 = clock_type::now();
@@ -167,14 +169,22 @@ PipeTimes time_pipe(const BenchOptions& o) {
     fluid.push_back(t.fluid);
     walls.push_back(t.walls);
     cells.push_back(t.cells);
+    if (!sim.walls) continue;
+    wall_parts[0].push_back(sim.walls->last_times.interpolation);
+    wall_parts[1].push_back(sim.walls->last_times.iterations);
+    wall_parts[2].push_back(sim.walls->last_times.correction);
   }
   r.total = perf::median(total);
   r.t = {perf::median(fluid), perf::median(walls), perf::median(cells)};
+  if (sim.walls) {
+    r.walls = {perf::median(wall_parts[0]), perf::median(wall_parts[1]),
+               perf::median(wall_parts[2])};
+  }
   r.nodes = double(sim.fluid.box.size());
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   r.operator_entries =
       sim.walls ? double(sim.walls->a_weight.size()) * sim.walls->iterations : 0.0;
-  r.wall_loads = sim.walls ? fluid::wall_forcing_loads(*sim.walls) : 0.0;
+  if (sim.walls) r.wall_loads = fluid::wall_forcing_loads(*sim.walls);
   r.vertices = double(sim.membranes.cells.at(0).x.size());
   return r;
 }
@@ -216,8 +226,18 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   const Phase walls{"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
                     pipe.weights * kWallBytesPerWeight + pipe.operator_entries * kWallBytesPerEntry,
                     pipe.weights * kWallFlopsPerWeight + pipe.operator_entries * kWallFlopsPerEntry,
-                    pipe.wall_loads};
+                    pipe.wall_loads.total()};
   phases.push_back(walls);
+  // Its three parts, each bounded by its own loads (no MLUPS: parts of a phase).
+  const Phase wall_parts[3] = {
+      {"walls, part: interpolation of u* (Eq. 17)", pipe.walls.interpolation, 0, 0, 0,
+       pipe.wall_loads.interpolation},
+      {"walls, part: the products with A (Eqs. 21-24)", pipe.walls.iterations, 0, 0, 0,
+       pipe.wall_loads.iterations},
+      {"walls, part: spread and u = u* + G (Eq. 22)", pipe.walls.correction, 0, 0, 0,
+       pipe.wall_loads.correction}};
+  for (const Phase& p : wall_parts)
+    phases.push_back(p);
   phases.push_back({"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells,
                     pipe.nodes, 0, 0});
   phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
@@ -227,7 +247,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
          "|---|---|---|---|---|---|---|\n";
   for (const Phase& p : phases) {
     const double b = p.bound_seconds(m);
-    out << "| " << p.name << " | " << fixed(p.seconds * 1e3, 2) << " | " << fixed(p.mlups(), 1)
+    out << "| " << p.name << " | " << fixed(p.seconds * 1e3, 2) << " | "
+        << (p.nodes > 0 ? fixed(p.mlups(), 1) : "-")
         << " | " << (p.bytes > 0 ? fixed(p.bytes / p.seconds / 1e9, 1) : "-") << " | "
         << (p.flops > 0 ? fixed(p.flops / p.seconds / 1e9, 1) : "-") << " | "
         << (b > 0 ? fixed(b * 1e3, 2) : "-") << " | "
@@ -238,7 +259,9 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << std::size_t(pipe.operator_entries) << " point-operator products, "
       << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
-      << " % of the fluid-only rate\n";
+      << " % of the fluid-only rate, and would at "
+      << fixed(100 * pipe.t.fluid / (pipe.total - pipe.t.walls + walls.bound_seconds(m)), 0)
+      << " % with the wall forcing at its bound\n";
 
   nlohmann::json j;
   j["size"] = {o.nx, o.ny, o.nz};
@@ -254,6 +277,9 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["ms_viscous"] = 1e3 * phases[1].seconds;
   j["ms_collide"] = 1e3 * phases[2].seconds;
   j["ms_walls"] = 1e3 * pipe.t.walls;
+  j["ms_walls_interpolation"] = 1e3 * pipe.walls.interpolation;
+  j["ms_walls_iterations"] = 1e3 * pipe.walls.iterations;
+  j["ms_walls_correction"] = 1e3 * pipe.walls.correction;
   j["ms_cells"] = 1e3 * pipe.t.cells;
   j["fraction_of_bound_fluid"] = fluid_total.bound_seconds(m) / fluid_total.seconds;
   j["triad_gbs"] = m.bandwidth.triad_gbs;

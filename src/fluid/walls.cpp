@@ -1,6 +1,7 @@
 #include "fluid/walls.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -281,24 +282,9 @@ void correct(WallForcing& w, const double* g, Fields& f) {
   }
 }
 
-}  // namespace
-
-void apply_wall_forcing(WallForcing& w, Fields& f) {
-  interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
-  const std::size_t points = w.stencil.points;
-  double* g = w.g_packed.data();
-  double* next = w.g_next.data();
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < points; ++k)
-    for (int a = 0; a < 3; ++a)
-      g[4 * k + std::size_t(a)] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
-  for (int l = 0; l < w.iterations; ++l) {
-    iterate(w, g, next);  // Eqs. 21-24: G_{l+1} = G_l - (U_0 + A G_l)
-    std::swap(g, next);
-  }
-  correct(w, g, f);  // u = u* + G_L (Eqs. 21-22)
-  if (!w.correct_pressure) return;
-  // p -= div G / 6: the next step's pressure update sees div(u* + G); this takes div G back out.
+// The flux correction: p -= div G / 6 (the next step's pressure update sees div(u* + G); this
+// takes div G back out).
+void take_out_divergence(const WallForcing& w, Fields& f) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.div_node.size(); ++k) {
     double div = 0;
@@ -311,15 +297,41 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   }
 }
 
-double wall_forcing_loads(const WallForcing& w) {
-  double interpolation = 0;
+}  // namespace
+
+void apply_wall_forcing(WallForcing& w, Fields& f) {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
+  const std::size_t points = w.stencil.points;
+  double* g = w.g_packed.data();
+  double* next = w.g_next.data();
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < points; ++k)
+    for (int a = 0; a < 3; ++a)
+      g[4 * k + std::size_t(a)] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
+  const auto t1 = clock::now();
+  for (int l = 0; l < w.iterations; ++l) {
+    iterate(w, g, next);  // Eqs. 21-24: G_{l+1} = G_l - (U_0 + A G_l)
+    std::swap(g, next);
+  }
+  const auto t2 = clock::now();
+  correct(w, g, f);  // u = u* + G_L (Eqs. 21-22)
+  if (w.correct_pressure) take_out_divergence(w, f);
+  const auto seconds = [](clock::time_point a, clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+  };
+  w.last_times = {seconds(t0, t1), seconds(t1, t2), seconds(t2, clock::now())};
+}
+
+WallLoads wall_forcing_loads(const WallForcing& w) {
+  WallLoads l;
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
-    interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
+    l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
   const double points = double(w.stencil.points);
-  const double iterations = double(w.iterations) * (3.0 * double(w.a_weight.size()) + 6.0 * points);
-  const double correction =
-      3.0 * double(w.stencil.node_weight.size()) + 3.0 * double(w.stencil.nodes.size());
-  return interpolation + iterations + correction;
+  l.iterations = double(w.iterations) * (3.0 * double(w.a_weight.size()) + 6.0 * points);
+  l.correction = 3.0 * double(w.stencil.node_weight.size()) + 3.0 * double(w.stencil.nodes.size());
+  return l;
 }
 
 double wall_slip(WallForcing& w, const Fields& f) {

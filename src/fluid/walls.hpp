@@ -50,6 +50,12 @@ struct WallForcing {
   std::vector<std::size_t> shared_local, shared_slot;
   std::size_t shared_count = 0;
   std::vector<double> shared_sum;  // 3 shared_count, reused
+  // The seconds the last apply_wall_forcing spent in its three parts (rbcflow bench): the
+  // interpolation of u* (Eq. 17, with G_0), the L products with A, the spread and correction
+  // (with the flux correction when on).
+  struct Times {
+    double interpolation = 0, iterations = 0, correction = 0;
+  } last_times;
 };
 
 // Throws std::invalid_argument if a point's kernel leaves the box on a non-periodic side, or if
@@ -68,12 +74,16 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
 void apply_wall_forcing(WallForcing& w, Fields& f);
 
 // The loads (instructions, of 4 to 32 bytes) that apply_wall_forcing issues per step for its data,
-// not counting loop bookkeeping: 48 a point for the interpolation by lines of 4 nodes (3
+// not counting loop bookkeeping, by part: 48 a point for the interpolation by lines of 4 nodes (3
 // components, 16 lines; 3 a counted node for the others), per iteration 3 an entry of A (index,
 // weight, G) and 6 a point for the update, and 3 a weight and 3 a node for the spread and
-// correction (a build without AVX splits each 32-byte load in two: the count is then low). Its
-// data stays in cache, so this count (rbcflow bench), not its bytes, bounds its time.
-double wall_forcing_loads(const WallForcing& w);
+// correction (a build without AVX splits each 32-byte load in two: the count is then low).
+// rbcflow bench takes this count at the rate of loads from L1 as the bound of each part.
+struct WallLoads {
+  double interpolation = 0, iterations = 0, correction = 0;
+  double total() const { return interpolation + iterations + correction; }
+};
+WallLoads wall_forcing_loads(const WallForcing& w);
 
 // Largest |u| interpolated at a wall point (Eq. 17); over all ranks in a split box.
 double wall_slip(WallForcing& w, const Fields& f);

@@ -2,6 +2,7 @@
 // iterations of Eqs. 20-24 done on the lattice, as the paper writes them.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <random>
 
@@ -66,7 +67,16 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
     for (std::size_t m = 0; m < box.size(); ++m)
       (*c)[m] = box.is_dead(m) ? 0.0 : fluid::real(n(rng));
   fluid::Fields g = f;
+  const auto t0 = std::chrono::steady_clock::now();
   fluid::apply_wall_forcing(w, f);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Its three parts timed (rbcflow bench reports them), within the whole call.
+  const fluid::WallForcing::Times& t = w.last_times;
+  EXPECT_GT(t.interpolation, 0.0);
+  EXPECT_GT(t.iterations, 0.0);
+  EXPECT_GT(t.correction, 0.0);
+  EXPECT_LE(t.interpolation + t.iterations + t.correction, seconds);
   forcing_on_the_lattice(w, g);
   double worst = 0, scale = 0;
   for (std::size_t m = 0; m < box.size(); ++m) {
