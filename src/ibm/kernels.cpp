@@ -132,6 +132,7 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
     const Axis1D a[3] = {axis_weights(x[k], Kernel::peskin4), axis_weights(y[k], Kernel::peskin4),
                          axis_weights(z[k], Kernel::peskin4)};
     SeparableStencil::Point& p = s.points[k];
+    p.index = std::uint32_t(k);
     int j[3][4];
     for (int q = 0; q < 4; ++q) {
       j[0][q] = x_node(grid, a[0].first + q);  // -1: another slab's node, never live here
@@ -159,6 +160,11 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
           if (live) p.live |= std::uint64_t(1) << (kx + 4 * ky + 16 * kz);
         }
   }
+  const auto first_node = [](const SeparableStencil::Point& p) { return p.z[0] + p.y[0] + p.x[0]; };
+  std::stable_sort(s.points.begin(), s.points.end(),
+                   [&](const SeparableStencil::Point& a, const SeparableStencil::Point& b) {
+                     return first_node(a) < first_node(b);
+                   });
   return s;
 }
 
@@ -235,7 +241,7 @@ void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_poi
     else
       interpolate_nodes(p, f, u);
     for (int c = 0; c < 3; ++c)
-      at_points.c[c][k] = u[c];
+      at_points.c[c][p.index] = u[c];
   }
 }
 

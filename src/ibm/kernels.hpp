@@ -51,13 +51,18 @@ struct Stencil {
 // nodes count (a nonzero weight on a live node) is one bit each. interpolate() with it gives the
 // Stencil's sums to round-off: the same weights (w_x w_y) w_z, summed in another fixed order, on
 // any number of threads the same bits.
+// The points are held in the order of their first node in memory (z, then y, then x), not in
+// the order given: consecutive points then read neighbouring lines of the field, which the
+// caches and their prefetchers follow (a pipe's rings, in the order given, jump across all of
+// z from one point to the next; 20-30 % slower). Point::index is the point's number as given.
 struct SeparableStencil {
   struct Point {
     std::uint32_t x[4];
     std::uint64_t y[4], z[4];
     double wx[4], wy[4], wz[4];
-    std::uint64_t live;  // bit kx + 4 ky + 16 kz
-    bool row;            // x[q] = x[0] + q: a line of 4 nodes, taken as one short vector
+    std::uint64_t live;   // bit kx + 4 ky + 16 kz
+    bool row;             // x[q] = x[0] + q: a line of 4 nodes, taken as one short vector
+    std::uint32_t index;  // the point's number in the order given (where its value goes)
   };
   std::vector<Point> points;
 };

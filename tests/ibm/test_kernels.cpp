@@ -185,7 +185,21 @@ TEST(SeparableStencil, InterpolatesAsTheStencil) {
   for (const SeparableStencil::Point& q : sep.points)
     rows += q.row ? 1 : 0;
   EXPECT_GT(rows, 250u);
-  EXPECT_FALSE(sep.points.back().row);  // its x nodes wrap: 15, 0, 1, 2
+  // Held in the order of their first node in memory; index is the number as given.
+  std::vector<bool> seen(p.x.size(), false);
+  for (std::size_t k = 0; k < sep.points.size(); ++k) {
+    const SeparableStencil::Point& q = sep.points[k];
+    ASSERT_LT(q.index, p.x.size());
+    EXPECT_FALSE(seen[q.index]);
+    seen[q.index] = true;
+    if (k > 0) {
+      const SeparableStencil::Point& before = sep.points[k - 1];
+      EXPECT_LE(before.z[0] + before.y[0] + before.x[0], q.z[0] + q.y[0] + q.x[0]);
+    }
+    if (q.index == p.x.size() - 1) {
+      EXPECT_FALSE(q.row);  // its x nodes wrap: 15, 0, 1, 2
+    }
+  }
   Three field(dead.size());
   for (std::size_t n = 0; n < dead.size(); ++n)
     for (int a = 0; a < 3; ++a)
