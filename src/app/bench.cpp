@@ -32,13 +32,14 @@ constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // r
 // The wall's forcing per step: one interpolation and one spread over the (point, node) weights
 // (separable weights: 3 values of velocity gathered; spread: 4 bytes of point index, 8 of weight,
 // 32 of packed force gathered; 3 multiply-adds each), then per iteration one product with the
-// point operator A per entry (4 bytes of index, 8 of value, 3 x 8 of G gathered, 3 multiply-adds).
+// point operator A: per chunk of 4 columns 4 bytes of column, 32 of weights and 3 x 32 of G read,
+// per entry 3 multiply-adds.
 // The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its bound is the loads it
 // issues (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes. (Its static
 // data, 26 MB in the paper's box, does come from memory once a step after the fluid's passes:
 // about as long again at the triad; docs/performance.md, part 5 (9).)
 constexpr double kWallFlopsPerWeight = 2 * 6, kWallBytesPerWeight = 3 * kValue + 44;
-constexpr double kWallFlopsPerEntry = 6, kWallBytesPerEntry = 36;
+constexpr double kWallFlopsPerEntry = 6, kWallBytesPerChunk = 4 + 32 + 3 * 32;
 
 using clock_type = std::chrono::steady_clock;
 double seconds_since(clock_type::time_point t) {
@@ -151,6 +152,7 @@ struct PipeTimes {
   fluid::WallForcing::Times walls;  // the medians of its parts
   double total = 0, nodes = 0, weights = 0, vertices = 0;
   double operator_entries = 0;  // entries of A times the iterations
+  double operator_chunks = 0;   // chunks of A times the iterations
   fluid::WallLoads wall_loads;
 };
 
@@ -182,8 +184,10 @@ PipeTimes time_pipe(const BenchOptions& o) {
   }
   r.nodes = double(sim.fluid.box.size());
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
-  r.operator_entries =
-      sim.walls ? double(sim.walls->a_weight.size()) * sim.walls->iterations : 0.0;
+  if (sim.walls) {
+    r.operator_entries = double(sim.walls->a_entries) * sim.walls->iterations;
+    r.operator_chunks = double(sim.walls->a_column.size()) * sim.walls->iterations;
+  }
   if (sim.walls) r.wall_loads = fluid::wall_forcing_loads(*sim.walls);
   r.vertices = double(sim.membranes.cells.at(0).x.size());
   return r;
@@ -224,7 +228,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   phases.push_back({"pipe + cell: fluid", pipe.t.fluid, pipe.nodes, fluid_total.bytes,
                     fluid_total.flops});
   const Phase walls{"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
-                    pipe.weights * kWallBytesPerWeight + pipe.operator_entries * kWallBytesPerEntry,
+                    pipe.weights * kWallBytesPerWeight + pipe.operator_chunks * kWallBytesPerChunk,
                     pipe.weights * kWallFlopsPerWeight + pipe.operator_entries * kWallFlopsPerEntry,
                     pipe.wall_loads.total()};
   phases.push_back(walls);

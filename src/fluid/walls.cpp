@@ -120,12 +120,17 @@ void build_point_operator(WallForcing& w) {
       }
     }
     std::sort(touched.begin(), touched.end());
-    for (std::uint32_t j : touched) {
-      w.a_point.push_back(j);
-      w.a_weight.push_back(row[j]);
-      row[j] = 0.0;
+    for (std::size_t e = 0; e < touched.size();) {  // runs of consecutive columns, 4 a chunk
+      const std::uint32_t first = touched[e];
+      w.a_column.push_back(first);
+      for (std::uint32_t q = 0; q < 4; ++q) {
+        const bool next = e < touched.size() && touched[e] == first + q;
+        w.a_weight.push_back(next ? row[touched[e]] : 0.0);
+        if (next) row[touched[e++]] = 0.0;
+      }
     }
-    w.a_begin.push_back(w.a_point.size());
+    w.a_entries += touched.size();
+    w.a_begin.push_back(w.a_column.size());
   }
 }
 
@@ -156,9 +161,10 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
     if (correct_pressure) w.g_nodes[a].resize(w.stencil.nodes.size());
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
+    w.g_now[a].assign(w.stencil.points + 3, 0.0);
+    w.g_next[a].assign(w.stencil.points + 3, 0.0);
   }
   w.g_packed.assign(4 * w.stencil.points, 0.0);
-  w.g_next.assign(4 * w.stencil.points, 0.0);
   build_point_operator(w);
   w.correct_pressure = correct_pressure;
   if (correct_pressure) build_divergence(box, w);
@@ -195,10 +201,6 @@ void interpolate_points(WallForcing& w, const Fields& f) {
   sum_shared(w, w.u_points);
 }
 
-// Row k of A times the packed G: (A G)_k in r[0..2]. Four partial sums, each a vector of the 3
-// components and a zero (one load of a point's G instead of three gathers; AVX2 where the build
-// has it), taking entries e, e + 1, e + 2, e + 3 in turn, added (0 + 1) + (2 + 3): a fixed order,
-// so the same bits for any thread count.
 using Packed = double __attribute__((vector_size(32)));
 // s += a G_j (by reference: a vector type returned by value changes the ABI without AVX).
 RBCFLOW_WALL_INLINE void add_packed(Packed& s, double a, const double* g, std::uint32_t j) {
@@ -206,34 +208,47 @@ RBCFLOW_WALL_INLINE void add_packed(Packed& s, double a, const double* g, std::u
   std::memcpy(&v, g + 4 * std::size_t(j), sizeof v);
   s += a * v;
 }
-RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const double* g,
+// s += w G[j .. j + 3] for one component: a chunk of A against 4 consecutive values of G.
+RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* g, std::size_t j) {
+  Packed v;
+  std::memcpy(&v, g + j, sizeof v);
+  s += w * v;
+}
+RBCFLOW_WALL_INLINE double lanes(const Packed& v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+
+// Row k of A times G (by component): (A G)_k in r[0..2]. Two partial sums per component, the
+// chunks taken in turn, then added and their lanes (0 + 1) + (2 + 3): a fixed order, so the same
+// bits for any thread count.
+RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const double* const g[3],
                                    double* r) {
-  const std::uint32_t* j = w.a_point.data();
-  const double* a = w.a_weight.data();
-  std::size_t e = w.a_begin[k];
+  const std::uint32_t* column = w.a_column.data();
+  const double* weight = w.a_weight.data();
+  std::size_t c = w.a_begin[k];
   const std::size_t end = w.a_begin[k + 1];
-  Packed s0 = {0, 0, 0, 0}, s1 = s0, s2 = s0, s3 = s0;
-  for (; e + 4 <= end; e += 4) {
-    add_packed(s0, a[e], g, j[e]);
-    add_packed(s1, a[e + 1], g, j[e + 1]);
-    add_packed(s2, a[e + 2], g, j[e + 2]);
-    add_packed(s3, a[e + 3], g, j[e + 3]);
+  const Packed zero = {0, 0, 0, 0};
+  Packed s[2][3] = {{zero, zero, zero}, {zero, zero, zero}};
+  auto chunk = [&](Packed (&sum)[3], std::size_t at) __attribute__((always_inline)) {
+    Packed a;
+    std::memcpy(&a, weight + 4 * at, sizeof a);
+    for (int d = 0; d < 3; ++d)
+      add_chunk(sum[d], a, g[d], column[at]);
+  };
+  for (; c + 2 <= end; c += 2) {
+    chunk(s[0], c);
+    chunk(s[1], c + 1);
   }
-  for (; e < end; ++e)
-    add_packed(s0, a[e], g, j[e]);
-  const Packed sum = (s0 + s1) + (s2 + s3);
-  r[0] = sum[0];
-  r[1] = sum[1];
-  r[2] = sum[2];
+  if (c < end) chunk(s[0], c);
+  for (int d = 0; d < 3; ++d)
+    r[d] = lanes(s[0][d] + s[1][d]);
 }
 
 // One iteration of Eqs. 21-24 on the points: next = G - (U_0 + A G), A G being the velocity that
 // spreading G adds, interpolated back. In a split box a shared point's row of A holds this slab's
 // nodes only: its A G (in a_g) is summed over the ranks and its next taken again.
-void iterate(WallForcing& w, const double* g, double* next) {
+void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
   auto update = [&](std::size_t k, const double* ag) __attribute__((always_inline)) {
     for (int a = 0; a < 3; ++a)
-      next[4 * k + std::size_t(a)] = g[4 * k + std::size_t(a)] - (w.u_points[a][k] + ag[a]);
+      next[a][k] = g[a][k] - (w.u_points[a][k] + ag[a]);
   };
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.stencil.points; ++k) {
@@ -304,19 +319,24 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   const auto t0 = clock::now();
   interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
   const std::size_t points = w.stencil.points;
-  double* g = w.g_packed.data();
-  double* next = w.g_next.data();
+  double* g[3] = {w.g_now[0].data(), w.g_now[1].data(), w.g_now[2].data()};
+  double* next[3] = {w.g_next[0].data(), w.g_next[1].data(), w.g_next[2].data()};
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < points; ++k)
     for (int a = 0; a < 3; ++a)
-      g[4 * k + std::size_t(a)] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
+      g[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   const auto t1 = clock::now();
   for (int l = 0; l < w.iterations; ++l) {
     iterate(w, g, next);  // Eqs. 21-24: G_{l+1} = G_l - (U_0 + A G_l)
     std::swap(g, next);
   }
   const auto t2 = clock::now();
-  correct(w, g, f);  // u = u* + G_L (Eqs. 21-22)
+  double* packed = w.g_packed.data();
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < points; ++k)
+    for (int a = 0; a < 3; ++a)
+      packed[4 * k + std::size_t(a)] = g[a][k];
+  correct(w, packed, f);  // u = u* + G_L (Eqs. 21-22)
   if (w.correct_pressure) take_out_divergence(w, f);
   const auto seconds = [](clock::time_point a, clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
@@ -329,7 +349,7 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
   const double points = double(w.stencil.points);
-  l.iterations = double(w.iterations) * (3.0 * double(w.a_weight.size()) + 6.0 * points);
+  l.iterations = double(w.iterations) * (5.0 * double(w.a_column.size()) + 6.0 * points);
   l.correction = 3.0 * double(w.stencil.node_weight.size()) + 3.0 * double(w.stencil.nodes.size());
   return l;
 }

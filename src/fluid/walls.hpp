@@ -24,17 +24,22 @@ struct WallForcing {
   ibm::SeparableStencil separable;  // the same weights for the interpolations (less to read)
   int iterations = 6;    // the paper's L
   // The interpolation of a spread force, point to point: (A G)_k = sum_j A_kj G_j with
-  // A_kj = sum over nodes x of W(x - X_k) W(x - X_j) (live nodes, this slab's in a split box), in
-  // rows a_begin[k] .. a_begin[k + 1] of (a_point, a_weight). Eq. 23 after Eqs. 21-22 is
-  // U_l = U_0 + A G_l, so the iterations need no lattice node (computed once: the wall is fixed).
+  // A_kj = sum over nodes x of W(x - X_k) W(x - X_j) (live nodes, this slab's in a split box).
+  // Eq. 23 after Eqs. 21-22 is U_l = U_0 + A G_l, so the iterations need no lattice node
+  // (computed once: the wall is fixed). Row k is the chunks a_begin[k] .. a_begin[k + 1]: chunk
+  // c holds A_kj for the 4 consecutive columns j = a_column[c] + q in a_weight[4 c + q] (0 where
+  // a run of columns ends), so that a chunk is one short vector of weights against one of G
+  // (a pipe's rows are runs of about 7 consecutive points on each of a few rings).
   std::vector<std::size_t> a_begin;
-  std::vector<std::uint32_t> a_point;
+  std::vector<std::uint32_t> a_column;
   std::vector<double> a_weight;
+  std::size_t a_entries = 0;  // the nonzero A_kj
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
-  // G_l and G_{l+1} of the iterations, (x, y, z, 0) per point: what A reads.
-  std::vector<double> g_packed, g_next;
+  // G_l and G_{l+1} of the iterations by component, 3 values beyond the last point (0) for the
+  // chunks that end there; G_L packed (x, y, z, 0) per point for the spread.
+  std::vector<double> g_now[3], g_next[3], g_packed;
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
   // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it
   // reaches: div_node[k] gets the sum over j in [div_begin[k], div_begin[k + 1]) of
@@ -75,10 +80,10 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 
 // The loads (instructions, of 4 to 32 bytes) that apply_wall_forcing issues per step for its data,
 // not counting loop bookkeeping, by part: 48 a point for the interpolation by lines of 4 nodes (3
-// components, 16 lines; 3 a counted node for the others), per iteration 3 an entry of A (index,
-// weight, G) and 6 a point for the update, and 3 a weight and 3 a node for the spread and
-// correction (a build without AVX splits each 32-byte load in two: the count is then low).
-// rbcflow bench takes this count at the rate of loads from L1 as the bound of each part.
+// components, 16 lines; 3 a counted node for the others), per iteration 5 a chunk of A (column,
+// weights, G by component) and 6 a point for the update, and 3 a weight and 3 a node for the
+// spread and correction (a build without AVX splits each 32-byte load in two: the count is then
+// low). rbcflow bench takes this count at the rate of loads from L1 as the bound of each part.
 struct WallLoads {
   double interpolation = 0, iterations = 0, correction = 0;
   double total() const { return interpolation + iterations + correction; }

@@ -59,7 +59,7 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   box.set_dead(fluid::dead_nodes(box, pipe));
   const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
-  EXPECT_GT(w.a_point.size(), 20 * w.stencil.points);  // each point overlaps many others
+  EXPECT_GT(w.a_entries, 20 * w.stencil.points);  // each point overlaps many others
   fluid::Fields f(box.size());
   std::mt19937 rng(4);
   std::normal_distribution<double> n(0.0, 1e-3);
