@@ -33,7 +33,7 @@ constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // r
 // (separable weights: 3 values of velocity gathered; spread: 4 bytes of point index, 8 of weight,
 // 32 of packed force gathered; 3 multiply-adds each), then per iteration one product with the
 // point operator A: per chunk of 4 columns 4 bytes of column, 32 of weights and 3 x 32 of G read,
-// per entry 3 multiply-adds.
+// per nonzero entry 3 multiply-adds.
 // The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its bound is the loads it
 // issues (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes. (Its static
 // data, 26 MB in the paper's box, does come from memory once a step after the fluid's passes:
@@ -185,8 +185,8 @@ PipeTimes time_pipe(const BenchOptions& o) {
   r.nodes = double(sim.fluid.box.size());
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   if (sim.walls) {
-    r.operator_entries = double(sim.walls->a_entries) * sim.walls->iterations;
-    r.operator_chunks = double(sim.walls->a_column.size()) * sim.walls->iterations;
+    r.operator_entries = double(sim.walls->a.entries) * sim.walls->iterations;
+    r.operator_chunks = double(sim.walls->a.column.size()) * sim.walls->iterations;
   }
   if (sim.walls) r.wall_loads = fluid::wall_forcing_loads(*sim.walls);
   r.vertices = double(sim.membranes.cells.at(0).x.size());

@@ -21,6 +21,19 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
   return dead;
 }
 
+void ChunkedRows::add_row(const std::uint32_t* col, const double* value, std::size_t n) {
+  for (std::size_t e = 0; e < n;) {  // a chunk: the columns first .. first + 3
+    const std::uint32_t first = col[e];
+    column.push_back(first);
+    for (std::uint32_t q = 0; q < 4; ++q) {
+      const bool next = e < n && col[e] == first + q;
+      weight.push_back(next ? value[e++] : 0.0);
+    }
+  }
+  entries += n;
+  begin.push_back(column.size());
+}
+
 namespace {
 
 // The table of WallForcing::div_*: the nodes where div G can be non-zero are the reached nodes
@@ -94,7 +107,7 @@ geometry::WallPoints points_of_slab(const lattice::Slab& slab, const geometry::W
 // with it, A_kj = sum over the shared nodes of the products of their weights.
 void build_point_operator(WallForcing& w) {
   const ibm::Stencil& s = w.stencil;
-  std::vector<double> row(s.points, 0.0);
+  std::vector<double> row(s.points, 0.0), values;
   std::vector<std::uint32_t> touched;
   std::vector<std::size_t> node_of_entry(s.point_node.size());
   {  // the position of each (point, node) entry's node in s.nodes
@@ -108,7 +121,6 @@ void build_point_operator(WallForcing& w) {
     for (std::size_t e = 0; e < s.point_node.size(); ++e)
       node_of_entry[e] = where[s.point_node[e]];
   }
-  w.a_begin.assign(1, 0);
   for (std::size_t k = 0; k < s.points; ++k) {
     touched.clear();
     for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e) {
@@ -120,17 +132,12 @@ void build_point_operator(WallForcing& w) {
       }
     }
     std::sort(touched.begin(), touched.end());
-    for (std::size_t e = 0; e < touched.size();) {  // runs of consecutive columns, 4 a chunk
-      const std::uint32_t first = touched[e];
-      w.a_column.push_back(first);
-      for (std::uint32_t q = 0; q < 4; ++q) {
-        const bool next = e < touched.size() && touched[e] == first + q;
-        w.a_weight.push_back(next ? row[touched[e]] : 0.0);
-        if (next) row[touched[e++]] = 0.0;
-      }
+    values.clear();
+    for (std::uint32_t j : touched) {
+      values.push_back(row[j]);
+      row[j] = 0.0;
     }
-    w.a_entries += touched.size();
-    w.a_begin.push_back(w.a_column.size());
+    w.a.add_row(touched.data(), values.data(), touched.size());
   }
 }
 
@@ -202,36 +209,37 @@ void interpolate_points(WallForcing& w, const Fields& f) {
 }
 
 using Packed = double __attribute__((vector_size(32)));
-// s += a G_j (by reference: a vector type returned by value changes the ABI without AVX).
+// s += w v[j .. j + 3] for one component: a chunk against 4 consecutive values (by reference: a
+// vector type returned by value changes the ABI without AVX).
+RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* v, std::size_t j) {
+  Packed x;
+  std::memcpy(&x, v + j, sizeof x);
+  s += w * x;
+}
+RBCFLOW_WALL_INLINE double lanes(const Packed& v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+// s += a G_j, G packed (x, y, z, 0) per point.
 RBCFLOW_WALL_INLINE void add_packed(Packed& s, double a, const double* g, std::uint32_t j) {
   Packed v;
   std::memcpy(&v, g + 4 * std::size_t(j), sizeof v);
   s += a * v;
 }
-// s += w G[j .. j + 3] for one component: a chunk of A against 4 consecutive values of G.
-RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* g, std::size_t j) {
-  Packed v;
-  std::memcpy(&v, g + j, sizeof v);
-  s += w * v;
-}
-RBCFLOW_WALL_INLINE double lanes(const Packed& v) { return (v[0] + v[1]) + (v[2] + v[3]); }
 
-// Row k of A times G (by component): (A G)_k in r[0..2]. Two partial sums per component, the
+// Row r of m times the vector v (by component) in out[0..2]. Two partial sums per component, the
 // chunks taken in turn, then added and their lanes (0 + 1) + (2 + 3): a fixed order, so the same
 // bits for any thread count.
-RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const double* const g[3],
-                                   double* r) {
-  const std::uint32_t* column = w.a_column.data();
-  const double* weight = w.a_weight.data();
-  std::size_t c = w.a_begin[k];
-  const std::size_t end = w.a_begin[k + 1];
+RBCFLOW_WALL_INLINE void chunk_row(const ChunkedRows& m, std::size_t r, const double* const v[3],
+                                   double* out) {
+  const std::uint32_t* column = m.column.data();
+  const double* weight = m.weight.data();
+  std::size_t c = m.begin[r];
+  const std::size_t end = m.begin[r + 1];
   const Packed zero = {0, 0, 0, 0};
   Packed s[2][3] = {{zero, zero, zero}, {zero, zero, zero}};
   auto chunk = [&](Packed (&sum)[3], std::size_t at) __attribute__((always_inline)) {
     Packed a;
     std::memcpy(&a, weight + 4 * at, sizeof a);
     for (int d = 0; d < 3; ++d)
-      add_chunk(sum[d], a, g[d], column[at]);
+      add_chunk(sum[d], a, v[d], column[at]);
   };
   for (; c + 2 <= end; c += 2) {
     chunk(s[0], c);
@@ -239,7 +247,7 @@ RBCFLOW_WALL_INLINE void point_row(const WallForcing& w, std::size_t k, const do
   }
   if (c < end) chunk(s[0], c);
   for (int d = 0; d < 3; ++d)
-    r[d] = lanes(s[0][d] + s[1][d]);
+    out[d] = lanes(s[0][d] + s[1][d]);
 }
 
 // One iteration of Eqs. 21-24 on the points: next = G - (U_0 + A G), A G being the velocity that
@@ -253,13 +261,13 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < w.stencil.points; ++k) {
     double r[3];
-    point_row(w, k, g, r);
+    chunk_row(w.a, k, g, r);
     update(k, r);
   }
   if (!w.exchange || w.shared_count == 0) return;
   for (std::size_t k : w.shared_local) {
     double r[3];
-    point_row(w, k, g, r);
+    chunk_row(w.a, k, g, r);
     for (int a = 0; a < 3; ++a)
       w.a_g[a][k] = r[a];
   }
@@ -271,8 +279,10 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
 }
 
 // u = u* + G at the reached nodes, G spread from the points' packed G (Eqs. 21-22; u still holds
-// u*): per node its points' terms in two partial sums, taken in turn, as ibm::spread. With the
-// flux correction G stays at the nodes too (g_nodes).
+// u*): per node its points' terms in two partial sums, taken in turn, as ibm::spread. (The
+// stencil's node-ordered weights: in chunks of consecutive points, as A, the spread read more
+// bytes and was no faster; docs/performance.md, part 5 (9).) With the flux correction G stays at
+// the nodes too (g_nodes).
 void correct(WallForcing& w, const double* g, Fields& f) {
   const ibm::Stencil& s = w.stencil;
   real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
@@ -349,7 +359,7 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
   const double points = double(w.stencil.points);
-  l.iterations = double(w.iterations) * (5.0 * double(w.a_column.size()) + 6.0 * points);
+  l.iterations = double(w.iterations) * (5.0 * double(w.a.column.size()) + 6.0 * points);
   l.correction = 3.0 * double(w.stencil.node_weight.size()) + 3.0 * double(w.stencil.nodes.size());
   return l;
 }

@@ -19,21 +19,30 @@ inline constexpr double dead_margin = 2.5;
 std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe,
                                       double margin = dead_margin);
 
+// A sparse matrix by rows, in chunks of 4 consecutive columns: chunk c holds the values of
+// columns column[c] + q (q = 0..3) in weight[4 c + q], 0 for a column the row does not have, so
+// that a chunk is one short vector of weights against 4 consecutive values of the vector it
+// multiplies (the wall's A has runs: about 7 consecutive points on each of a few rings; 3.4
+// entries a chunk in the paper's case). Row r is the chunks begin[r] .. begin[r + 1]; the
+// vector must hold 3 values (0) beyond its last.
+struct ChunkedRows {
+  std::vector<std::size_t> begin{0};
+  std::vector<std::uint32_t> column;
+  std::vector<double> weight;
+  std::size_t entries = 0;  // the nonzero values
+  // Appends a row: its n values at the columns col[0] < col[1] < ... .
+  void add_row(const std::uint32_t* col, const double* value, std::size_t n);
+};
+
 struct WallForcing {
   ibm::Stencil stencil;  // Peskin weights of every wall point, computed once (the wall is fixed)
   ibm::SeparableStencil separable;  // the same weights for the interpolations (less to read)
   int iterations = 6;    // the paper's L
   // The interpolation of a spread force, point to point: (A G)_k = sum_j A_kj G_j with
-  // A_kj = sum over nodes x of W(x - X_k) W(x - X_j) (live nodes, this slab's in a split box).
-  // Eq. 23 after Eqs. 21-22 is U_l = U_0 + A G_l, so the iterations need no lattice node
-  // (computed once: the wall is fixed). Row k is the chunks a_begin[k] .. a_begin[k + 1]: chunk
-  // c holds A_kj for the 4 consecutive columns j = a_column[c] + q in a_weight[4 c + q] (0 where
-  // a run of columns ends), so that a chunk is one short vector of weights against one of G
-  // (a pipe's rows are runs of about 7 consecutive points on each of a few rings).
-  std::vector<std::size_t> a_begin;
-  std::vector<std::uint32_t> a_column;
-  std::vector<double> a_weight;
-  std::size_t a_entries = 0;  // the nonzero A_kj
+  // A_kj = sum over nodes x of W(x - X_k) W(x - X_j) (live nodes, this slab's in a split box),
+  // row k of `a`. Eq. 23 after Eqs. 21-22 is U_l = U_0 + A G_l, so the iterations need no lattice
+  // node (computed once: the wall is fixed).
+  ChunkedRows a;
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];

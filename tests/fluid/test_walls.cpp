@@ -59,7 +59,7 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   box.set_dead(fluid::dead_nodes(box, pipe));
   const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
-  EXPECT_GT(w.a_entries, 20 * w.stencil.points);  // each point overlaps many others
+  EXPECT_GT(w.a.entries, 20 * w.stencil.points);  // each point overlaps many others
   fluid::Fields f(box.size());
   std::mt19937 rng(4);
   std::normal_distribution<double> n(0.0, 1e-3);
@@ -89,3 +89,16 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   std::printf("point-space forcing against the lattice iterations: largest |du| %.3g (|u| up to %.3g)\n", worst, scale);
 }
 
+
+// A chunk covers the 4 columns from its first: the ones absent inside it (8, 10) hold 0.
+TEST(WallForcing, ChunkedRowsHoldFourConsecutiveColumnsEach) {
+  fluid::ChunkedRows m;
+  const std::uint32_t col[] = {3, 4, 5, 6, 7, 9, 12, 13};
+  const double value[] = {1, 2, 3, 4, 5, 6, 7, 8};
+  m.add_row(col, value, 8);
+  m.add_row(col, value, 0);  // an empty row
+  EXPECT_EQ(m.entries, 8u);
+  ASSERT_EQ(m.begin, (std::vector<std::size_t>{0, 3, 3}));
+  EXPECT_EQ(m.column, (std::vector<std::uint32_t>{3, 7, 12}));
+  EXPECT_EQ(m.weight, (std::vector<double>{1, 2, 3, 4, 5, 0, 6, 0, 7, 8, 0, 0}));
+}
