@@ -186,7 +186,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   if (sim.walls) {
     r.operator_entries = double(sim.walls->a.entries) * sim.walls->iterations;
-    r.operator_chunks = double(sim.walls->a.column.size()) * sim.walls->iterations;
+    r.operator_chunks = double(sim.walls->a.chunks) * sim.walls->iterations;
   }
   if (sim.walls) r.wall_loads = fluid::wall_forcing_loads(*sim.walls);
   r.vertices = double(sim.membranes.cells.at(0).x.size());

@@ -21,17 +21,52 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
   return dead;
 }
 
-void ChunkedRows::add_row(const std::uint32_t* col, const double* value, std::size_t n) {
-  for (std::size_t e = 0; e < n;) {  // a chunk: the columns first .. first + 3
-    const std::uint32_t first = col[e];
-    column.push_back(first);
-    for (std::uint32_t q = 0; q < 4; ++q) {
-      const bool next = e < n && col[e] == first + q;
-      weight.push_back(next ? value[e++] : 0.0);
-    }
+void ChunkedRows::add_row(const std::uint32_t* col, const double* value, std::size_t m,
+                          std::size_t n) {
+  const std::size_t r = row_pattern.size();
+  // The cyclic offsets of the columns, ascending (a row at the periodic end has its columns
+  // beyond the end first: they are the ones before it).
+  std::vector<std::pair<std::int32_t, double>> by_offset(m);
+  for (std::size_t e = 0; e < m; ++e) {
+    std::int64_t d = std::int64_t(col[e]) - std::int64_t(r);
+    if (d >= std::int64_t(n + 1) / 2) d -= std::int64_t(n);
+    if (d < -std::int64_t(n) / 2) d += std::int64_t(n);
+    by_offset[e] = {std::int32_t(d), value[e]};
   }
-  entries += n;
-  begin.push_back(column.size());
+  std::sort(by_offset.begin(), by_offset.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::int32_t> first;  // the row's chunks: a first offset and 4 values each
+  std::vector<double> values;
+  for (std::size_t e = 0; e < m;) {  // a chunk: the offsets first .. first + 3
+    const std::int32_t f = by_offset[e].first;
+    first.push_back(f);
+    for (std::int32_t q = 0; q < 4; ++q) {
+      const bool next = e < m && by_offset[e].first == f + q;
+      values.push_back(next ? by_offset[e++].second : 0.0);
+    }
+    reach = std::max({reach, 1 - f, f + 4});
+  }
+  std::string key(reinterpret_cast<const char*>(first.data()), first.size() * sizeof first[0]);
+  key.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof values[0]);
+  const auto [at, added] = seen_.emplace(std::move(key), std::uint32_t(pattern_begin.size() - 1));
+  if (added) {
+    offset.insert(offset.end(), first.begin(), first.end());
+    weight.insert(weight.end(), values.begin(), values.end());
+    pattern_begin.push_back(offset.size());
+  }
+  row_pattern.push_back(at->second);
+  entries += m;
+  chunks += first.size();
+}
+
+void extend_cyclic(double* const v[3], std::size_t n, int reach) {
+  if (n == 0) return;
+  const std::int64_t size = std::int64_t(n);
+  for (int a = 0; a < 3; ++a)
+    for (std::int64_t q = 1; q <= reach; ++q) {
+      v[a][-q] = v[a][((-q) % size + size) % size];
+      v[a][size - 1 + q] = v[a][(q - 1) % size];
+    }
 }
 
 namespace {
@@ -137,8 +172,9 @@ void build_point_operator(WallForcing& w) {
       values.push_back(row[j]);
       row[j] = 0.0;
     }
-    w.a.add_row(touched.data(), values.data(), touched.size());
+    w.a.add_row(touched.data(), values.data(), touched.size(), s.points);
   }
+  w.a.done();
 }
 
 }  // namespace
@@ -168,11 +204,13 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
     if (correct_pressure) w.g_nodes[a].resize(w.stencil.nodes.size());
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
-    w.g_now[a].assign(w.stencil.points + 3, 0.0);
-    w.g_next[a].assign(w.stencil.points + 3, 0.0);
   }
   w.g_packed.assign(4 * w.stencil.points, 0.0);
   build_point_operator(w);
+  for (int a = 0; a < 3; ++a) {
+    w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.a.reach), 0.0);
+    w.g_next[a].assign(w.stencil.points + 2 * std::size_t(w.a.reach), 0.0);
+  }
   w.correct_pressure = correct_pressure;
   if (correct_pressure) build_divergence(box, w);
   return w;
@@ -211,7 +249,7 @@ void interpolate_points(WallForcing& w, const Fields& f) {
 using Packed = double __attribute__((vector_size(32)));
 // s += w v[j .. j + 3] for one component: a chunk against 4 consecutive values (by reference: a
 // vector type returned by value changes the ABI without AVX).
-RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* v, std::size_t j) {
+RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* v, std::ptrdiff_t j) {
   Packed x;
   std::memcpy(&x, v + j, sizeof x);
   s += w * x;
@@ -229,17 +267,18 @@ RBCFLOW_WALL_INLINE void add_packed(Packed& s, double a, const double* g, std::u
 // bits for any thread count.
 RBCFLOW_WALL_INLINE void chunk_row(const ChunkedRows& m, std::size_t r, const double* const v[3],
                                    double* out) {
-  const std::uint32_t* column = m.column.data();
+  const std::int32_t* offset = m.offset.data();
   const double* weight = m.weight.data();
-  std::size_t c = m.begin[r];
-  const std::size_t end = m.begin[r + 1];
+  const std::uint32_t p = m.row_pattern[r];
+  std::size_t c = m.pattern_begin[p];
+  const std::size_t end = m.pattern_begin[p + 1];
   const Packed zero = {0, 0, 0, 0};
   Packed s[2][3] = {{zero, zero, zero}, {zero, zero, zero}};
   auto chunk = [&](Packed (&sum)[3], std::size_t at) __attribute__((always_inline)) {
     Packed a;
     std::memcpy(&a, weight + 4 * at, sizeof a);
     for (int d = 0; d < 3; ++d)
-      add_chunk(sum[d], a, v[d], column[at]);
+      add_chunk(sum[d], a, v[d] + r, offset[at]);
   };
   for (; c + 2 <= end; c += 2) {
     chunk(s[0], c);
@@ -329,14 +368,17 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   const auto t0 = clock::now();
   interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
   const std::size_t points = w.stencil.points;
-  double* g[3] = {w.g_now[0].data(), w.g_now[1].data(), w.g_now[2].data()};
-  double* next[3] = {w.g_next[0].data(), w.g_next[1].data(), w.g_next[2].data()};
+  const int reach = w.a.reach;
+  double* g[3] = {w.g_now[0].data() + reach, w.g_now[1].data() + reach, w.g_now[2].data() + reach};
+  double* next[3] = {w.g_next[0].data() + reach, w.g_next[1].data() + reach,
+                     w.g_next[2].data() + reach};
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < points; ++k)
     for (int a = 0; a < 3; ++a)
       g[a][k] = -w.u_points[a][k];  // Eq. 20, wall velocity 0
   const auto t1 = clock::now();
   for (int l = 0; l < w.iterations; ++l) {
+    extend_cyclic(g, points, reach);
     iterate(w, g, next);  // Eqs. 21-24: G_{l+1} = G_l - (U_0 + A G_l)
     std::swap(g, next);
   }
@@ -359,7 +401,7 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
   const double points = double(w.stencil.points);
-  l.iterations = double(w.iterations) * (5.0 * double(w.a.column.size()) + 6.0 * points);
+  l.iterations = double(w.iterations) * (5.0 * double(w.a.chunks) + 6.0 * points);
   l.correction = 3.0 * double(w.stencil.node_weight.size()) + 3.0 * double(w.stencil.nodes.size());
   return l;
 }

@@ -4,6 +4,8 @@
 // no flow (model.md §3).
 #include <array>
 #include <cstdint>
+#include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "fluid/exchange.hpp"
@@ -19,20 +21,36 @@ inline constexpr double dead_margin = 2.5;
 std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe,
                                       double margin = dead_margin);
 
-// A sparse matrix by rows, in chunks of 4 consecutive columns: chunk c holds the values of
-// columns column[c] + q (q = 0..3) in weight[4 c + q], 0 for a column the row does not have, so
-// that a chunk is one short vector of weights against 4 consecutive values of the vector it
-// multiplies (the wall's A has runs: about 7 consecutive points on each of a few rings; 3.4
-// entries a chunk in the paper's case). Row r is the chunks begin[r] .. begin[r + 1]; the
-// vector must hold 3 values (0) beyond its last.
+// A square sparse matrix by rows, in chunks of 4 consecutive columns, rows that are the same up
+// to a shift held once. Row r has the chunks of pattern row_pattern[r]: chunks pattern_begin[p]
+// .. pattern_begin[p + 1]; chunk c holds the values of columns r + offset[c] + q (q = 0..3) in
+// weight[4 c + q], 0 for a column the row does not have. A chunk is then one short vector of
+// weights against 4 consecutive values of the vector it multiplies. The wall's A has runs (about
+// 7 consecutive points on each of a few rings; 3.4 entries a chunk in the paper's case), and the
+// rows of a straight pipe's rings repeat (6 852 patterns for 18 552 rows: A in 4.8 MB, not 9.6).
+// Offsets are cyclic (in [-n/2, n/2) for n rows), so the rows at the periodic ends repeat the
+// others too: the vector multiplied must hold its values at -reach .. n + reach - 1, taken
+// modulo n (extend_cyclic).
 struct ChunkedRows {
-  std::vector<std::size_t> begin{0};
-  std::vector<std::uint32_t> column;
+  std::vector<std::uint32_t> row_pattern;
+  std::vector<std::size_t> pattern_begin{0};
+  std::vector<std::int32_t> offset;
   std::vector<double> weight;
-  std::size_t entries = 0;  // the nonzero values
-  // Appends a row: its n values at the columns col[0] < col[1] < ... .
-  void add_row(const std::uint32_t* col, const double* value, std::size_t n);
+  std::size_t entries = 0;  // the nonzero values of all rows
+  std::size_t chunks = 0;   // the chunks of all rows (each row's own: the work of a product)
+  int reach = 3;            // the farthest column a chunk reads from its row, + 1
+  // Appends row r = row_pattern.size() of an n x n matrix: its m values at the columns
+  // col[0] < col[1] < ... < col[m - 1].
+  void add_row(const std::uint32_t* col, const double* value, std::size_t m, std::size_t n);
+  // Frees what add_row keeps to find repeated rows.
+  void done() { seen_ = {}; }
+
+ private:
+  std::unordered_map<std::string, std::uint32_t> seen_;
 };
+
+// v[-reach .. -1] and v[n .. n + reach - 1] = v taken modulo n, for each of the 3 components.
+void extend_cyclic(double* const v[3], std::size_t n, int reach);
 
 struct WallForcing {
   ibm::Stencil stencil;  // Peskin weights of every wall point, computed once (the wall is fixed)
@@ -46,8 +64,8 @@ struct WallForcing {
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
-  // G_l and G_{l+1} of the iterations by component, 3 values beyond the last point (0) for the
-  // chunks that end there; G_L packed (x, y, z, 0) per point for the spread.
+  // G_l and G_{l+1} of the iterations by component, from a.reach values before the first point
+  // to a.reach after the last (ChunkedRows); G_L packed (x, y, z, 0) per point for the spread.
   std::vector<double> g_now[3], g_next[3], g_packed;
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
   // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it

@@ -90,15 +90,36 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
 }
 
 
-// A chunk covers the 4 columns from its first: the ones absent inside it (8, 10) hold 0.
-TEST(WallForcing, ChunkedRowsHoldFourConsecutiveColumnsEach) {
+// A chunk covers the 4 columns from its first (offsets from the row, cyclic): the ones absent
+// inside it hold 0. Rows the same up to a shift, across the periodic end too, are held once.
+TEST(WallForcing, ChunkedRowsHoldFourConsecutiveColumnsEachAndRepeatedRowsOnce) {
   fluid::ChunkedRows m;
-  const std::uint32_t col[] = {3, 4, 5, 6, 7, 9, 12, 13};
+  const std::size_t n = 40;
   const double value[] = {1, 2, 3, 4, 5, 6, 7, 8};
-  m.add_row(col, value, 8);
-  m.add_row(col, value, 0);  // an empty row
-  EXPECT_EQ(m.entries, 8u);
-  ASSERT_EQ(m.begin, (std::vector<std::size_t>{0, 3, 3}));
-  EXPECT_EQ(m.column, (std::vector<std::uint32_t>{3, 7, 12}));
-  EXPECT_EQ(m.weight, (std::vector<double>{1, 2, 3, 4, 5, 0, 6, 0, 7, 8, 0, 0}));
+  const std::uint32_t row0[] = {0, 1, 3, 37, 38, 39};  // offsets 0, 1, 3, -3, -2, -1
+  const double value0[] = {4, 5, 6, 1, 2, 3};
+  const std::uint32_t row1[] = {0, 1, 2, 4, 38, 39};  // the same offsets and values
+  const double value1[] = {3, 4, 5, 6, 1, 2};
+  const std::uint32_t row2[] = {3, 4, 5, 6, 7, 9, 12, 13};  // offsets 1 .. 5, 7, 10, 11
+  m.add_row(row0, value0, 6, n);
+  m.add_row(row1, value1, 6, n);
+  m.add_row(row2, value, 8, n);
+  m.add_row(row2, value, 0, n);  // an empty row
+  m.done();
+  EXPECT_EQ(m.row_pattern, (std::vector<std::uint32_t>{0, 0, 1, 2}));
+  EXPECT_EQ(m.pattern_begin, (std::vector<std::size_t>{0, 2, 5, 5}));
+  EXPECT_EQ(m.offset, (std::vector<std::int32_t>{-3, 1, 1, 5, 10}));
+  EXPECT_EQ(m.weight, (std::vector<double>{1, 2, 3, 4, 5, 0, 6, 0,  //
+                                           1, 2, 3, 4, 5, 0, 6, 0, 7, 8, 0, 0}));
+  EXPECT_EQ(m.entries, 20u);
+  EXPECT_EQ(m.chunks, 7u);
+  EXPECT_EQ(m.reach, 14);  // the chunk at offset 10 reads up to 13
+  // The vector it multiplies, extended cyclically on both sides.
+  std::vector<double> x(5 + 2 * 3);
+  double* v = x.data() + 3;
+  for (int k = 0; k < 5; ++k)
+    v[k] = 10.0 + k;
+  double* const three[3] = {v, v, v};
+  fluid::extend_cyclic(three, 5, 3);
+  EXPECT_EQ(x, (std::vector<double>{12, 13, 14, 10, 11, 12, 13, 14, 10, 11, 12}));
 }
