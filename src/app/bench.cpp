@@ -29,16 +29,15 @@ constexpr double kValue = sizeof(lattice::real);
 constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
 constexpr double kViscousFlops = 135, kViscousBytes = 10 * kValue;          // reads mu, S; writes V
 constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // reads 17, writes 5
-// The wall's forcing per step: one interpolation and one spread over the (point, node) weights
-// (separable weights: 3 values of velocity gathered; spread: 4 bytes of point index, 8 of weight,
-// 32 of packed force gathered; 3 multiply-adds each), then per iteration one product with the
-// point operator A: per chunk of 4 columns 4 bytes of column, 32 of weights and 3 x 32 of G read,
-// per nonzero entry 3 multiply-adds.
+// The wall's forcing per step: one interpolation over the (point, node) weights (separable
+// weights: 3 values of velocity gathered, 3 multiply-adds), the products with the point operator
+// A (per iteration) and one spread: per chunk of 4 columns 4 bytes of offset, 32 of weights and
+// 3 x 32 of G read, per nonzero entry 3 multiply-adds (2 flops each).
 // The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its bound is the loads it
 // issues (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes. (Its static
-// data, 26 MB in the paper's box, does come from memory once a step after the fluid's passes:
-// about as long again at the triad; docs/performance.md, part 5 (9).)
-constexpr double kWallFlopsPerWeight = 2 * 6, kWallBytesPerWeight = 3 * kValue + 44;
+// data, 26 MB in the paper's box before the rows shared by its rings, does come from memory once
+// a step after the fluid's passes; docs/performance.md, part 5 (9).)
+constexpr double kWallFlopsPerWeight = 6, kWallBytesPerWeight = 3 * kValue;
 constexpr double kWallFlopsPerEntry = 6, kWallBytesPerChunk = 4 + 32 + 3 * 32;
 
 using clock_type = std::chrono::steady_clock;
@@ -151,8 +150,9 @@ struct PipeTimes {
   StepTimes t;
   fluid::WallForcing::Times walls;  // the medians of its parts
   double total = 0, nodes = 0, weights = 0, vertices = 0;
-  double operator_entries = 0;  // entries of A times the iterations
-  double operator_chunks = 0;   // chunks of A times the iterations
+  double a_products = 0;      // entries of A times the iterations
+  double chunked_entries = 0;  // those, and the spread's entries
+  double chunks = 0;           // chunks of A times the iterations, and of the spread
   fluid::WallLoads wall_loads;
 };
 
@@ -185,8 +185,10 @@ PipeTimes time_pipe(const BenchOptions& o) {
   r.nodes = double(sim.fluid.box.size());
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   if (sim.walls) {
-    r.operator_entries = double(sim.walls->a.entries) * sim.walls->iterations;
-    r.operator_chunks = double(sim.walls->a.chunks) * sim.walls->iterations;
+    const fluid::WallForcing& w = *sim.walls;
+    r.a_products = double(w.a.entries) * w.iterations;
+    r.chunked_entries = r.a_products + double(w.spread.entries);
+    r.chunks = double(w.a.chunks) * w.iterations + double(w.spread.chunks);
   }
   if (sim.walls) r.wall_loads = fluid::wall_forcing_loads(*sim.walls);
   r.vertices = double(sim.membranes.cells.at(0).x.size());
@@ -228,8 +230,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   phases.push_back({"pipe + cell: fluid", pipe.t.fluid, pipe.nodes, fluid_total.bytes,
                     fluid_total.flops});
   const Phase walls{"pipe + cell: wall forcing (Eqs. 17-24)", pipe.t.walls, pipe.nodes,
-                    pipe.weights * kWallBytesPerWeight + pipe.operator_chunks * kWallBytesPerChunk,
-                    pipe.weights * kWallFlopsPerWeight + pipe.operator_entries * kWallFlopsPerEntry,
+                    pipe.weights * kWallBytesPerWeight + pipe.chunks * kWallBytesPerChunk,
+                    pipe.weights * kWallFlopsPerWeight + pipe.chunked_entries * kWallFlopsPerEntry,
                     pipe.wall_loads.total()};
   phases.push_back(walls);
   // Its three parts, each bounded by its own loads (no MLUPS: parts of a phase).
@@ -260,7 +262,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   }
   out << "\npipe + cell: D = " << fixed(std::min(o.ny, o.nz) - 6.4, 1) << ", "
       << std::size_t(pipe.weights) << " wall weights, "
-      << std::size_t(pipe.operator_entries) << " point-operator products, "
+      << std::size_t(pipe.a_products) << " point-operator products, "
       << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
       << " % of the fluid-only rate, and would at "

@@ -22,13 +22,12 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
 }
 
 void ChunkedRows::add_row(const std::uint32_t* col, const double* value, std::size_t m,
-                          std::size_t n) {
-  const std::size_t r = row_pattern.size();
+                          std::size_t n, std::uint32_t base) {
   // The cyclic offsets of the columns, ascending (a row at the periodic end has its columns
   // beyond the end first: they are the ones before it).
   std::vector<std::pair<std::int32_t, double>> by_offset(m);
   for (std::size_t e = 0; e < m; ++e) {
-    std::int64_t d = std::int64_t(col[e]) - std::int64_t(r);
+    std::int64_t d = std::int64_t(col[e]) - std::int64_t(base);
     if (d >= std::int64_t(n + 1) / 2) d -= std::int64_t(n);
     if (d < -std::int64_t(n) / 2) d += std::int64_t(n);
     by_offset[e] = {std::int32_t(d), value[e]};
@@ -54,6 +53,7 @@ void ChunkedRows::add_row(const std::uint32_t* col, const double* value, std::si
     weight.insert(weight.end(), values.begin(), values.end());
     pattern_begin.push_back(offset.size());
   }
+  row_base.push_back(base);
   row_pattern.push_back(at->second);
   entries += m;
   chunks += first.size();
@@ -172,9 +172,20 @@ void build_point_operator(WallForcing& w) {
       values.push_back(row[j]);
       row[j] = 0.0;
     }
-    w.a.add_row(touched.data(), values.data(), touched.size(), s.points);
+    w.a.add_row(touched.data(), values.data(), touched.size(), s.points, std::uint32_t(k));
   }
   w.a.done();
+}
+
+// WallForcing::spread from the stencil's node-ordered weights (their points ascending per node).
+void build_spread(WallForcing& w) {
+  const ibm::Stencil& s = w.stencil;
+  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
+    const std::size_t e = s.node_begin[m], count = s.node_begin[m + 1] - e;
+    w.spread.add_row(&s.node_point[e], &s.node_weight[e], count, s.points,
+                     count > 0 ? s.node_point[e] : 0);
+  }
+  w.spread.done();
 }
 
 }  // namespace
@@ -205,11 +216,12 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
   }
-  w.g_packed.assign(4 * w.stencil.points, 0.0);
   build_point_operator(w);
+  build_spread(w);
+  w.reach = std::max(w.a.reach, w.spread.reach);
   for (int a = 0; a < 3; ++a) {
-    w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.a.reach), 0.0);
-    w.g_next[a].assign(w.stencil.points + 2 * std::size_t(w.a.reach), 0.0);
+    w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach), 0.0);
+    w.g_next[a].assign(w.stencil.points + 2 * std::size_t(w.reach), 0.0);
   }
   w.correct_pressure = correct_pressure;
   if (correct_pressure) build_divergence(box, w);
@@ -255,12 +267,6 @@ RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* v, 
   s += w * x;
 }
 RBCFLOW_WALL_INLINE double lanes(const Packed& v) { return (v[0] + v[1]) + (v[2] + v[3]); }
-// s += a G_j, G packed (x, y, z, 0) per point.
-RBCFLOW_WALL_INLINE void add_packed(Packed& s, double a, const double* g, std::uint32_t j) {
-  Packed v;
-  std::memcpy(&v, g + 4 * std::size_t(j), sizeof v);
-  s += a * v;
-}
 
 // Row r of m times the vector v (by component) in out[0..2]. Two partial sums per component, the
 // chunks taken in turn, then added and their lanes (0 + 1) + (2 + 3): a fixed order, so the same
@@ -270,6 +276,7 @@ RBCFLOW_WALL_INLINE void chunk_row(const ChunkedRows& m, std::size_t r, const do
   const std::int32_t* offset = m.offset.data();
   const double* weight = m.weight.data();
   const std::uint32_t p = m.row_pattern[r];
+  const double* const base[3] = {v[0] + m.row_base[r], v[1] + m.row_base[r], v[2] + m.row_base[r]};
   std::size_t c = m.pattern_begin[p];
   const std::size_t end = m.pattern_begin[p + 1];
   const Packed zero = {0, 0, 0, 0};
@@ -278,7 +285,7 @@ RBCFLOW_WALL_INLINE void chunk_row(const ChunkedRows& m, std::size_t r, const do
     Packed a;
     std::memcpy(&a, weight + 4 * at, sizeof a);
     for (int d = 0; d < 3; ++d)
-      add_chunk(sum[d], a, v[d] + r, offset[at]);
+      add_chunk(sum[d], a, base[d], offset[at]);
   };
   for (; c + 2 <= end; c += 2) {
     chunk(s[0], c);
@@ -317,27 +324,17 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
   }
 }
 
-// u = u* + G at the reached nodes, G spread from the points' packed G (Eqs. 21-22; u still holds
-// u*): per node its points' terms in two partial sums, taken in turn, as ibm::spread. (The
-// stencil's node-ordered weights: in chunks of consecutive points, as A, the spread read more
-// bytes and was no faster; docs/performance.md, part 5 (9).) With the flux correction G stays at
-// the nodes too (g_nodes).
-void correct(WallForcing& w, const double* g, Fields& f) {
-  const ibm::Stencil& s = w.stencil;
+// u = u* + G at the reached nodes, G spread from the points' G (Eqs. 21-22; u still holds u*).
+// With the flux correction G stays at the nodes too (g_nodes).
+void correct(WallForcing& w, const double* const g[3], Fields& f) {
   real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
   const bool keep = w.correct_pressure;
+  const std::vector<std::size_t>& nodes = w.stencil.nodes;
 #pragma omp parallel for schedule(static)
-  for (std::size_t m = 0; m < s.nodes.size(); ++m) {
-    Packed s0 = {0, 0, 0, 0}, s1 = s0;
-    std::size_t e = s.node_begin[m];
-    const std::size_t end = s.node_begin[m + 1];
-    for (; e + 2 <= end; e += 2) {
-      add_packed(s0, s.node_weight[e], g, s.node_point[e]);
-      add_packed(s1, s.node_weight[e + 1], g, s.node_point[e + 1]);
-    }
-    if (e < end) add_packed(s0, s.node_weight[e], g, s.node_point[e]);
-    const Packed sum = s0 + s1;
-    const std::size_t n = s.nodes[m];
+  for (std::size_t m = 0; m < nodes.size(); ++m) {
+    double sum[3];
+    chunk_row(w.spread, m, g, sum);
+    const std::size_t n = nodes[m];
     for (int a = 0; a < 3; ++a)
       u[a][n] = real(u[a][n] + sum[a]);
     if (keep)
@@ -368,7 +365,7 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   const auto t0 = clock::now();
   interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
   const std::size_t points = w.stencil.points;
-  const int reach = w.a.reach;
+  const int reach = w.reach;
   double* g[3] = {w.g_now[0].data() + reach, w.g_now[1].data() + reach, w.g_now[2].data() + reach};
   double* next[3] = {w.g_next[0].data() + reach, w.g_next[1].data() + reach,
                      w.g_next[2].data() + reach};
@@ -383,12 +380,8 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
     std::swap(g, next);
   }
   const auto t2 = clock::now();
-  double* packed = w.g_packed.data();
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < points; ++k)
-    for (int a = 0; a < 3; ++a)
-      packed[4 * k + std::size_t(a)] = g[a][k];
-  correct(w, packed, f);  // u = u* + G_L (Eqs. 21-22)
+  extend_cyclic(g, points, reach);
+  correct(w, g, f);  // u = u* + G_L (Eqs. 21-22)
   if (w.correct_pressure) take_out_divergence(w, f);
   const auto seconds = [](clock::time_point a, clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
@@ -401,8 +394,8 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
   const double points = double(w.stencil.points);
-  l.iterations = double(w.iterations) * (5.0 * double(w.a.chunks) + 6.0 * points);
-  l.correction = 3.0 * double(w.stencil.node_weight.size()) + 3.0 * double(w.stencil.nodes.size());
+  l.iterations = double(w.iterations) * (5.0 * double(w.a.chunks) + 8.0 * points);
+  l.correction = 5.0 * double(w.spread.chunks) + 5.0 * double(w.stencil.nodes.size());
   return l;
 }
 

@@ -21,27 +21,28 @@ inline constexpr double dead_margin = 2.5;
 std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe,
                                       double margin = dead_margin);
 
-// A square sparse matrix by rows, in chunks of 4 consecutive columns, rows that are the same up
-// to a shift held once. Row r has the chunks of pattern row_pattern[r]: chunks pattern_begin[p]
-// .. pattern_begin[p + 1]; chunk c holds the values of columns r + offset[c] + q (q = 0..3) in
-// weight[4 c + q], 0 for a column the row does not have. A chunk is then one short vector of
-// weights against 4 consecutive values of the vector it multiplies. The wall's A has runs (about
-// 7 consecutive points on each of a few rings; 3.4 entries a chunk in the paper's case), and the
-// rows of a straight pipe's rings repeat (6 852 patterns for 18 552 rows: A in 4.8 MB, not 9.6).
-// Offsets are cyclic (in [-n/2, n/2) for n rows), so the rows at the periodic ends repeat the
-// others too: the vector multiplied must hold its values at -reach .. n + reach - 1, taken
-// modulo n (extend_cyclic).
+// A sparse matrix by rows, in chunks of 4 consecutive columns, rows that are the same up to a
+// shift held once. Row r has a base column row_base[r] and the chunks of pattern row_pattern[r]:
+// chunks pattern_begin[p] .. pattern_begin[p + 1]; chunk c holds the values of columns
+// row_base[r] + offset[c] + q (q = 0..3) in weight[4 c + q], 0 for a column the row does not
+// have. A chunk is then one short vector of weights against 4 consecutive values of the vector
+// it multiplies. The wall's matrices have runs (about 7 consecutive points on each of a few
+// rings; 3.4 entries a chunk for A in the paper's case), and the rows of a straight pipe's rings
+// repeat (A: 6 228 patterns for 18 552 rows, 4.5 MB instead of 9.6). Offsets are cyclic (in
+// [-n/2, n/2) for n columns), so the rows at the periodic ends repeat the others too: the vector
+// multiplied must hold its values at -reach .. n + reach - 1, taken modulo n (extend_cyclic).
 struct ChunkedRows {
-  std::vector<std::uint32_t> row_pattern;
+  std::vector<std::uint32_t> row_base, row_pattern;
   std::vector<std::size_t> pattern_begin{0};
   std::vector<std::int32_t> offset;
   std::vector<double> weight;
   std::size_t entries = 0;  // the nonzero values of all rows
   std::size_t chunks = 0;   // the chunks of all rows (each row's own: the work of a product)
-  int reach = 3;            // the farthest column a chunk reads from its row, + 1
-  // Appends row r = row_pattern.size() of an n x n matrix: its m values at the columns
+  int reach = 3;            // the farthest column a chunk reads from its base, + 1
+  // Appends a row with base column `base` of a matrix of n columns: its m values at the columns
   // col[0] < col[1] < ... < col[m - 1].
-  void add_row(const std::uint32_t* col, const double* value, std::size_t m, std::size_t n);
+  void add_row(const std::uint32_t* col, const double* value, std::size_t m, std::size_t n,
+               std::uint32_t base);
   // Frees what add_row keeps to find repeated rows.
   void done() { seen_ = {}; }
 
@@ -60,13 +61,17 @@ struct WallForcing {
   // A_kj = sum over nodes x of W(x - X_k) W(x - X_j) (live nodes, this slab's in a split box),
   // row k of `a`. Eq. 23 after Eqs. 21-22 is U_l = U_0 + A G_l, so the iterations need no lattice
   // node (computed once: the wall is fixed).
-  ChunkedRows a;
+  ChunkedRows a;  // base column of row k: k
+  // The spread (Eq. 21): row m holds W(x_m - X_k) for the points k that reach the node
+  // x_m = stencil.nodes[m] (the stencil's node-ordered weights; base column the first point).
+  ChunkedRows spread;
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
-  // G_l and G_{l+1} of the iterations by component, from a.reach values before the first point
-  // to a.reach after the last (ChunkedRows); G_L packed (x, y, z, 0) per point for the spread.
-  std::vector<double> g_now[3], g_next[3], g_packed;
+  // G_l and G_{l+1} of the iterations by component, from `reach` values before the first point
+  // to `reach` after the last (ChunkedRows: the larger of a's and spread's).
+  std::vector<double> g_now[3], g_next[3];
+  int reach = 3;
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
   // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it
   // reaches: div_node[k] gets the sum over j in [div_begin[k], div_begin[k + 1]) of
@@ -107,10 +112,11 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 
 // The loads (instructions, of 4 to 32 bytes) that apply_wall_forcing issues per step for its data,
 // not counting loop bookkeeping, by part: 48 a point for the interpolation by lines of 4 nodes (3
-// components, 16 lines; 3 a counted node for the others), per iteration 5 a chunk of A (column,
-// weights, G by component) and 6 a point for the update, and 3 a weight and 3 a node for the
-// spread and correction (a build without AVX splits each 32-byte load in two: the count is then
-// low). rbcflow bench takes this count at the rate of loads from L1 as the bound of each part.
+// components, 16 lines; 3 a counted node for the others), per iteration 5 a chunk of A (offset,
+// weights, G by component) and 8 a point (its base and pattern, the update), and 5 a chunk and 5
+// a node (base, pattern, u) for the spread and correction (a build without AVX splits each
+// 32-byte load in two: the count is then low). rbcflow bench takes this count at the rate of
+// loads from L1 as the bound of each part.
 struct WallLoads {
   double interpolation = 0, iterations = 0, correction = 0;
   double total() const { return interpolation + iterations + correction; }

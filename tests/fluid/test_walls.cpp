@@ -101,18 +101,21 @@ TEST(WallForcing, ChunkedRowsHoldFourConsecutiveColumnsEachAndRepeatedRowsOnce) 
   const std::uint32_t row1[] = {0, 1, 2, 4, 38, 39};  // the same offsets and values
   const double value1[] = {3, 4, 5, 6, 1, 2};
   const std::uint32_t row2[] = {3, 4, 5, 6, 7, 9, 12, 13};  // offsets 1 .. 5, 7, 10, 11
-  m.add_row(row0, value0, 6, n);
-  m.add_row(row1, value1, 6, n);
-  m.add_row(row2, value, 8, n);
-  m.add_row(row2, value, 0, n);  // an empty row
+  m.add_row(row0, value0, 6, n, 0);
+  m.add_row(row1, value1, 6, n, 1);
+  m.add_row(row2, value, 8, n, 2);
+  m.add_row(row2, value, 0, n, 3);  // an empty row
+  const std::uint32_t row4[] = {21, 22, 23, 24, 25, 27, 30, 31};  // row 2's, from base 20
+  m.add_row(row4, value, 8, n, 20);
   m.done();
-  EXPECT_EQ(m.row_pattern, (std::vector<std::uint32_t>{0, 0, 1, 2}));
+  EXPECT_EQ(m.row_base, (std::vector<std::uint32_t>{0, 1, 2, 3, 20}));
+  EXPECT_EQ(m.row_pattern, (std::vector<std::uint32_t>{0, 0, 1, 2, 1}));
   EXPECT_EQ(m.pattern_begin, (std::vector<std::size_t>{0, 2, 5, 5}));
   EXPECT_EQ(m.offset, (std::vector<std::int32_t>{-3, 1, 1, 5, 10}));
   EXPECT_EQ(m.weight, (std::vector<double>{1, 2, 3, 4, 5, 0, 6, 0,  //
                                            1, 2, 3, 4, 5, 0, 6, 0, 7, 8, 0, 0}));
-  EXPECT_EQ(m.entries, 20u);
-  EXPECT_EQ(m.chunks, 7u);
+  EXPECT_EQ(m.entries, 28u);
+  EXPECT_EQ(m.chunks, 10u);
   EXPECT_EQ(m.reach, 14);  // the chunk at offset 10 reads up to 13
   // The vector it multiplies, extended cyclically on both sides.
   std::vector<double> x(5 + 2 * 3);
