@@ -61,12 +61,19 @@ void ChunkedRows::add_row(const std::uint32_t* col, const double* value, std::si
 
 void extend_cyclic(double* const v[3], std::size_t n, int reach) {
   if (n == 0) return;
-  const std::int64_t size = std::int64_t(n);
-  for (int a = 0; a < 3; ++a)
+  const std::size_t r = std::size_t(reach);
+  for (int a = 0; a < 3; ++a) {
+    if (r <= n) {  // two block copies
+      std::memcpy(v[a] - r, v[a] + n - r, r * sizeof(double));
+      std::memcpy(v[a] + n, v[a], r * sizeof(double));
+      continue;
+    }
+    const std::int64_t size = std::int64_t(n);  // a row reaching round more than once
     for (std::int64_t q = 1; q <= reach; ++q) {
       v[a][-q] = v[a][((-q) % size + size) % size];
       v[a][size - 1 + q] = v[a][(q - 1) % size];
     }
+  }
 }
 
 namespace {

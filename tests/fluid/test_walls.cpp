@@ -125,4 +125,12 @@ TEST(WallForcing, ChunkedRowsHoldFourConsecutiveColumnsEachAndRepeatedRowsOnce) 
   double* const three[3] = {v, v, v};
   fluid::extend_cyclic(three, 5, 3);
   EXPECT_EQ(x, (std::vector<double>{12, 13, 14, 10, 11, 12, 13, 14, 10, 11, 12}));
+  // Reaching round more than once (a small slab): still modulo n.
+  std::vector<double> y(2 + 2 * 3);
+  double* w = y.data() + 3;
+  w[0] = 10;
+  w[1] = 11;
+  double* const two[3] = {w, w, w};
+  fluid::extend_cyclic(two, 2, 3);
+  EXPECT_EQ(y, (std::vector<double>{11, 10, 11, 10, 11, 10, 11, 10}));
 }
