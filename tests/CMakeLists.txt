@@ -21,6 +21,7 @@ rbcflow_test(test_io unit io/test_case.cpp io/test_output.cpp io/test_vtp.cpp io
 rbcflow_test(test_app unit app/test_cli.cpp app/test_mesh_cli.cpp perf/test_machine.cpp)
 rbcflow_test(test_cell_runs numerics app/test_cell_runs.cpp)
 rbcflow_test(test_kernel unit app/test_kernel.cpp)
+rbcflow_test(test_allocation unit app/test_allocation.cpp)
 rbcflow_test(test_membrane unit membrane/test_mesh.cpp membrane/test_shape.cpp
              membrane/test_energy.cpp membrane/test_winding.cpp)
 rbcflow_test(test_coupling unit coupling/test_coupling.cpp)

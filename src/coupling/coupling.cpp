@@ -63,7 +63,7 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
       f[2].push_back(F.z);
     }
   }
-  m.stencil = ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear);
+  ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear, m.stencil);
   fluid::NodeForces& out = fluid.membrane;
   out.nodes = m.stencil.nodes;
   out.fx.resize(out.nodes.size());

@@ -384,6 +384,8 @@ struct Populations {
     stride = nx + 2 * pad;
     data.resize(std::size_t(3) * rows * 2 * Q * std::size_t(stride));
     slot_of_y.assign(std::size_t(box.ny), -1);
+    row_y.reserve(std::size_t(max_rows));  // whichever tile this thread takes: no allocation
+    row_cy.reserve(std::size_t(max_rows));
     for (int& z : plane_z)
       z = -1;
   }

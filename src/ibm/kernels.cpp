@@ -61,7 +61,20 @@ int x_node(const Grid& g, int gx) {
 Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
                       const std::vector<double>& z, Kernel kernel) {
   Stencil s;
+  build_stencil(grid, x, y, z, kernel, s);
+  return s;
+}
+
+void build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
+                   const std::vector<double>& z, Kernel kernel, Stencil& s) {
   s.points = x.size();
+  s.point_begin.clear();
+  s.point_node.clear();
+  s.point_weight.clear();
+  s.nodes.clear();
+  s.node_begin.clear();
+  s.node_point.clear();
+  s.node_weight.clear();
   s.point_begin.push_back(0);
   const int n[3] = {grid.nx, grid.ny, grid.nz};
   for (std::size_t k = 0; k < s.points; ++k) {
@@ -83,26 +96,29 @@ Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std:
         }
     s.point_begin.push_back(s.point_node.size());
   }
-  // The transpose, grouped by node in increasing node order.
-  std::vector<std::size_t> order(s.point_node.size());
-  for (std::size_t e = 0; e < order.size(); ++e)
-    order[e] = e;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return s.point_node[a] < s.point_node[b]; });
-  std::vector<std::uint32_t> entry_point(s.point_node.size());
-  for (std::size_t k = 0; k < s.points; ++k)
-    for (std::size_t e = s.point_begin[k]; e < s.point_begin[k + 1]; ++e)
-      entry_point[e] = std::uint32_t(k);
-  for (std::size_t e : order) {
-    if (s.nodes.empty() || s.nodes.back() != s.point_node[e]) {
-      s.nodes.push_back(s.point_node[e]);
+  // The transpose, grouped by node in increasing node order, each node's entries in their order:
+  // (node, entry) pairs sorted as one 64-bit key each (the box's nodes and the entries fit 32
+  // bits: checked).
+  if ((std::size_t(grid.nx) * std::size_t(grid.ny) * std::size_t(grid.nz)) >> 32 ||
+      s.point_node.size() >> 32)
+    throw std::invalid_argument("a stencil of more than 2^32 nodes or entries");
+  s.work.resize(s.point_node.size());
+  for (std::size_t e = 0; e < s.point_node.size(); ++e)
+    s.work[e] = (std::uint64_t(s.point_node[e]) << 32) | e;
+  std::sort(s.work.begin(), s.work.end());
+  std::size_t k = 0;  // the point of entry e: point_begin[k] <= e < point_begin[k + 1]
+  for (const std::uint64_t key : s.work) {
+    const std::size_t e = key & 0xffffffffu, node = key >> 32;
+    if (s.nodes.empty() || s.nodes.back() != node) {
+      s.nodes.push_back(node);
       s.node_begin.push_back(s.node_point.size());
     }
-    s.node_point.push_back(entry_point[e]);
+    k = std::size_t(std::upper_bound(s.point_begin.begin(), s.point_begin.end(), e) -
+                    s.point_begin.begin()) - 1;
+    s.node_point.push_back(std::uint32_t(k));
     s.node_weight.push_back(s.point_weight[e]);
   }
   s.node_begin.push_back(s.node_point.size());
-  return s;
 }
 
 void interpolate(const Stencil& s, LatticeVector3 field, Vector3 at_points) {

@@ -43,6 +43,7 @@ struct Stencil {
   std::vector<std::size_t> node_begin;  // per reached node: range in node_point / node_weight
   std::vector<std::uint32_t> node_point;
   std::vector<double> node_weight;
+  std::vector<std::uint64_t> work;  // build_stencil's: (node, entry) pairs to sort, reused
 };
 
 // The same weights of Peskin's kernel in separable form, for interpolation: per point the 4
@@ -70,6 +71,10 @@ struct SeparableStencil {
 // Throws std::invalid_argument when a point's support leaves a non-periodic side of the grid.
 Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
                       const std::vector<double>& z, Kernel kernel);
+// The same into s, reusing its memory: a stencil rebuilt every step (a moving cell's) allocates
+// nothing once its vectors have grown to their sizes.
+void build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
+                   const std::vector<double>& z, Kernel kernel, Stencil& s);
 
 // U_k = sum_x u(x) W(x - X_k) (Eq. 17) and G(x) = sum_k G_k W(x - X_k) dV (Eq. 21, dV = 1, one
 // value per reached node in s.nodes order), for the three components in one pass over the weights.
