@@ -75,6 +75,7 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
   s.node_begin.clear();
   s.node_point.clear();
   s.node_weight.clear();
+  s.work_point.clear();
   s.point_begin.push_back(0);
   const int n[3] = {grid.nx, grid.ny, grid.nz};
   for (std::size_t k = 0; k < s.points; ++k) {
@@ -93,6 +94,7 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
           if (grid.dead && grid.dead[node]) continue;
           s.point_node.push_back(node);
           s.point_weight.push_back(w);
+          s.work_point.push_back(std::uint32_t(k));
         }
     s.point_begin.push_back(s.point_node.size());
   }
@@ -106,16 +108,13 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
   for (std::size_t e = 0; e < s.point_node.size(); ++e)
     s.work[e] = (std::uint64_t(s.point_node[e]) << 32) | e;
   std::sort(s.work.begin(), s.work.end());
-  std::size_t k = 0;  // the point of entry e: point_begin[k] <= e < point_begin[k + 1]
   for (const std::uint64_t key : s.work) {
     const std::size_t e = key & 0xffffffffu, node = key >> 32;
     if (s.nodes.empty() || s.nodes.back() != node) {
       s.nodes.push_back(node);
       s.node_begin.push_back(s.node_point.size());
     }
-    k = std::size_t(std::upper_bound(s.point_begin.begin(), s.point_begin.end(), e) -
-                    s.point_begin.begin()) - 1;
-    s.node_point.push_back(std::uint32_t(k));
+    s.node_point.push_back(s.work_point[e]);
     s.node_weight.push_back(s.point_weight[e]);
   }
   s.node_begin.push_back(s.node_point.size());

@@ -43,7 +43,9 @@ struct Stencil {
   std::vector<std::size_t> node_begin;  // per reached node: range in node_point / node_weight
   std::vector<std::uint32_t> node_point;
   std::vector<double> node_weight;
-  std::vector<std::uint64_t> work;  // build_stencil's: (node, entry) pairs to sort, reused
+  // build_stencil's work arrays, reused: (node, entry) pairs to sort, and each entry's point.
+  std::vector<std::uint64_t> work;
+  std::vector<std::uint32_t> work_point;
 };
 
 // The same weights of Peskin's kernel in separable form, for interpolation: per point the 4
