@@ -35,8 +35,8 @@ constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // r
 // 3 x 32 of G read, per nonzero entry 3 multiply-adds (2 flops each).
 // The gathers mostly hit cache: an upper bound on bytes, shown as GB/s. Its bound is the loads it
 // issues (fluid::wall_forcing_loads) at the rate of loads from L1, not these bytes. (Its static
-// data, 26 MB in the paper's box before the rows shared by its rings, does come from memory once
-// a step after the fluid's passes; docs/performance.md, part 5 (9).)
+// data, 13 MB in the paper's box, does come from memory once a step after the fluid's passes;
+// docs/performance.md, part 5 (9).)
 constexpr double kWallFlopsPerWeight = 6, kWallBytesPerWeight = 3 * kValue;
 constexpr double kWallFlopsPerEntry = 6, kWallBytesPerChunk = 4 + 32 + 3 * 32;
 
@@ -189,8 +189,8 @@ PipeTimes time_pipe(const BenchOptions& o) {
     r.a_products = double(w.a.entries) * w.iterations;
     r.chunked_entries = r.a_products + double(w.spread.entries);
     r.chunks = double(w.a.chunks) * w.iterations + double(w.spread.chunks);
+    r.wall_loads = fluid::wall_forcing_loads(w);
   }
-  if (sim.walls) r.wall_loads = fluid::wall_forcing_loads(*sim.walls);
   r.vertices = double(sim.membranes.cells.at(0).x.size());
   return r;
 }
