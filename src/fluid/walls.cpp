@@ -32,8 +32,8 @@ void ChunkedRows::add_row(const std::uint32_t* col, const double* value, std::si
     if (d < -std::int64_t(n) / 2) d += std::int64_t(n);
     by_offset[e] = {std::int32_t(d), value[e]};
   }
-  std::sort(by_offset.begin(), by_offset.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(by_offset.begin(), by_offset.end(),  // a repeated column keeps its order
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<std::int32_t> first;  // the row's chunks: a first offset and 4 values each
   std::vector<double> values;
   for (std::size_t e = 0; e < m;) {  // a chunk: the offsets first .. first + 3

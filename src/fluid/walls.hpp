@@ -40,7 +40,8 @@ struct ChunkedRows {
   std::size_t chunks = 0;   // the chunks of all rows (each row's own: the work of a product)
   int reach = 3;            // the farthest column a chunk reads from its base, + 1
   // Appends a row with base column `base` of a matrix of n columns: its m values at the columns
-  // col[0] < col[1] < ... < col[m - 1].
+  // col[0] <= col[1] <= ... <= col[m - 1] (a column twice, as a spread's row can have on a tiny
+  // periodic grid, becomes two chunks at one offset: the sum is still right).
   void add_row(const std::uint32_t* col, const double* value, std::size_t m, std::size_t n,
                std::uint32_t base);
   // Frees what add_row keeps to find repeated rows.

@@ -102,8 +102,8 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
   // (node, entry) pairs sorted as one 64-bit key each (the box's nodes and the entries fit 32
   // bits: checked).
   if ((std::size_t(grid.nx) * std::size_t(grid.ny) * std::size_t(grid.nz)) >> 32 ||
-      s.point_node.size() >> 32)
-    throw std::invalid_argument("a stencil of more than 2^32 nodes or entries");
+      s.point_node.size() >> 32 || s.points >> 32)
+    throw std::invalid_argument("a stencil of 2^32 or more nodes, entries or points");
   s.work.resize(s.point_node.size());
   for (std::size_t e = 0; e < s.point_node.size(); ++e)
     s.work[e] = (std::uint64_t(s.point_node[e]) << 32) | e;
