@@ -225,10 +225,9 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   }
   build_point_operator(w);
   build_spread(w);
-  w.reach = std::max(w.a.reach, w.spread.reach);
   for (int a = 0; a < 3; ++a) {
-    w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach), 0.0);
-    w.g_next[a].assign(w.stencil.points + 2 * std::size_t(w.reach), 0.0);
+    w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
+    w.g_next[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
   }
   w.correct_pressure = correct_pressure;
   if (correct_pressure) build_divergence(box, w);
@@ -372,7 +371,7 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   const auto t0 = clock::now();
   interpolate_points(w, f);  // Eq. 17: U_0 = interpolated u*
   const std::size_t points = w.stencil.points;
-  const int reach = w.reach;
+  const int reach = w.reach();
   double* g[3] = {w.g_now[0].data() + reach, w.g_now[1].data() + reach, w.g_now[2].data() + reach};
   double* next[3] = {w.g_next[0].data() + reach, w.g_next[1].data() + reach,
                      w.g_next[2].data() + reach};

@@ -2,6 +2,7 @@
 // The stationary pipe wall as an immersed boundary: multi-direct forcing (model.md §4,
 // Eqs. 17-24) on the velocity after each fluid step, and the nodes beyond the wall that carry
 // no flow (model.md §3).
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -28,7 +29,7 @@ std::vector<unsigned char> dead_nodes(const Box& box, const geometry::Pipe& pipe
 // have. A chunk is then one short vector of weights against 4 consecutive values of the vector
 // it multiplies. The wall's matrices have runs (about 7 consecutive points on each of a few
 // rings; 3.4 entries a chunk for A in the paper's case), and the rows of a straight pipe's rings
-// repeat (A: 6 228 patterns for 18 552 rows, 4.5 MB instead of 9.6). Offsets are cyclic (in
+// repeat (A: 6 228 patterns for 18 552 rows, 4.6 MB instead of 9.6). Offsets are cyclic (in
 // [-n/2, n/2) for n columns), so the rows at the periodic ends repeat the others too: the vector
 // multiplied must hold its values at -reach .. n + reach - 1, taken modulo n (extend_cyclic).
 struct ChunkedRows {
@@ -69,10 +70,10 @@ struct WallForcing {
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
-  // G_l and G_{l+1} of the iterations by component, from `reach` values before the first point
-  // to `reach` after the last (ChunkedRows: the larger of a's and spread's).
+  // G_l and G_{l+1} of the iterations by component, from reach() values before the first point
+  // to reach() after the last (ChunkedRows).
   std::vector<double> g_now[3], g_next[3];
-  int reach = 3;
+  int reach() const { return std::max(a.reach, spread.reach); }
   // Optional flux correction (off in the paper's method): p -= div G / 6 after the forcing, with
   // div G by Eq. 15 (G odd across box walls and at dead nodes, as fd_neighbour) at every node it
   // reaches: div_node[k] gets the sum over j in [div_begin[k], div_begin[k + 1]) of
