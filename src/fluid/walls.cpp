@@ -145,11 +145,18 @@ geometry::WallPoints points_of_slab(const lattice::Slab& slab, const geometry::W
   return mine;
 }
 
-// WallForcing::a_* from the stencil's two orders: for point k, every point j that shares a node
-// with it, A_kj = sum over the shared nodes of the products of their weights.
-void build_point_operator(WallForcing& w) {
-  const ibm::Stencil& s = w.stencil;
-  std::vector<double> row(s.points, 0.0), values;
+// The rows of A (sparse, columns ascending): for point k, every point j that shares a node with
+// it, A_kj = sum over the shared nodes of the products of their weights (the stencil's two
+// orders).
+struct SparseRows {
+  std::vector<std::size_t> begin{0};
+  std::vector<std::uint32_t> col;
+  std::vector<double> value;
+};
+
+SparseRows point_operator(const ibm::Stencil& s) {
+  SparseRows a;
+  std::vector<double> row(s.points, 0.0);
   std::vector<std::uint32_t> touched;
   std::vector<std::size_t> node_of_entry(s.point_node.size());
   {  // the position of each (point, node) entry's node in s.nodes
@@ -174,15 +181,158 @@ void build_point_operator(WallForcing& w) {
       }
     }
     std::sort(touched.begin(), touched.end());
-    values.clear();
     for (std::uint32_t j : touched) {
-      values.push_back(row[j]);
+      a.col.push_back(j);
+      a.value.push_back(row[j]);
       row[j] = 0.0;
     }
-    w.a.add_row(touched.data(), values.data(), touched.size(), s.points, std::uint32_t(k));
+    a.begin.push_back(a.col.size());
   }
-  w.a.done();
+  return a;
 }
+
+// c(a, b) = sum over the integers n of w(n - a) w(n - b), Peskin's 1-D kernel w.
+double overlap(double a, double b) {
+  double c = 0;
+  for (int n = int(std::floor(std::min(a, b))) - 2; n <= int(std::ceil(std::max(a, b))) + 2; ++n)
+    c += ibm::peskin4(n - a) * ibm::peskin4(n - b);
+  return c;
+}
+
+// d taken cyclic in [-n/2, n/2).
+std::int64_t cyclic(std::int64_t d, std::int64_t n) {
+  d %= n;
+  if (d >= (n + 1) / 2) d -= n;
+  if (d < -n / 2) d += n;
+  return d;
+}
+
+// WallForcing::rings from the rows of A (see RingRows). The rings are the runs of points of one
+// x; period: the box's length along x.
+void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const SparseRows& a,
+                     double period) {
+  RingRows& rr = w.rings;
+  const std::size_t n = p.x.size();
+  std::vector<std::size_t> start;  // ring i: points start[i] .. start[i + 1]
+  for (std::size_t k = 0; k < n; ++k)
+    if (k == 0 || p.x[k] != p.x[k - 1]) start.push_back(k);
+  start.push_back(n);
+  const int rings = int(start.size()) - 1;
+  auto first_of = [&](int i) { return start[std::size_t(i)]; };
+  auto size_of = [&](int i) { return start[std::size_t(i) + 1] - start[std::size_t(i)]; };
+  std::vector<int> ring(n);
+  for (int i = 0; i < rings; ++i)
+    for (std::size_t k = first_of(i); k < first_of(i + 1); ++k)
+      ring[k] = i;
+  // Each ring's band: the farthest slot (cyclic) of an in-ring entry; -1 where the diagonals
+  // would wrap onto one another, or where a point's row holds this slab's nodes only (a shared
+  // point of a split box: its H would be a share).
+  std::vector<int> band(std::size_t(rings), 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    const int i = ring[k];
+    for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
+      if (ring[a.col[e]] != i) continue;
+      const std::int64_t d =
+          cyclic(std::int64_t(a.col[e]) - std::int64_t(k), std::int64_t(size_of(i)));
+      band[std::size_t(i)] = std::max(band[std::size_t(i)], int(std::abs(d)));
+    }
+  }
+  for (int i = 0; i < rings; ++i)
+    if (2 * std::size_t(band[std::size_t(i)]) + 1 > size_of(i)) band[std::size_t(i)] = -1;
+  for (std::size_t k : w.shared_local)
+    band[std::size_t(ring[k])] = -1;
+  std::vector<double> exact(n, 0.0), predicted(n, 0.0);
+  std::vector<std::uint32_t> touched;
+  std::vector<int> near_ring;
+  std::vector<RingRows::Term> near;
+  std::vector<unsigned char> two_stage(std::size_t(rings), 0), needs_band(std::size_t(rings), 0);
+  // The kernels of two points overlap only within 4 along x; 8 rings on each side cover that
+  // where the rings are a lattice unit apart. A ring missed (rings closer than that) leaves
+  // entries unmatched: the rows stay rows of A.
+  const int window = std::min(8, (rings - 1) / 2);
+  for (int i = 0; i < rings; ++i) {
+    const std::size_t first = first_of(i), size = size_of(i);
+    const double xi = p.x[first];
+    near.clear();
+    near_ring.clear();
+    bool same = band[std::size_t(i)] >= 0;
+    for (int d = -window; d <= window && same; ++d) {
+      const int i2 = ((i + d) % rings + rings) % rings;
+      double dx = p.x[first_of(i2)] - xi;
+      dx -= period * std::round(dx / period);
+      if (std::abs(dx) >= 4.0) continue;
+      const double ratio = overlap(xi, xi + dx) / overlap(xi + dx, xi + dx);
+      if (ratio == 0.0) continue;  // no node in both kernels (3 apart on integer x, say)
+      same = size_of(i2) == size && band[std::size_t(i2)] >= 0;
+      near.push_back({std::uint32_t(first_of(i2)), ratio});
+      near_ring.push_back(i2);
+    }
+    for (std::size_t k = first; k < first + size && same; ++k) {
+      touched.clear();
+      for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
+        touched.push_back(a.col[e]);
+        exact[a.col[e]] += a.value[e];
+      }
+      for (std::size_t t = 0; t < near.size(); ++t) {
+        const std::size_t k2 = near[t].first + (k - first);  // k' (Stage 1's row)
+        for (std::size_t e = a.begin[k2]; e < a.begin[k2 + 1]; ++e) {
+          if (ring[a.col[e]] != near_ring[t]) continue;  // the in-ring block of row k'
+          touched.push_back(a.col[e]);
+          predicted[a.col[e]] += near[t].ratio * a.value[e];
+        }
+      }
+      double largest = 0, worst = 0;
+      for (std::uint32_t j : touched)
+        largest = std::max(largest, std::abs(exact[j]));
+      for (std::uint32_t j : touched) {
+        worst = std::max(worst, std::abs(exact[j] - predicted[j]));
+        exact[j] = predicted[j] = 0.0;
+      }
+      same = worst <= 1e-14 * largest;
+    }
+    if (!same) continue;
+    two_stage[std::size_t(i)] = 1;
+    rr.rings.push_back({std::uint32_t(first), std::uint32_t(size), rr.terms.size(),
+                        rr.terms.size() + near.size()});
+    rr.terms.insert(rr.terms.end(), near.begin(), near.end());
+    rr.rows += size;
+    rr.terms_of_rows += size * near.size();
+    for (int i2 : near_ring)
+      needs_band[std::size_t(i2)] = 1;
+  }
+  // Stage 1's bands by diagonals, a ring's in-ring block of A; identical ones held once.
+  std::unordered_map<std::string, std::size_t> seen;
+  std::vector<double> values;
+  for (int i = 0; i < rings; ++i) {
+    if (!needs_band[std::size_t(i)]) continue;
+    const std::size_t first = first_of(i), size = size_of(i);
+    const int b = band[std::size_t(i)];
+    values.assign((2 * std::size_t(b) + 1) * size, 0.0);
+    for (std::size_t s = 0; s < size; ++s)
+      for (std::size_t e = a.begin[first + s]; e < a.begin[first + s + 1]; ++e) {
+        if (ring[a.col[e]] != i) continue;
+        const std::int64_t d = cyclic(std::int64_t(a.col[e]) - std::int64_t(first + s),
+                                      std::int64_t(size));
+        values[std::size_t(d + b) * size + s] = a.value[e];
+      }
+    std::string key(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
+    const auto [at, added] = seen.emplace(std::move(key), rr.diagonal.size());
+    if (added) rr.diagonal.insert(rr.diagonal.end(), values.begin(), values.end());
+    rr.bands.push_back({std::uint32_t(first), std::uint32_t(size), b, at->second});
+    rr.band_values += values.size();
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (two_stage[std::size_t(ring[k])]) continue;
+    rr.general.push_back(std::uint32_t(k));
+    rr.a_chunks += w.a.pattern_begin[w.a.row_pattern[k] + 1] - w.a.pattern_begin[w.a.row_pattern[k]];
+  }
+  for (int c = 0; c < 3; ++c)
+    rr.h[c].assign(n, 0.0);
+}
+
+}  // namespace
+
+namespace {
 
 // WallForcing::spread from the stencil's node-ordered weights (their points ascending per node).
 void build_spread(WallForcing& w) {
@@ -223,7 +373,12 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
   }
-  build_point_operator(w);
+  const SparseRows rows = point_operator(w.stencil);
+  for (std::size_t k = 0; k < w.stencil.points; ++k)
+    w.a.add_row(rows.col.data() + rows.begin[k], rows.value.data() + rows.begin[k],
+                rows.begin[k + 1] - rows.begin[k], w.stencil.points, std::uint32_t(k));
+  w.a.done();
+  build_ring_rows(w, points, rows, box.slab.split() ? double(box.slab.period) : double(box.nx));
   build_spread(w);
   for (int a = 0; a < 3; ++a) {
     w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
@@ -302,6 +457,90 @@ RBCFLOW_WALL_INLINE void chunk_row(const ChunkedRows& m, std::size_t r, const do
     out[d] = lanes(s[0][d] + s[1][d]);
 }
 
+Packed load(const double* v) {
+  Packed x;
+  std::memcpy(&x, v, sizeof x);
+  return x;
+}
+void store(double* v, const Packed& x) { std::memcpy(v, &x, sizeof x); }
+
+// Stage 1 of RingRows on one ring: H = the ring's in-ring block of A times G, by diagonals. The
+// points whose diagonals all stay inside the ring go 8 at a time, their sums in registers; the
+// few at the ends, whose diagonals wrap round the ring, one by one. Either way a point's sum runs
+// over d in ascending order, whichever thread.
+void band_product(const RingRows::Band& r, const double* diagonal, const double* const g[3],
+                  double* const h[3]) {
+  const std::ptrdiff_t size = r.size, band = r.band;
+  const double* const b = diagonal + r.values + std::size_t(band) * r.size;  // b + d size: B_d
+  const double* const in[3] = {g[0] + r.first, g[1] + r.first, g[2] + r.first};
+  double* const out[3] = {h[0] + r.first, h[1] + r.first, h[2] + r.first};
+  auto one = [&](std::ptrdiff_t s) {
+    double sum[3] = {0.0, 0.0, 0.0};
+    for (std::ptrdiff_t d = -band; d <= band; ++d) {
+      const std::ptrdiff_t j = s + d < 0 ? s + d + size : s + d >= size ? s + d - size : s + d;
+      for (int a = 0; a < 3; ++a)
+        sum[a] += b[d * size + s] * in[a][j];
+    }
+    for (int a = 0; a < 3; ++a)
+      out[a][s] = sum[a];
+  };
+  std::ptrdiff_t s = 0;
+  for (; s < std::min(band, size); ++s)
+    one(s);
+  for (; s + 8 <= size - band; s += 8) {
+    const Packed zero = {0, 0, 0, 0};
+    Packed sum[3][2] = {{zero, zero}, {zero, zero}, {zero, zero}};
+    for (std::ptrdiff_t d = -band; d <= band; ++d) {
+      const Packed w0 = load(b + d * size + s), w1 = load(b + d * size + s + 4);
+      for (int a = 0; a < 3; ++a) {
+        sum[a][0] += w0 * load(in[a] + s + d);
+        sum[a][1] += w1 * load(in[a] + s + d + 4);
+      }
+    }
+    for (int a = 0; a < 3; ++a) {
+      store(out[a] + s, sum[a][0]);
+      store(out[a] + s + 4, sum[a][1]);
+    }
+  }
+  for (; s < size; ++s)
+    one(s);
+}
+
+// Stage 2 of RingRows on one ring and the update of its points: next = G - (U_0 + A G), A G the
+// sum over the ring's terms, in order, of ratio H_{term's ring}; 8 points at a time.
+void near_rings(const RingRows::Ring& r, const RingRows::Term* terms, const double* const h[3],
+                const double* const g[3], const double* const u[3], double* const next[3]) {
+  const std::size_t t0 = r.term_begin, t1 = r.term_end;
+  std::size_t s = 0;
+  for (; s + 8 <= r.size; s += 8) {
+    const Packed zero = {0, 0, 0, 0};
+    Packed sum[3][2] = {{zero, zero}, {zero, zero}, {zero, zero}};
+    for (std::size_t t = t0; t < t1; ++t) {
+      const double ratio = terms[t].ratio;
+      const Packed c = {ratio, ratio, ratio, ratio};
+      const std::size_t j = terms[t].first + s;
+      for (int a = 0; a < 3; ++a) {
+        sum[a][0] += c * load(h[a] + j);
+        sum[a][1] += c * load(h[a] + j + 4);
+      }
+    }
+    const std::size_t k = r.first + s;
+    for (int a = 0; a < 3; ++a) {
+      store(next[a] + k, load(g[a] + k) - (load(u[a] + k) + sum[a][0]));
+      store(next[a] + k + 4, load(g[a] + k + 4) - (load(u[a] + k + 4) + sum[a][1]));
+    }
+  }
+  for (; s < r.size; ++s) {
+    double sum[3] = {0.0, 0.0, 0.0};
+    for (std::size_t t = t0; t < t1; ++t)
+      for (int a = 0; a < 3; ++a)
+        sum[a] += terms[t].ratio * h[a][terms[t].first + s];
+    const std::size_t k = r.first + s;
+    for (int a = 0; a < 3; ++a)
+      next[a][k] = g[a][k] - (u[a][k] + sum[a]);
+  }
+}
+
 // One iteration of Eqs. 21-24 on the points: next = G - (U_0 + A G), A G being the velocity that
 // spreading G adds, interpolated back. In a split box a shared point's row of A holds this slab's
 // nodes only: its A G (in a_g) is summed over the ranks and its next taken again.
@@ -310,11 +549,24 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
     for (int a = 0; a < 3; ++a)
       next[a][k] = g[a][k] - (w.u_points[a][k] + ag[a]);
   };
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < w.stencil.points; ++k) {
-    double r[3];
-    chunk_row(w.a, k, g, r);
-    update(k, r);
+  RingRows& rr = w.rings;
+  double* const h[3] = {rr.h[0].data(), rr.h[1].data(), rr.h[2].data()};
+  const double* const u[3] = {w.u_points[0].data(), w.u_points[1].data(), w.u_points[2].data()};
+#pragma omp parallel
+  {
+#pragma omp for schedule(static)
+    for (std::size_t b = 0; b < rr.bands.size(); ++b)
+      band_product(rr.bands[b], rr.diagonal.data(), g, h);  // stage 1
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < rr.rings.size(); ++i)  // stage 2
+      near_rings(rr.rings[i], rr.terms.data(), h, g, u, next);
+#pragma omp for schedule(static)
+    for (std::size_t q = 0; q < rr.general.size(); ++q) {
+      const std::size_t k = rr.general[q];
+      double r[3];
+      chunk_row(w.a, k, g, r);
+      update(k, r);
+    }
   }
   if (!w.exchange || w.shared_count == 0) return;
   for (std::size_t k : w.shared_local) {
@@ -399,8 +651,13 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   WallLoads l;
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
-  const double points = double(w.stencil.points);
-  l.iterations = double(w.iterations) * (5.0 * double(w.a.chunks) + 8.0 * points);
+  // Stages 1 and 2 by vectors of 4: a weight, G and H (read and written) per band value and
+  // component; H and the sum (read and written) per term and component.
+  const RingRows& rr = w.rings;
+  l.iterations = double(w.iterations) *
+                 (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) +
+                  (7.0 * double(rr.band_values) + 9.0 * double(rr.terms_of_rows)) / 4.0 +
+                  8.0 * double(rr.rows) / 4.0);
   l.correction = 5.0 * double(w.spread.chunks) + 5.0 * double(w.stencil.nodes.size());
   return l;
 }

@@ -55,6 +55,51 @@ struct ChunkedRows {
 // v[-reach .. -1] and v[n .. n + reach - 1] = v taken modulo n, for each of the 3 components.
 void extend_cyclic(double* const v[3], std::size_t n, int reach);
 
+// The rows of A that the stretch of straight pipe around them lets be taken in two stages.
+// There each ring i is the same section at its own x_i, and the nodes that carry no flow do not
+// change with x. The sum over nodes of A_kj = sum W(x - X_k) W(x - X_j) then splits into one
+// along x and one over the section. The section part is the same for every ring, so for k on
+// ring i and j on ring i':
+//   A_kj = r(i, i') A_{k'j},   r(i, i') = c(x_i, x_i') / c(x_i', x_i'),   c(a, b) = sum_n w(n - a) w(n - b)
+// where k' is the point of ring i' at k's place in its ring, w is the 1-D kernel and n runs
+// over the integers. Stage 1 takes H = (the in-ring blocks of A) G, ring by ring. Stage 2 takes
+// (A G)_k = sum over the rings i' near i of r(i, i') H_k'. Both are loops along a ring, with
+// one weight per point and diagonal (stage 1) or one per ring (stage 2): short vectors, where a
+// row of A is about 14 chunks with their offsets.
+// A ring is taken this way only if every entry of its rows equals r A_{k'j} to 1e-14 of the
+// row's largest. That is checked entry by entry when it is built, so it holds wherever it is
+// used, constriction or not. The other rows (the constriction's, the rings of a shared point
+// in a split box) stay rows of A.
+struct RingRows {
+  // Stage 1 on one ring of `size` points from `first`: H_s = sum over d = -band .. band of
+  // B_d[s] G_{(s + d) mod size}, B_d[s] = diagonal[values + (d + band) size + s] (the ring's
+  // in-ring block of A by diagonals; rings with the same block share them).
+  struct Band {
+    std::uint32_t first, size;
+    std::int32_t band;
+    std::size_t values;
+  };
+  // Stage 2 on one ring: (A G)_{first + s} = sum over its terms of ratio H_{term.first + s}.
+  struct Term {
+    std::uint32_t first;  // the near ring's first point
+    double ratio;         // r(i, i')
+  };
+  struct Ring {
+    std::uint32_t first, size;
+    std::size_t term_begin, term_end;
+  };
+  std::vector<Band> bands;
+  std::vector<double> diagonal;
+  std::vector<Ring> rings;
+  std::vector<Term> terms;
+  std::vector<std::uint32_t> general;  // the rows taken from A (ascending)
+  std::size_t rows = 0;                // the rows taken in two stages
+  std::size_t terms_of_rows = 0;       // their terms, all rows together (the work of stage 2)
+  std::size_t band_values = 0;         // the weights of all bands (the work of stage 1)
+  std::size_t a_chunks = 0;            // the chunks of the rows of A still read
+  std::vector<double> h[3];            // H by component
+};
+
 struct WallForcing {
   ibm::Stencil stencil;  // Peskin weights of every wall point, computed once (the wall is fixed)
   ibm::SeparableStencil separable;  // the same weights for the interpolations (less to read)
@@ -67,6 +112,7 @@ struct WallForcing {
   // The spread (Eq. 21): row m holds W(x_m - X_k) for the points k that reach the node
   // x_m = stencil.nodes[m] (the stencil's node-ordered weights; base column the first point).
   ChunkedRows spread;
+  RingRows rings;  // the rows of A taken in two stages (the others are read from `a`)
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];

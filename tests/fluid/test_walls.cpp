@@ -47,6 +47,30 @@ void forcing_on_the_lattice(fluid::WallForcing& w, fluid::Fields& f) {
   correct();
 }
 
+// Random u* on the live nodes; apply_wall_forcing against the iterations on the lattice: the
+// largest difference over the largest |u_x| (which must not be tiny). Times the call too.
+double relative_difference(fluid::WallForcing& w, const fluid::Box& box, double* seconds) {
+  fluid::Fields f(box.size());
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n(0.0, 1e-3);
+  for (fluid::Field* c : {&f.ux, &f.uy, &f.uz})
+    for (std::size_t m = 0; m < box.size(); ++m)
+      (*c)[m] = box.is_dead(m) ? 0.0 : fluid::real(n(rng));
+  fluid::Fields g = f;
+  const auto t0 = std::chrono::steady_clock::now();
+  fluid::apply_wall_forcing(w, f);
+  *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  forcing_on_the_lattice(w, g);
+  double worst = 0, scale = 0;
+  for (std::size_t m = 0; m < box.size(); ++m) {
+    worst = std::max({worst, std::abs(f.ux[m] - g.ux[m]), std::abs(f.uy[m] - g.uy[m]),
+                      std::abs(f.uz[m] - g.uz[m])});
+    scale = std::max(scale, std::abs(double(g.ux[m])));
+  }
+  EXPECT_GT(scale, 1e-3);
+  return worst / scale;
+}
+
 }  // namespace
 
 TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
@@ -60,35 +84,73 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
   EXPECT_GT(w.a.entries, 20 * w.stencil.points);  // each point overlaps many others
-  fluid::Fields f(box.size());
-  std::mt19937 rng(4);
-  std::normal_distribution<double> n(0.0, 1e-3);
-  for (fluid::Field* c : {&f.ux, &f.uy, &f.uz})
-    for (std::size_t m = 0; m < box.size(); ++m)
-      (*c)[m] = box.is_dead(m) ? 0.0 : fluid::real(n(rng));
-  fluid::Fields g = f;
-  const auto t0 = std::chrono::steady_clock::now();
-  fluid::apply_wall_forcing(w, f);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // The straight stretch's rings in two stages (RingRows), the constriction's rows from A.
+  EXPECT_GT(w.rings.rows, 0u);
+  EXPECT_EQ(w.rings.rows + w.rings.general.size(), w.stencil.points);
+  EXPECT_GT(w.rings.general.size(), w.stencil.points / 2);
+  double seconds = 0;
+  const double difference = relative_difference(w, box, &seconds);
+  EXPECT_LT(difference, 1e-13);
   // Its three parts timed (rbcflow bench reports them), within the whole call.
   const fluid::WallForcing::Times& t = w.last_times;
   EXPECT_GT(t.interpolation, 0.0);
   EXPECT_GT(t.iterations, 0.0);
   EXPECT_GT(t.correction, 0.0);
   EXPECT_LE(t.interpolation + t.iterations + t.correction, seconds);
-  forcing_on_the_lattice(w, g);
-  double worst = 0, scale = 0;
-  for (std::size_t m = 0; m < box.size(); ++m) {
-    worst = std::max({worst, std::abs(f.ux[m] - g.ux[m]), std::abs(f.uy[m] - g.uy[m]),
-                      std::abs(f.uz[m] - g.uz[m])});
-    scale = std::max(scale, std::abs(double(g.ux[m])));
-  }
-  EXPECT_GT(scale, 1e-3);
-  EXPECT_LT(worst, 1e-13 * scale);
-  std::printf("point-space forcing against the lattice iterations: largest |du| %.3g (|u| up to %.3g)\n", worst, scale);
+  std::printf("point-space forcing against the lattice iterations: largest |du| / |u| %.3g\n",
+              difference);
 }
 
+// A straight pipe: every ring in two stages (stage 1 by diagonals of the in-ring block, stage 2
+// over the near rings), for a circular and a square section, and the same forcing as on the
+// lattice. The ratios r(i, i') follow from the 1-D kernel, w = 1/4, 1/2, 1/4 at integer x: r = 1
+// at the ring itself, (1/4) / (3/8) = 2/3 at 1 apart, (1/16) / (3/8) = 1/6 at 2 apart, and 0 (no
+// term) beyond.
+TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
+  for (geometry::PipeShape shape : {geometry::PipeShape::circular, geometry::PipeShape::square}) {
+    geometry::Pipe pipe;
+    pipe.shape = shape;
+    pipe.size = 11;
+    pipe.cy = pipe.cz = 8.5;
+    pipe.period = 12;
+    fluid::Box box(12, 18, 18, fluid::Face::wall, fluid::Face::wall);
+    box.set_dead(fluid::dead_nodes(box, pipe));
+    const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
+    fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+    const fluid::RingRows& r = w.rings;
+    EXPECT_EQ(r.rows, w.stencil.points);
+    EXPECT_TRUE(r.general.empty());
+    ASSERT_EQ(r.rings.size(), 12u);
+    ASSERT_EQ(r.terms.size(), 5u * 12u);
+    const double expected[5] = {1.0 / 6.0, 2.0 / 3.0, 1.0, 2.0 / 3.0, 1.0 / 6.0};
+    for (std::size_t t = 0; t < 5; ++t)
+      EXPECT_NEAR(r.terms[t].ratio, expected[t], 1e-15);
+    EXPECT_EQ(r.diagonal.size(), (2 * std::size_t(r.bands[0].band) + 1) * r.bands[0].size);
+    double seconds = 0;
+    EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
+  }
+}
+
+// A constriction a thousand times too shallow to change the rings' point counts: its rings
+// differ from the straight ones by 1e-7 of a lattice unit, so their rows match r A_{k'j} to about
+// 1e-8 only. They must stay rows of A (the build's check of 1e-14 of a row's largest entry), or
+// the forcing would be off by that much.
+TEST(WallForcing, RingsThatDifferSlightlyStayRowsOfA) {
+  geometry::Pipe pipe;
+  pipe.size = 11;
+  pipe.cy = pipe.cz = 8.5;
+  pipe.period = 16;
+  pipe.constriction = geometry::Constriction{2.0, 3.0, 11.0 - 2e-7};
+  fluid::Box box(16, 18, 18, fluid::Face::wall, fluid::Face::wall);
+  box.set_dead(fluid::dead_nodes(box, pipe));
+  const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
+  fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+  ASSERT_EQ(points.rings, 16);
+  EXPECT_GT(w.rings.rows, 0u);
+  EXPECT_GT(w.rings.general.size(), w.stencil.points / 3);
+  double seconds = 0;
+  EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
+}
 
 // A chunk covers the 4 columns from its first (offsets from the row, cyclic): the ones absent
 // inside it hold 0. Rows the same up to a shift, across the periodic end too, are held once.
