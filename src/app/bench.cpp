@@ -150,9 +150,9 @@ struct PipeTimes {
   StepTimes t;
   fluid::WallForcing::Times walls;  // the medians of its parts
   double total = 0, nodes = 0, weights = 0, vertices = 0;
-  double a_products = 0;      // entries of A times the iterations
+  double a_products = 0;   // the products' multiply-adds per component, all iterations
   double chunked_entries = 0;  // those, and the spread's entries
-  double chunks = 0;           // chunks of A times the iterations, and of the spread
+  double chunks = 0;           // the products' chunks of 4 (all iterations), and the spread's
   fluid::WallLoads wall_loads;
 };
 
@@ -186,9 +186,13 @@ PipeTimes time_pipe(const BenchOptions& o) {
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   if (sim.walls) {
     const fluid::WallForcing& w = *sim.walls;
-    r.a_products = double(w.a.entries) * w.iterations;
+    // The rows of A still read, and the two stages of the others (RingRows): 4 band values or
+    // 4 points' terms count as a chunk (a weight vector or none, and G or H by component).
+    const fluid::RingRows& rr = w.rings;
+    const double two_stage = double(rr.band_values + rr.terms_of_rows);
+    r.a_products = (double(rr.a_entries) + two_stage) * w.iterations;
     r.chunked_entries = r.a_products + double(w.spread.entries);
-    r.chunks = double(w.a.chunks) * w.iterations + double(w.spread.chunks);
+    r.chunks = (double(rr.a_chunks) + two_stage / 4) * w.iterations + double(w.spread.chunks);
     r.wall_loads = fluid::wall_forcing_loads(w);
   }
   r.vertices = double(sim.membranes.cells.at(0).x.size());
@@ -262,7 +266,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   }
   out << "\npipe + cell: D = " << fixed(std::min(o.ny, o.nz) - 6.4, 1) << ", "
       << std::size_t(pipe.weights) << " wall weights, "
-      << std::size_t(pipe.a_products) << " point-operator products, "
+      << std::size_t(pipe.a_products) << " multiply-adds a component in the products with A, "
       << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
       << " % of the fluid-only rate, and would at "

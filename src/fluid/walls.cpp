@@ -324,6 +324,7 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
   for (std::size_t k = 0; k < n; ++k) {
     if (two_stage[std::size_t(ring[k])]) continue;
     rr.general.push_back(std::uint32_t(k));
+    rr.a_entries += a.begin[k + 1] - a.begin[k];
     rr.a_chunks += w.a.pattern_begin[w.a.row_pattern[k] + 1] - w.a.pattern_begin[w.a.row_pattern[k]];
   }
   for (int c = 0; c < 3; ++c)

@@ -97,6 +97,7 @@ struct RingRows {
   std::size_t terms_of_rows = 0;       // their terms, all rows together (the work of stage 2)
   std::size_t band_values = 0;         // the weights of all bands (the work of stage 1)
   std::size_t a_chunks = 0;            // the chunks of the rows of A still read
+  std::size_t a_entries = 0;           // and their entries
   std::vector<double> h[3];            // H by component
 };
 
