@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 
 #include "membrane/shape.hpp"
 
@@ -63,15 +64,29 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
       f[2].push_back(F.z);
     }
   }
-  ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear, m.stencil);
   fluid::NodeForces& out = fluid.membrane;
+  // The stencil and the flagged nodes are each a sort, independent: one thread each (a vertex
+  // beyond a wall face makes build_stencil throw; that is passed on after the sections).
+  std::exception_ptr error;
+#pragma omp parallel sections
+  {
+#pragma omp section
+    try {
+      ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
+                         m.stencil);
+    } catch (...) {
+      error = std::current_exception();
+    }
+#pragma omp section
+    flagged_nodes(m, box, out.flagged);
+  }
+  if (error) std::rethrow_exception(error);
   out.nodes = m.stencil.nodes;
   out.fx.resize(out.nodes.size());
   out.fy.resize(out.nodes.size());
   out.fz.resize(out.nodes.size());
   ibm::spread(m.stencil, {{f[0].data(), f[1].data(), f[2].data()}},
               {{out.fx.data(), out.fy.data(), out.fz.data()}});
-  flagged_nodes(m, box, out.flagged);
   out.viscosity = m.viscosity;
 }
 

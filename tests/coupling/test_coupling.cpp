@@ -3,11 +3,13 @@
 // membrane flags are the corners of the lattice cells holding a vertex, phi from the meshes holds
 // the cell's volume (also across the periodic boundary), and measure reports the shape.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "coupling/coupling.hpp"
@@ -500,4 +502,21 @@ TEST(Coupling, VolumeCorrectionReturnsTheCellToItsReferenceVolume) {
   EXPECT_LT(coupling::conserve_volume(m), 1e-14);
   for (const Vec3& v : c.velocity)
     EXPECT_LT(membrane::norm(v - Vec3{0.03, -0.01, 0.02}), 1e-14);
+}
+
+// A vertex beyond a wall face: spread_membrane_forces builds the stencil on one thread while
+// another flags the nodes, and the stencil's error still reaches the caller as an exception.
+TEST(Coupling, AVertexBeyondAWallFaceIsAnErrorOnAnyThread) {
+  const fluid::Box box(24, 20, 20, fluid::Face::wall, fluid::Face::wall);
+  fluid::Fluid fl(box, fluid::FluidParams{});
+  Membranes m;
+  m.cells.push_back(make_test_cell(Shape::biconcave, 10.0, {12.0, 10.0, 10.0}));
+  for (Vec3& x : m.cells[0].x)
+    x.y += 6.0;  // past y = 19
+  const int threads = omp_get_max_threads();
+  for (int t : {1, 2}) {
+    omp_set_num_threads(t);
+    EXPECT_THROW(coupling::spread_membrane_forces(m, fl), std::invalid_argument) << t;
+  }
+  omp_set_num_threads(threads);
 }
