@@ -65,9 +65,10 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
     }
   }
   fluid::NodeForces& out = fluid.membrane;
-  // The stencil and the flagged nodes are each a sort, independent: one thread each (a vertex
-  // beyond a wall face makes build_stencil throw; that is passed on after the sections).
-  std::exception_ptr error;
+  // The stencil and the flagged nodes are each a sort, independent: one thread each. An error
+  // in either (a vertex beyond a wall face makes build_stencil throw) is thrown again after the
+  // sections, the stencil's first.
+  std::exception_ptr error[2];
 #pragma omp parallel sections
   {
 #pragma omp section
@@ -75,12 +76,17 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
       ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
                          m.stencil);
     } catch (...) {
-      error = std::current_exception();
+      error[0] = std::current_exception();
     }
 #pragma omp section
-    flagged_nodes(m, box, out.flagged);
+    try {
+      flagged_nodes(m, box, out.flagged);
+    } catch (...) {
+      error[1] = std::current_exception();
+    }
   }
-  if (error) std::rethrow_exception(error);
+  for (const std::exception_ptr& e : error)
+    if (e) std::rethrow_exception(e);
   out.nodes = m.stencil.nodes;
   out.fx.resize(out.nodes.size());
   out.fy.resize(out.nodes.size());

@@ -247,8 +247,8 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
   std::vector<RingRows::Term> near;
   std::vector<unsigned char> two_stage(std::size_t(rings), 0), needs_band(std::size_t(rings), 0);
   // The kernels of two points overlap only within 4 along x; 8 rings on each side cover that
-  // where the rings are a lattice unit apart. A ring missed (rings closer than that) leaves
-  // entries unmatched: the rows stay rows of A.
+  // where the rings are at least 0.5 apart. A ring missed (rings closer than that, as where the
+  // wall is steep) leaves entries unmatched: the rows stay rows of A.
   const int window = std::min(8, (rings - 1) / 2);
   for (int i = 0; i < rings; ++i) {
     const std::size_t first = first_of(i), size = size_of(i);
@@ -652,13 +652,24 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   WallLoads l;
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
-  // Stages 1 and 2 by vectors of 4: a weight, G and H (read and written) per band value and
-  // component; H and the sum (read and written) per term and component.
+  // The two stages as their loops go: 8 points at a time (the sums in registers) or, at a
+  // ring's ends, one at a time. Stage 1: per diagonal, 2 weight vectors and 6 of G for 8 points,
+  // a weight and 3 values of G for one. Stage 2: per term, its ratio and ring and 6 vectors of H
+  // for 8 points (3 values of H for one), and G and U_0 for the update.
   const RingRows& rr = w.rings;
+  double stages = 0;
+  for (const RingRows::Band& b : rr.bands) {
+    const double size = b.size, band = b.band;
+    const double vector = size >= 2 * band ? 8 * std::floor((size - 2 * band) / 8) : 0;
+    stages += (2 * band + 1) * (vector + 4 * (size - vector));
+  }
+  for (const RingRows::Ring& r : rr.rings) {
+    const double size = r.size, terms = double(r.term_end - r.term_begin);
+    const double vector = 8 * std::floor(size / 8);
+    stages += vector / 8 * (8 * terms + 12) + (size - vector) * (5 * terms + 6);
+  }
   l.iterations = double(w.iterations) *
-                 (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) +
-                  (7.0 * double(rr.band_values) + 9.0 * double(rr.terms_of_rows)) / 4.0 +
-                  8.0 * double(rr.rows) / 4.0);
+                 (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) + stages);
   l.correction = 5.0 * double(w.spread.chunks) + 5.0 * double(w.stencil.nodes.size());
   return l;
 }

@@ -68,8 +68,10 @@ void extend_cyclic(double* const v[3], std::size_t n, int reach);
 // row of A is about 14 chunks with their offsets.
 // A ring is taken this way only if every entry of its rows equals r A_{k'j} to 1e-14 of the
 // row's largest. That is checked entry by entry when it is built, so it holds wherever it is
-// used, constriction or not. The other rows (the constriction's, the rings of a shared point
-// in a split box) stay rows of A.
+// used, constriction or not. The other rows stay rows of A: the constriction's and those of
+// rings within reach of it (4 along x), rings closer than 0.5 apart, the rings of a shared point
+// in a split box and those within reach of them, and any ring of a period too short to tell
+// its neighbours from their periodic images.
 struct RingRows {
   // Stage 1 on one ring of `size` points from `first`: H_s = sum over d = -band .. band of
   // B_d[s] G_{(s + d) mod size}, B_d[s] = diagonal[values + (d + band) size + s] (the ring's
@@ -161,10 +163,11 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 
 // The loads (instructions, of 4 to 32 bytes) that apply_wall_forcing issues per step for its data,
 // not counting loop bookkeeping, by part: 48 a point for the interpolation by lines of 4 nodes (3
-// components, 16 lines; 3 a counted node for the others), per iteration 5 a chunk of A (offset,
-// weights, G by component) and 8 a point (its base and pattern, the update), and 5 a chunk and 5
-// a node (base, pattern, u) for the spread and correction (a build without AVX splits each
-// 32-byte load in two: the count is then low). rbcflow bench takes this count at the rate of
+// components, 16 lines; 3 a counted node for the others); per iteration, 5 a chunk of A (offset,
+// weights, G by component) and 8 a row (its base and pattern, the update) for the rows of A
+// still read, and the two stages of RingRows as their loops issue them (walls.cpp); and 5 a
+// chunk and 5 a node (base, pattern, u) for the spread and correction (a build without AVX splits
+// each 32-byte load in two: the count is then low). rbcflow bench takes this count at the rate of
 // loads from L1 as the bound of each part.
 struct WallLoads {
   double interpolation = 0, iterations = 0, correction = 0;

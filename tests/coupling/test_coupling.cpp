@@ -506,6 +506,8 @@ TEST(Coupling, VolumeCorrectionReturnsTheCellToItsReferenceVolume) {
 
 // A vertex beyond a wall face: spread_membrane_forces builds the stencil on one thread while
 // another flags the nodes, and the stencil's error still reaches the caller as an exception.
+// Which thread takes which section is the runtime's choice (libgomp gives the stencil to the
+// second thread in 10-30 % of calls), so the 2-thread call is made 50 times.
 TEST(Coupling, AVertexBeyondAWallFaceIsAnErrorOnAnyThread) {
   const fluid::Box box(24, 20, 20, fluid::Face::wall, fluid::Face::wall);
   fluid::Fluid fl(box, fluid::FluidParams{});
@@ -516,7 +518,8 @@ TEST(Coupling, AVertexBeyondAWallFaceIsAnErrorOnAnyThread) {
   const int threads = omp_get_max_threads();
   for (int t : {1, 2}) {
     omp_set_num_threads(t);
-    EXPECT_THROW(coupling::spread_membrane_forces(m, fl), std::invalid_argument) << t;
+    for (int call = 0; call < (t == 1 ? 1 : 50); ++call)
+      EXPECT_THROW(coupling::spread_membrane_forces(m, fl), std::invalid_argument) << t;
   }
   omp_set_num_threads(threads);
 }
