@@ -269,9 +269,11 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << std::size_t(pipe.a_products) << " multiply-adds a component in the products with A, "
       << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
-      << " % of the fluid-only rate, and would at "
+      << " % of the fluid-only rate (its own fluid part's), and would at "
       << fixed(100 * pipe.t.fluid / (pipe.total - pipe.t.walls + walls.bound_seconds(m)), 0)
-      << " % with the wall forcing at its bound\n";
+      << " % with the wall forcing at its bound; at "
+      << fixed(100 * fluid_total.seconds / pipe.total, 0)
+      << " % of the box's fluid step without walls (whose dead nodes the pipe skips)\n";
 
   nlohmann::json j;
   j["size"] = {o.nx, o.ny, o.nz};
