@@ -189,7 +189,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
     // The rows of A still read, and the two stages of the others (RingRows): 4 band values or
     // 4 points' terms count as a chunk (a weight vector or none, and G or H by component).
     const fluid::RingRows& rr = w.rings;
-    const double two_stage = double(rr.band_values + rr.terms_of_rows);
+    const double two_stage = double(rr.products());
     r.a_products = (double(rr.a_entries) + two_stage) * w.iterations;
     r.chunked_entries = r.a_products + double(w.spread.entries);
     r.chunks = (double(rr.a_chunks) + two_stage / 4) * w.iterations + double(w.spread.chunks);

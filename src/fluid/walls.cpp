@@ -295,8 +295,6 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     rr.rings.push_back({std::uint32_t(first), std::uint32_t(size), rr.terms.size(),
                         rr.terms.size() + near.size()});
     rr.terms.insert(rr.terms.end(), near.begin(), near.end());
-    rr.rows += size;
-    rr.terms_of_rows += size * near.size();
     for (int i2 : near_ring)
       needs_band[std::size_t(i2)] = 1;
   }
@@ -319,7 +317,6 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     const auto [at, added] = seen.emplace(std::move(key), rr.diagonal.size());
     if (added) rr.diagonal.insert(rr.diagonal.end(), values.begin(), values.end());
     rr.bands.push_back({std::uint32_t(first), std::uint32_t(size), b, at->second});
-    rr.band_values += values.size();
   }
   for (std::size_t k = 0; k < n; ++k) {
     if (two_stage[std::size_t(ring[k])]) continue;
@@ -330,10 +327,6 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
   for (int c = 0; c < 3; ++c)
     rr.h[c].assign(n, 0.0);
 }
-
-}  // namespace
-
-namespace {
 
 // WallForcing::spread from the stencil's node-ordered weights (their points ascending per node).
 void build_spread(WallForcing& w) {

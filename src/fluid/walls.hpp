@@ -95,12 +95,25 @@ struct RingRows {
   std::vector<Ring> rings;
   std::vector<Term> terms;
   std::vector<std::uint32_t> general;  // the rows taken from A (ascending)
-  std::size_t rows = 0;                // the rows taken in two stages
-  std::size_t terms_of_rows = 0;       // their terms, all rows together (the work of stage 2)
-  std::size_t band_values = 0;         // the weights of all bands (the work of stage 1)
   std::size_t a_chunks = 0;            // the chunks of the rows of A still read
   std::size_t a_entries = 0;           // and their entries
   std::vector<double> h[3];            // H by component
+  // The rows taken in two stages, and their multiply-adds a component: the bands' weights
+  // (stage 1) and every row's terms (stage 2).
+  std::size_t rows() const {
+    std::size_t n = 0;
+    for (const Ring& r : rings)
+      n += r.size;
+    return n;
+  }
+  std::size_t products() const {
+    std::size_t n = 0;
+    for (const Band& b : bands)
+      n += (2 * std::size_t(b.band) + 1) * b.size;
+    for (const Ring& r : rings)
+      n += r.size * (r.term_end - r.term_begin);
+    return n;
+  }
 };
 
 struct WallForcing {
