@@ -28,7 +28,10 @@ namespace {
 constexpr double kValue = sizeof(lattice::real);
 constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
 constexpr double kViscousFlops = 135, kViscousBytes = 10 * kValue;          // reads mu, S; writes V
-constexpr double kCollideFlops = 770, kCollideBytes = 22 * kValue;          // reads 17, writes 5
+// Collide and stream: a node's 30 populations from its 18 fields once (about 185: the rest
+// particle's two, two speed classes' shared terms, 3 face and 4 corner pairs of opposite
+// directions from their even and odd parts), and the pull of 15 of them with their moments (76).
+constexpr double kCollideFlops = 260, kCollideBytes = 23 * kValue;  // reads 18, writes 5
 // The wall's forcing per step: one interpolation over the (point, node) weights (separable
 // weights: 3 values of velocity gathered, 3 multiply-adds), the products with the point operator
 // A (per iteration) and one spread: per chunk of 4 columns 4 bytes of offset, 32 of weights and

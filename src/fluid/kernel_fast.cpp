@@ -12,18 +12,15 @@
 //    along x at the other end of the neighbour rows;
 //  * collide and stream computes each node's 30 populations once, into planes of a tile that stay
 //    in L2 (with columns beyond the row's ends for the periodic x boundary), and each node sums
-//    the 15 it pulls in registers.
+//    the 15 it pulls in registers; a node's 18 fields are loaded once for its 30 populations,
+//    which are formed in pairs of opposite directions from their parts even and odd in c.
 // tests/app/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
 #include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
-#include <type_traits>
 #include <utility>
 #include <vector>
-
-#include <omp.h>
 
 #include "fluid/two_phase.hpp"
 #include "lattice/d3q15.hpp"
@@ -77,47 +74,6 @@ RBCFLOW_INLINE T dot_c(T wx, T wy, T wz) {
   return signed_sum<lattice::cx[I], lattice::cy[I], lattice::cz[I]>(wx, wy, wz);
 }
 
-// Eight nodes along x in one vector (GCC's vector extension: an AVX-512 register with
-// -march=native). The finite-difference passes take the bulk of a row in these explicitly: their
-// 56 or 98 loads a node are then at fixed offsets from one pointer, where the compiler's own
-// vectorisation of the loop gave each load a pointer of its own, most of them reloaded from the
-// stack (docs/performance.md).
-using v8 = double __attribute__((vector_size(64)));
-RBCFLOW_INLINE v8 load8(const double* p) {
-  v8 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-// Stores a node's value (double) or eight nodes' (v8) into a field of the fluid's precision.
-RBCFLOW_INLINE void put(real* p, double v) { *p = real(v); }
-RBCFLOW_INLINE void put(real* p, v8 v) {
-#ifdef RBCFLOW_SINGLE
-  using v8f = float __attribute__((vector_size(32)));
-  const v8f f = __builtin_convertvector(v, v8f);
-  std::memcpy(p, &f, sizeof f);
-#else
-  std::memcpy(p, &v, sizeof v);
-#endif
-}
-// p0 (Eq. 13) and the viscosity of fluid::viscosity, the same operations for a node or eight.
-template <class T>
-RBCFLOW_INLINE T p0_of(const PhaseFieldParams& pf, T phi) {
-  return phi * pf.temperature / (1.0 - pf.b * phi) - pf.a * phi * phi;
-}
-template <class T>
-RBCFLOW_INLINE T viscosity_of(const FluidParams& p, T phi) {
-  const Coexistence& c = p.coexistence;
-  T s = (phi - c.phi_min) * (1.0 / (c.phi_max - c.phi_min));
-  if constexpr (std::is_same_v<T, double>) {
-    s = std::clamp(s, 0.0, 1.0);
-  } else {
-    const T zero{}, one = zero + 1.0;
-    s = s < zero ? zero : s;
-    s = s > one ? one : s;
-  }
-  return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
-}
-
 // The fields as plain pointers, read once per pass, so that the loops keep them in registers
 // and know that what they write does not alias what they read.
 struct In {
@@ -160,24 +116,23 @@ struct DerivedView {
         vy(d.vy.data()), vz(d.vz.data()) {}
 };
 
-// What a finite-difference pass reads at one neighbour: its NF fields, u with the sign it takes
-// there (model.md §3).
-template <int NF, class T = double>
-struct Vals {
-  T v[NF];
+// A neighbour for a finite difference: its index and the sign u takes there (model.md §3).
+struct FdNeighbour {
+  std::size_t m;
+  double sign;
 };
 
-// Eqs. 13-16 at node n (order parameter phi), from its 14 neighbours nb(I) (I = 1..14): phi, u.
-// T: double for a node, v8 for eight (nodes n .. n + 7).
-template <class T, class Nb>
-RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const DerivedView<real> d, std::size_t n,
-                                   T phi, Nb&& nb) {
-  T sum{}, gx{}, gy{}, gz{}, sxx{}, syy{}, szz{}, sxy{}, sxz{}, syz{};
+// Eqs. 13-16 at node n, from its 14 neighbours nb(I) (I = 1..14).
+template <class Nb>
+RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const DerivedView<real> d,
+                                   std::size_t n, Nb&& nb) {
+  double sum = 0, gx = 0, gy = 0, gz = 0, sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
     constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
-    const Vals<4, T> k = nb(I);
-    const T ph = k.v[0], ux = k.v[1], uy = k.v[2], uz = k.v[3];
+    const FdNeighbour k = nb(I);
+    const double ph = f.phi[k.m], ux = k.sign * f.ux[k.m], uy = k.sign * f.uy[k.m],
+                 uz = k.sign * f.uz[k.m];
     sum += ph;
     add_c<ex>(gx, ph);  // Eq. 15 (times 10)
     add_c<ey>(gy, ph);
@@ -194,42 +149,41 @@ RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const DerivedView<real>
   });
   // Products with 1/10 and 1/5, not divisions (within an ulp of the reference's quotients): 10
   // vector divisions a node fewer (the pass about 5 % faster, docs/performance.md).
+  const double phi = f.phi[n];
   gx *= 0.1;
   gy *= 0.1;
   gz *= 0.1;
-  const T lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
-  const T grad2 = gx * gx + gy * gy + gz * gz;
-  put(d.gx + n, gx);
-  put(d.gy + n, gy);
-  put(d.gz + n, gz);
-  put(d.sxx + n, sxx * 0.1);
-  put(d.syy + n, syy * 0.1);
-  put(d.szz + n, szz * 0.1);
-  put(d.sxy + n, sxy * 0.1);
-  put(d.sxz + n, sxz * 0.1);
-  put(d.syz + n, syz * 0.1);
+  const double lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
+  const double grad2 = gx * gx + gy * gy + gz * gz;
+  d.gx[n] = gx;
+  d.gy[n] = gy;
+  d.gz[n] = gz;
+  d.sxx[n] = sxx * 0.1;
+  d.syy[n] = syy * 0.1;
+  d.szz[n] = szz * 0.1;
+  d.sxy[n] = sxy * 0.1;
+  d.sxz[n] = sxz * 0.1;
+  d.syz[n] = syz * 0.1;
   // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
-  put(d.chem + n, p0_of(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
-  put(d.mu + n, viscosity_of(p, phi));
+  d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2;
+  d.mu[n] = viscosity(p, phi);
 }
 
-// V_a = d_b (mu S_ab) by Eq. 15 at node n from its 14 neighbours nb(I): mu, S_xx, S_yy, S_zz,
-// S_xy, S_xz, S_yz.
-template <class T, class Nb>
-RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, T, Nb&& nb) {
-  T vx{}, vy{}, vz{};
+// V_a = d_b (mu S_ab) by Eq. 15 at node n from its 14 neighbours nb(I).
+template <class Nb>
+RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, Nb&& nb) {
+  double vx = 0, vy = 0, vz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
-    const Vals<7, T> k = nb(I);
-    const T mu = k.v[0], sxx = k.v[1], syy = k.v[2], szz = k.v[3], sxy = k.v[4], sxz = k.v[5],
-            syz = k.v[6];
-    vx += mu * dot_c<I>(sxx, sxy, sxz);
-    vy += mu * dot_c<I>(sxy, syy, syz);
-    vz += mu * dot_c<I>(sxz, syz, szz);
+    const std::size_t m = nb(I).m;
+    const double mu = d.mu[m];
+    vx += mu * dot_c<I, double>(d.sxx[m], d.sxy[m], d.sxz[m]);
+    vy += mu * dot_c<I, double>(d.sxy[m], d.syy[m], d.syz[m]);
+    vz += mu * dot_c<I, double>(d.sxz[m], d.syz[m], d.szz[m]);
   });
-  put(d.vx + n, vx * 0.1);
-  put(d.vy + n, vy * 0.1);
-  put(d.vz + n, vz * 0.1);
+  d.vx[n] = vx * 0.1;
+  d.vy[n] = vy * 0.1;
+  d.vz[n] = vz * 0.1;
 }
 
 struct StreamConstants {
@@ -360,216 +314,65 @@ RBCFLOW_INLINE void over_row(const Row& r, Bulk&& bulk) {
     bulk(e.begin, e.end, e.dead);
 }
 
-// The fields a finite-difference pass reads, copied once per tile into a window whose strides are
-// constants: the rows of a tile and one row either side, in chunks of at most `chunk` nodes along
-// x and one node either side, for the planes z - 1, z, z + 1 of the plane being computed. Each
-// neighbour of a node is then at a fixed distance from the node in the window (x +- 1: a double,
-// y +- 1: a row slot, z +- 1: one of three plane pointers), so that the vectorised loop keeps
-// its addresses in registers (with a pointer per field and neighbour row it had 98 of them, most
-// reloaded from the stack before each load: the passes ran at an instruction a cycle,
-// docs/performance.md). Beyond a box wall a row or plane holds the mirror nodes, u reversed
-// (fd_neighbour), so that the bulk loop is the same for every row.
-namespace window {
-constexpr int chunk = 128;                // nodes along x a window row holds, besides its ends
-constexpr int pad = 8;                    // doubles before a chunk's first node (x - 1 at pad - 1)
-constexpr int stride = chunk + 2 * pad;   // doubles per field of a row slot
-constexpr int tile_rows = 8;              // rows a tile computes
-constexpr int row_slots = tile_rows + 2;  // with the row below and the row above
-}  // namespace window
+// fn(y, z) for every row of the box, in tiles of rows along y that are swept along z, each tile by
+// one thread: the planes z - 1, z, z + 1 of a tile stay in the core's L2 cache while the stencils
+// read them (without tiles a plane of 64 rows of 128 nodes already fills it). Each node is
+// computed on its own, so the order changes no result.
+template <class Fn>
+void for_rows(const Box& box, Fn&& fn) {
+  constexpr double cache = 1.0e6;        // bytes of L2 for one tile's three planes
+  constexpr double bytes_per_node = 22 * 8;  // the fields one pass touches per node, at most
+  const int tile = std::min(std::max(int(cache / (3 * bytes_per_node * box.nx)) - 2, 2), box.ny);
+  const int tiles = (box.ny + tile - 1) / tile;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int t = 0; t < tiles; ++t)
+    for (int z = 0; z < box.nz; ++z)
+      for (int y = t * tile; y < std::min(box.ny, (t + 1) * tile); ++y)
+        fn(y, z);
+}
 
-// Fields [0, NF) of a pass, those in OddMask (bit j) odd: reversed at a mirror node.
-template <int NF, unsigned OddMask>
-struct FdWindow {
-  static constexpr std::size_t row_size = std::size_t(NF) * window::stride;
-  static constexpr std::size_t plane_size = window::row_slots * row_size;
-  struct Plane {
-    int z = -1;  // the source plane, -1: none
-    double sign = 1.0;
-  };
-  std::vector<double> data;
-  double* first = nullptr;  // 4 plane slots from a cache line boundary
-  Plane held[4];
-
-  void reset() {
-    if (data.empty()) {
-      data.resize(4 * plane_size + 8);
-      const auto misaligned = reinterpret_cast<std::uintptr_t>(data.data()) % 64;
-      first = data.data() + (misaligned == 0 ? 0 : (64 - misaligned) / sizeof(double));
-    }
-    for (Plane& h : held)
-      h = Plane{};
-  }
-  double* slot(int s) { return first + std::size_t(s) * plane_size; }
-
-  // Copies plane z_src (u times sign_z) of rows [ya - 1, yb] and nodes [x0 - 1, x1] (those in
-  // the box) into plane slot s: row slot 0 the row below ya (a mirror row beyond a wall), then
-  // the tile's rows, then the row above yb - 1.
-  void fill(const Box& box, const std::array<const real*, NF>& src, int s, int z_src,
-            double sign_z, int ya, int yb, int x0, int x1) {
-    const int xa = std::max(x0 - 1, 0), xb = std::min(x1 + 1, box.nx);
-    for (int r = 0; r <= yb - ya + 1; ++r) {
-      int y = ya + r - 1;
-      double sign = sign_z;
-      if (r == 0) {
-        y = box.y.neighbour(ya, -1);
-        sign *= box.y.sign(ya, -1);
-      } else if (r == yb - ya + 1) {
-        y = box.y.neighbour(yb - 1, 1);
-        sign *= box.y.sign(yb - 1, 1);
-      }
-      const std::size_t row = box.index(0, y, z_src);
-      double* const out = slot(s) + std::size_t(r) * row_size + window::pad - x0;
-      for (int j = 0; j < NF; ++j) {
-        const real* const in = src[std::size_t(j)] + row;
-        double* const o = out + std::size_t(j) * window::stride;
-        const double sj = ((OddMask >> j) & 1u) ? sign : 1.0;
+// node(n, nb) at every live node n of the box, nb(I) its finite-difference neighbours; dead(n)
+// at the dead nodes if dead_too. The bulk of each row is one vectorised loop.
+template <class Node, class Dead>
+void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too) {
+  for_rows(box, [&](int y, int z) {
+    const FdRow t(box, y, z);
+    const std::size_t row = box.index(0, y, z);
+    const Row& r = box.row(y, z);
+    auto bulk = [&](int x0, int x1, std::uint16_t pattern) __attribute__((always_inline)) {
+      const FdRow u = pattern == 0 ? t : t.with_dead(pattern, row);
 #pragma omp simd
-        for (int x = xa; x < xb; ++x)
-          o[x] = sj * in[x];
-      }
+      for (int x = x0; x < x1; ++x)
+        node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+          return FdNeighbour{u.at[i] + std::size_t(x), u.sign[i]};
+        });
+    };
+    // A node at x = 0 or nx - 1 of a whole box, on its own: its neighbours along -x (+x) are at
+    // the other end of their rows (the sum wraps modulo 2^64 as at[i] does); a dead one is the
+    // node itself with u reversed (as fd_neighbour).
+    auto end = [&](int x, std::uint16_t pattern) __attribute__((always_inline)) {
+      const std::size_t n = row + std::size_t(x);
+      node(n, [&](int i) __attribute__((always_inline)) {
+        if ((pattern >> i) & 1u) return FdNeighbour{n, -1.0};
+        std::size_t m = t.at[i] + std::size_t(x);
+        if (x == 0 && lattice::cx[i] == -1) m += std::size_t(box.nx);
+        if (x == box.nx - 1 && lattice::cx[i] == 1) m -= std::size_t(box.nx);
+        return FdNeighbour{m, t.sign[i]};
+      });
+    };
+    for (const auto& [x0, x1] : r.runs) {
+      bulk(x0 == 0 ? 1 : x0, x1 == box.nx ? box.nx - 1 : x1, 0);
+      if (x0 == 0) end(0, 0);
+      if (x1 == box.nx && box.nx > 1) end(box.nx - 1, 0);
     }
-  }
-
-  // The slots of planes z - 1, z, z + 1 (each from FdRow's neighbour and sign along z), filled
-  // where they are not held yet.
-  std::array<int, 3> planes(const Box& box, const std::array<const real*, NF>& src, int z, int ya,
-                            int yb, int x0, int x1) {
-    std::array<Plane, 3> want;
-    for (int w = 0; w < 3; ++w)
-      want[std::size_t(w)] = Plane{box.z.neighbour(z, w - 1), box.z.sign(z, w - 1)};
-    auto same = [](const Plane& a, const Plane& b) { return a.z == b.z && a.sign == b.sign; };
-    std::array<int, 3> at{-1, -1, -1};
-    for (int w = 0; w < 3; ++w)
-      for (int s = 0; s < 4; ++s)
-        if (same(held[s], want[std::size_t(w)])) at[std::size_t(w)] = s;
-    for (int w = 0; w < 3; ++w) {
-      if (at[std::size_t(w)] >= 0) continue;
-      int s = 0;
-      while (s == at[0] || s == at[1] || s == at[2])
-        ++s;
-      fill(box, src, s, want[std::size_t(w)].z, want[std::size_t(w)].sign, ya, yb, x0, x1);
-      held[s] = want[std::size_t(w)];
-      for (int v = w; v < 3; ++v)
-        if (same(want[std::size_t(v)], held[s])) at[std::size_t(v)] = s;
-    }
-    return at;
-  }
-};
-
-// node(n, nb) at every live node n of the box, nb(I) the NF fields src at its finite-difference
-// neighbour I (Vals<NF>, those in OddMask with the sign u takes there); dead(n) at the dead nodes
-// if dead_too. The rows go in tiles of rows along y, swept along z, each tile by one thread, the
-// tiles as many as a multiple of the threads (the paper's 56 rows: 8 tiles of 7). The bulk of a
-// row is one vectorised loop over the window (FdWindow); the runs of edge nodes, which share a
-// pattern of dead neighbours (Row::EdgeRun), and the nodes at x = 0 and nx - 1 of a whole box,
-// whose neighbours wrap, read the fields through FdRow. Each node is computed on its own, so
-// that neither the tiles nor the threads change a result.
-template <int NF, unsigned OddMask, class Node, class Dead>
-void for_fd_nodes(const Box& box, const std::array<const real*, NF>& src, Node&& node, Dead&& dead,
-                  bool dead_too) {
-  const int threads = omp_get_max_threads();
-  int tiles = (box.ny + window::tile_rows - 1) / window::tile_rows;
-  tiles = std::min((tiles + threads - 1) / threads * threads, box.ny);
-  const int tile = (box.ny + tiles - 1) / tiles;
-  tiles = (box.ny + tile - 1) / tile;
-  const int chunks = (box.nx + window::chunk - 1) / window::chunk;
-  const int chunk = (box.nx + chunks - 1) / chunks;
-  // The fields at node m, the odd ones times sign.
-  auto through = [&](std::size_t m, double sign) __attribute__((always_inline)) {
-    Vals<NF> v;
-    for (int j = 0; j < NF; ++j)
-      v.v[j] = ((OddMask >> j) & 1u) ? sign * src[std::size_t(j)][m] : double(src[std::size_t(j)][m]);
-    return v;
-  };
-#pragma omp parallel
-  {
-    static thread_local FdWindow<NF, OddMask> win;
-#pragma omp for schedule(dynamic, 1)
-    for (int t = 0; t < tiles; ++t) {
-      const int ya = t * tile, yb = std::min(box.ny, ya + tile);
-      for (int c = 0; c < chunks; ++c) {
-        const int c0 = c * chunk, c1 = std::min(box.nx, c0 + chunk);
-        win.reset();
-        for (int z = 0; z < box.nz; ++z) {
-          const std::array<int, 3> at = win.planes(box, src, z, ya, yb, c0, c1);
-          for (int y = ya; y < yb; ++y) {
-            const std::size_t row = box.index(0, y, z);
-            const Row& r = box.row(y, z);
-            // The window's row slot of y in the planes z - 1, z, z + 1, shifted so that [x] is
-            // node x.
-            const std::size_t own = std::size_t(y - ya + 1) * win.row_size + window::pad;
-            const double* const w0 = win.slot(at[0]) + own - c0;
-            const double* const w1 = win.slot(at[1]) + own - c0;
-            const double* const w2 = win.slot(at[2]) + own - c0;
-            // Node x's fields at its neighbour i from the window: one node (double) or eight.
-            auto from_window = [w0, w1, w2](auto lanes, int x) __attribute__((always_inline)) {
-              return [w0, w1, w2, x](int i) __attribute__((always_inline)) {
-                const double* const w =
-                    (lattice::cz[i] < 0 ? w0 : lattice::cz[i] > 0 ? w2 : w1) + x + lattice::cx[i] +
-                    std::ptrdiff_t(lattice::cy[i]) * std::ptrdiff_t(FdWindow<NF, OddMask>::row_size);
-                Vals<NF, decltype(lanes)> v;
-                for (int j = 0; j < NF; ++j) {
-                  if constexpr (std::is_same_v<decltype(lanes), v8>) v.v[j] = load8(w + j * window::stride);
-                  else v.v[j] = w[j * window::stride];
-                }
-                return v;
-              };
-            };
-            for (const auto& [ra, rb] : r.runs) {
-              const int x0 = std::max(ra == 0 ? 1 : ra, c0),
-                        x1 = std::min(rb == box.nx ? box.nx - 1 : rb, c1);
-              if (x1 - x0 >= 8) {
-                // Eight nodes at a time, the last eight ending at x1 (overlapping the eight before:
-                // a node's values depend on its neighbours' inputs alone, so computing it twice
-                // stores the same values).
-                for (int x = x0; x < x1; x += 8) {
-                  const int xv = std::min(x, x1 - 8);
-                  node(row + std::size_t(xv), load8(w1 + xv), from_window(v8{}, xv));
-                }
-              } else {
-                for (int x = x0; x < x1; ++x)
-                  node(row + std::size_t(x), w1[x], from_window(0.0, x));
-              }
-            }
-            if (c > 0) continue;
-            // Once per row, through FdRow: the edge runs, and the nodes at the x ends of a whole
-            // box, whose neighbours along -x (+x) are at the other end of their rows (the sum
-            // wraps modulo 2^64 as at[i] does); a dead neighbour is the node itself with u
-            // reversed (as fd_neighbour).
-            const FdRow t0(box, y, z);
-            auto end = [&](int x, std::uint16_t pattern) __attribute__((always_inline)) {
-              const std::size_t n = row + std::size_t(x);
-              node(n, double(src[0][n]), [&](int i) __attribute__((always_inline)) {
-                if ((pattern >> i) & 1u) return through(n, -1.0);
-                std::size_t m = t0.at[i] + std::size_t(x);
-                if (x == 0 && lattice::cx[i] == -1) m += std::size_t(box.nx);
-                if (x == box.nx - 1 && lattice::cx[i] == 1) m -= std::size_t(box.nx);
-                return through(m, t0.sign[i]);
-              });
-            };
-            for (const auto& [ra, rb] : r.runs) {
-              if (ra == 0) end(0, 0);
-              if (rb == box.nx && box.nx > 1) end(box.nx - 1, 0);
-            }
-            for (const Row::EdgeRun& e : r.edge_runs) {
-              const FdRow u = t0.with_dead(e.dead, row);
-#pragma omp simd
-              for (int x = e.begin; x < e.end; ++x)
-                node(row + std::size_t(x), double(src[0][row + std::size_t(x)]),
-                     [&](int i) __attribute__((always_inline)) {
-                       return through(u.at[i] + std::size_t(x), u.sign[i]);
-                     });
-            }
-            for (const Row::EdgeRun& e : r.edge_wrap)
-              end(e.begin, e.dead);
-            if (dead_too)
-              for (int x : r.dead)
-                dead(row + std::size_t(x));
-          }
-        }
-      }
-    }
-  }
+    for (const Row::EdgeRun& e : r.edge_runs)
+      bulk(e.begin, e.end, e.dead);
+    for (const Row::EdgeRun& e : r.edge_wrap)
+      end(e.begin, e.dead);
+    if (dead_too)
+      for (int x : r.dead)
+        dead(row + std::size_t(x));
+  });
 }
 
 }  // namespace
@@ -578,10 +381,10 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
                          Derived& derived) {
   const In f(fields);
   const DerivedView<real> d(derived);
-  for_fd_nodes<4, 0b1110u>(
-      box, {f.phi, f.ux, f.uy, f.uz},
-      [&](std::size_t n, auto phi, auto&& nb) __attribute__((always_inline)) {
-        derivatives_at(p, d, n, phi, nb);
+  for_fd_nodes(
+      box,
+      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+        derivatives_at(p, f, d, n, nb);
       },
       [&](std::size_t n) {  // as the reference leaves them: no neighbours summed
         const double phi = f.phi[n];
@@ -596,10 +399,10 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
 
 void compute_viscous_force(const Box& box, Derived& derived) {
   const DerivedView<real> d(derived);
-  for_fd_nodes<7, 0u>(
-      box, {d.mu, d.sxx, d.syy, d.szz, d.sxy, d.sxz, d.syz},
-      [&](std::size_t n, auto lanes, auto&& nb) __attribute__((always_inline)) {
-        viscous_force_at(d, n, lanes, nb);
+  for_fd_nodes(
+      box,
+      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+        viscous_force_at(d, n, nb);
       },
       [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; }, !derived.dead_viscous);
   derived.dead_viscous = true;
@@ -618,6 +421,8 @@ namespace {
 struct Populations {
   static constexpr int pad = 8;  // columns before x = 0 and after nx - 1: a cache line of
                                  // doubles (x = -1 and nx are used)
+  // Strides known at compile time (nx up to 32, 64, 128, 256); a larger row takes its own.
+  static constexpr int fixed_strides[] = {48, 80, 144, 272};
   int nx = 0, rows = 0, stride = 0;
   std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x + pad]
   double* first = nullptr;   // data's first cache line boundary: where the layout begins
@@ -626,13 +431,20 @@ struct Populations {
   std::vector<int> row_cy;   // per row slot: 0, or the c_y of the only directions pulled from it
   std::vector<int> slot_of_y;  // ny entries, -1 where the tile has no such row
 
+  // Every component's x = 0 on a cache line boundary, whatever nx: stores of a node's 30
+  // populations split across lines otherwise (the pass at nx = 105 took 1.8 times as long as at
+  // 104, docs/performance.md). One of the strides compute_row is compiled for where the row
+  // fits one (the paper's nx = 105 takes 144): its 30 stores at constant offsets from one pointer.
+  static int stride_for(int nx) {
+    const int aligned = (nx + 2 * pad + pad - 1) / pad * pad;
+    for (const int fixed : fixed_strides)
+      if (aligned <= fixed) return fixed;
+    return aligned;
+  }
   void reset(const Box& box, int max_rows) {
     nx = box.nx;
     rows = max_rows;
-    // Every component's x = 0 on a cache line boundary, whatever nx: stores of a node's 30
-    // populations split across lines otherwise (the pass at nx = 105 took 1.8 times as long
-    // as at 104, docs/performance.md).
-    stride = (nx + 2 * pad + pad - 1) / pad * pad;
+    stride = stride_for(nx);
     data.resize(std::size_t(3) * rows * 2 * Q * std::size_t(stride) + pad);
     const auto misaligned = reinterpret_cast<std::uintptr_t>(data.data()) % (pad * sizeof(double));
     first = data.data() + (misaligned == 0 ? 0 : (pad * sizeof(double) - misaligned) / sizeof(double));
@@ -697,13 +509,27 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
 // loaded once; only those along c_y = Cy unless Cy = 0: a row next to the tile is pulled from by
 // the tile's row beside it alone, along the 5 directions that point from it into the tile.
 // (Function templates, not lambdas, in the loops: a closure there would not vectorise.)
-template <int Cy>
+// S: the stride of the components, when it is one of Populations::fixed_strides (0: `stride`).
+// With a stride the compiler does not know, each of the 30 components took a pointer of its
+// own, most of them reloaded from the stack for every store (docs/performance.md, part 5 (11)).
+template <int Cy, int S>
 void compute_row(const Box& box, const StreamConstants& k, const In f,
                  const DerivedView<const real> d, std::size_t row, double* base,
                  std::size_t stride) {
+  if constexpr (S > 0) stride = S;
 #pragma omp simd
   for (int x = 0; x < box.nx; ++x)
     store_populations<Cy>(k, load_node(f, d, row + std::size_t(x)), base + x, stride);
+}
+template <int S>
+void compute_row(int cy, const Box& box, const StreamConstants& k, const In f,
+                 const DerivedView<const real> d, std::size_t row, double* base,
+                 std::size_t stride) {
+  switch (cy) {
+    case 1: compute_row<1, S>(box, k, f, d, row, base, stride); break;
+    case -1: compute_row<-1, S>(box, k, f, d, row, base, stride); break;
+    default: compute_row<0, S>(box, k, f, d, row, base, stride);
+  }
 }
 
 // The populations of every row slot of plane z into plane slot ps.
@@ -719,10 +545,14 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
       continue;
     double* const base = pop.at(ps, rs, 0);
     const std::size_t stride = std::size_t(pop.stride);
-    switch (pop.row_cy[std::size_t(rs)]) {
-      case 1: compute_row<1>(box, k, f, d, row, base, stride); break;
-      case -1: compute_row<-1>(box, k, f, d, row, base, stride); break;
-      default: compute_row<0>(box, k, f, d, row, base, stride);
+    const int cy = pop.row_cy[std::size_t(rs)];
+    constexpr const int* fs = Populations::fixed_strides;
+    switch (pop.stride) {
+      case fs[0]: compute_row<fs[0]>(cy, box, k, f, d, row, base, stride); break;
+      case fs[1]: compute_row<fs[1]>(cy, box, k, f, d, row, base, stride); break;
+      case fs[2]: compute_row<fs[2]>(cy, box, k, f, d, row, base, stride); break;
+      case fs[3]: compute_row<fs[3]>(cy, box, k, f, d, row, base, stride); break;
+      default: compute_row<0>(cy, box, k, f, d, row, base, stride);
     }
     if (!box.slab.split()) wrap_columns(pop, base, k.pressure_drop);
   }
@@ -816,7 +646,8 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
   // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node)
   // in about 1 MB of the core's L2.
   constexpr double cache = 1.0e6;
-  const int tile = std::min(std::max(int(cache / (3 * 2 * Q * 8.0 * nx)) - 2, 2), box.ny);
+  const int tile =
+      std::min(std::max(int(cache / (3 * 2 * Q * 8.0 * Populations::stride_for(nx))) - 2, 2), box.ny);
   const int tiles = (box.ny + tile - 1) / tile;
 #pragma omp parallel
   {

@@ -188,12 +188,17 @@ namespace {
 using Packed = double __attribute__((vector_size(32)));
 using Lanes = long long __attribute__((vector_size(32)));
 
+using RealLine = lattice::real __attribute__((vector_size(4 * sizeof(lattice::real))));
+
 // Four consecutive values of a field, in double, times w; added to u where live. (By reference:
-// a vector type returned by value changes the ABI without AVX.)
+// a vector type returned by value changes the ABI without AVX.) Loaded as one vector: copied
+// into an array and then built from its elements, GCC stored the line to the stack in two
+// 16-byte halves and read it back as 32 bytes, a store that cannot be forwarded to the load: on
+// AMD Zen 3 the interpolation took 5 ms a step instead of 0.9 (docs/performance.md, part 5 (11)).
 void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& live) {
-  lattice::real r[4];
-  std::memcpy(r, v, sizeof r);
-  const Packed line = {r[0], r[1], r[2], r[3]};
+  RealLine r;
+  std::memcpy(&r, v, sizeof r);
+  const Packed line = __builtin_convertvector(r, Packed);
   u += live ? line * w : Packed{0, 0, 0, 0};
 }
 
