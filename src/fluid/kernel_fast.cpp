@@ -46,31 +46,31 @@ RBCFLOW_INLINE void for_directions(Fn&& fn) {
 
 // a += c v for a lattice component c in {-1, 0, 1} known at compile time (a: a register, or a
 // field of the fluid's precision, added to in double).
-template <int C, class T, class V>
-RBCFLOW_INLINE void add_c(T& a, V v) {
+template <int C, class T>
+RBCFLOW_INLINE void add_c(T& a, double v) {
   if constexpr (C == 1) a = T(a + v);
   if constexpr (C == -1) a = T(a - v);
 }
 // c0 v0 + c1 v1 + ... for constants c in {-1, 0, 1}, begun at the first nonzero term: not
 // 0 + v, which the compiler must keep as an add (0 + -0 is +0), one vector add a term.
-template <int C0, int... C, class T, class... V>
-RBCFLOW_INLINE T signed_sum(T v0, V... v) {
+template <int C0, int... C, class... V>
+RBCFLOW_INLINE double signed_sum(double v0, V... v) {
   if constexpr (sizeof...(C) == 0) {
-    if constexpr (C0 == 0) return T{};
+    if constexpr (C0 == 0) return 0.0;
     else if constexpr (C0 == 1) return v0;
     else return -v0;
   } else if constexpr (C0 == 0) {
     return signed_sum<C...>(v...);
   } else {
-    T s = v0;
+    double s = v0;
     if constexpr (C0 == -1) s = -v0;
     (add_c<C>(s, v), ...);
     return s;
   }
 }
 // c . (wx, wy, wz) for the constant c_I.
-template <int I, class T>
-RBCFLOW_INLINE T dot_c(T wx, T wy, T wz) {
+template <int I>
+RBCFLOW_INLINE double dot_c(double wx, double wy, double wz) {
   return signed_sum<lattice::cx[I], lattice::cy[I], lattice::cz[I]>(wx, wy, wz);
 }
 
@@ -177,9 +177,9 @@ RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, N
     constexpr int I = decltype(ic)::value;
     const std::size_t m = nb(I).m;
     const double mu = d.mu[m];
-    vx += mu * dot_c<I, double>(d.sxx[m], d.sxy[m], d.sxz[m]);
-    vy += mu * dot_c<I, double>(d.sxy[m], d.syy[m], d.syz[m]);
-    vz += mu * dot_c<I, double>(d.sxz[m], d.syz[m], d.szz[m]);
+    vx += mu * dot_c<I>(d.sxx[m], d.sxy[m], d.sxz[m]);
+    vy += mu * dot_c<I>(d.sxy[m], d.syy[m], d.syz[m]);
+    vz += mu * dot_c<I>(d.sxz[m], d.syz[m], d.szz[m]);
   });
   d.vx[n] = vx * 0.1;
   d.vy[n] = vy * 0.1;
