@@ -1,8 +1,54 @@
 #include "fluid/grid.hpp"
 
+#include <atomic>
+#include <new>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 #include "lattice/d3q15.hpp"
 
 namespace fluid {
+
+namespace {
+constexpr std::size_t kHugePage = std::size_t(2) << 20;
+constexpr std::size_t kPage = 4096, kLine = 64;
+}  // namespace
+
+bool field_in_huge_pages(std::size_t bytes) {
+  return bytes >= kHugePage;
+}
+
+// [raw, raw + 64 + offset + bytes): the pointer to free in the 8 bytes before the field.
+void* allocate_field(std::size_t bytes) {
+  static std::atomic<unsigned> count{0};
+  const std::size_t offset = kLine * ((5 * count++) % (kPage / kLine));
+  const std::size_t total = bytes + kPage + kLine;
+  char* raw = nullptr;
+  if (field_in_huge_pages(bytes)) {
+    raw = static_cast<char*>(::operator new(total, std::align_val_t(kHugePage)));
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    // A hint, before the first touch: where the kernel has none to give (transparent huge
+    // pages off, or memory fragmented) the field stays in 4 KiB pages, as any other memory.
+    (void)madvise(raw, total, MADV_HUGEPAGE);
+#endif
+  } else {
+    raw = static_cast<char*>(::operator new(total));
+  }
+  const auto start =
+      (reinterpret_cast<std::uintptr_t>(raw) + kLine + kLine - 1) / kLine * kLine + offset;
+  char* p = reinterpret_cast<char*>(start);
+  reinterpret_cast<char**>(p)[-1] = raw;
+  return p;
+}
+
+void deallocate_field(void* p, std::size_t bytes) noexcept {
+  char* raw = static_cast<char**>(p)[-1];
+  if (field_in_huge_pages(bytes))
+    ::operator delete(raw, std::align_val_t(kHugePage));
+  else
+    ::operator delete(raw);
+}
 
 Axis::Axis(int n_nodes, Face f)
     : n(n_nodes),

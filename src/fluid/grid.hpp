@@ -1,6 +1,5 @@
 #pragma once
 // The lattice box, its neighbour tables and the macroscopic fields (structure of arrays).
-#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <new>
@@ -99,26 +98,27 @@ inline Neighbour fd_neighbour(const Box& box, int x, int y, int z, int i) {
   return {m, box.y.sign(y, lattice::cy[i]) * box.z.sign(z, lattice::cz[i])};
 }
 
-// Allocates every field at another offset within a page (64-byte aligned, 5 cache lines further
-// than the last). The kernels read 10-20 fields at the same index in one loop; fields that all
-// start at the same page offset (as large allocations do) fall into the same set of the L1 cache
-// and evict each other (measured: the collide pass 2x slower at 64^3, docs/performance.md).
+// The memory of one field (StaggeredAllocator): 64-byte aligned, at another offset within a page
+// for each allocation (5 cache lines further than the last). The kernels read 10-20 fields at
+// the same index in one loop; fields that all start at the same page offset (as large
+// allocations do) fall into the same set of the L1 cache and evict each other (measured: the
+// collide pass 2x slower at 64^3, docs/performance.md). A field of at least 2 MiB begins within
+// the first 4 KiB of a 2 MiB boundary and is advised to the kernel as transparent huge pages:
+// with 4 KiB pages the 18-23 streams of a pass each crossed a page every 512 nodes, where the
+// hardware prefetcher stops and a TLB miss begins (the fluid step about 10 % slower, part 5 (12)).
+void* allocate_field(std::size_t bytes);
+void deallocate_field(void* p, std::size_t bytes) noexcept;
+// Whether a field of this many bytes is advised as huge pages.
+bool field_in_huge_pages(std::size_t bytes);
+
 template <class T>
 struct StaggeredAllocator {
   using value_type = T;
   StaggeredAllocator() = default;
   template <class U>
   StaggeredAllocator(const StaggeredAllocator<U>&) {}
-  T* allocate(std::size_t n) {
-    static std::atomic<unsigned> count{0};
-    const std::size_t offset = 64 * ((5 * count++) % 64);
-    char* raw = static_cast<char*>(::operator new(n * sizeof(T) + 4096 + 64));
-    const auto start = (reinterpret_cast<std::uintptr_t>(raw) + 64 + 63) / 64 * 64 + offset;
-    char* p = reinterpret_cast<char*>(start);
-    reinterpret_cast<char**>(p)[-1] = raw;
-    return reinterpret_cast<T*>(p);
-  }
-  void deallocate(T* p, std::size_t) { ::operator delete(reinterpret_cast<char**>(p)[-1]); }
+  T* allocate(std::size_t n) { return static_cast<T*>(allocate_field(n * sizeof(T))); }
+  void deallocate(T* p, std::size_t n) noexcept { deallocate_field(p, n * sizeof(T)); }
   template <class U>
   bool operator==(const StaggeredAllocator<U>&) const {
     return true;
