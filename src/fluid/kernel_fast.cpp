@@ -12,8 +12,9 @@
 //    along x at the other end of the neighbour rows;
 //  * collide and stream computes each node's 30 populations once, into planes of a tile that stay
 //    in L2 (with columns beyond the row's ends for the periodic x boundary), and each node sums
-//    the 15 it pulls in registers; a node's 18 fields are loaded once for its 30 populations,
-//    which are formed in pairs of opposite directions from their parts even and odd in c.
+//    the 15 it pulls in registers; a row's populations are formed in 4 sweeps (f and g, of the
+//    faces and of the corners), in pairs of opposite directions from their parts even and odd
+//    in c, each sweep loading a node's fields once into registers.
 // tests/app/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
 #include <algorithm>
 #include <array>
@@ -122,30 +123,23 @@ struct FdNeighbour {
   double sign;
 };
 
-// Eqs. 13-16 at node n, from its 14 neighbours nb(I) (I = 1..14).
+// Eqs. 13-16 at node n from its 14 neighbours nb(I) (I = 1..14), in two passes over the box
+// (compute_derivatives): those of phi, then those of u. One pass for both read 4 fields and
+// wrote 11 at once, more streams from memory than the core keeps going (docs/performance.md,
+// part 5 (12)); the two read and write disjoint fields, so that the memory moved is the same.
+// (Two sweeps of each row within one pass, the streams as many at once, were no faster.)
+// The gradient of phi (Eq. 15), the scalar of Eq. 10 (with the Laplacian, Eq. 16) and mu.
 template <class Nb>
-RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const DerivedView<real> d,
-                                   std::size_t n, Nb&& nb) {
-  double sum = 0, gx = 0, gy = 0, gz = 0, sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
+RBCFLOW_INLINE void phi_derivatives_at(const FluidParams& p, const In f, const DerivedView<real> d,
+                                       std::size_t n, Nb&& nb) {
+  double sum = 0, gx = 0, gy = 0, gz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
-    constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
-    const FdNeighbour k = nb(I);
-    const double ph = f.phi[k.m], ux = k.sign * f.ux[k.m], uy = k.sign * f.uy[k.m],
-                 uz = k.sign * f.uz[k.m];
+    const double ph = f.phi[nb(I).m];
     sum += ph;
-    add_c<ex>(gx, ph);  // Eq. 15 (times 10)
-    add_c<ey>(gy, ph);
-    add_c<ez>(gz, ph);
-    add_c<ex>(sxx, 2 * ux);  // S_ab = d_b u_a + d_a u_b (times 10)
-    add_c<ey>(syy, 2 * uy);
-    add_c<ez>(szz, 2 * uz);
-    add_c<ey>(sxy, ux);
-    add_c<ex>(sxy, uy);
-    add_c<ez>(sxz, ux);
-    add_c<ex>(sxz, uz);
-    add_c<ez>(syz, uy);
-    add_c<ey>(syz, uz);
+    add_c<lattice::cx[I]>(gx, ph);  // Eq. 15 (times 10)
+    add_c<lattice::cy[I]>(gy, ph);
+    add_c<lattice::cz[I]>(gz, ph);
   });
   // Products with 1/10 and 1/5, not divisions (within an ulp of the reference's quotients): 10
   // vector divisions a node fewer (the pass about 5 % faster, docs/performance.md).
@@ -158,15 +152,37 @@ RBCFLOW_INLINE void derivatives_at(const FluidParams& p, const In f, const Deriv
   d.gx[n] = gx;
   d.gy[n] = gy;
   d.gz[n] = gz;
+  // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
+  d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2;
+  d.mu[n] = viscosity(p, phi);
+}
+
+// S = grad u + grad u^T by Eq. 15, u with the sign of each neighbour (model.md §3).
+template <class Nb>
+RBCFLOW_INLINE void velocity_derivatives_at(const In f, const DerivedView<real> d, std::size_t n,
+                                            Nb&& nb) {
+  double sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
+  for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+    const FdNeighbour k = nb(I);
+    const double ux = k.sign * f.ux[k.m], uy = k.sign * f.uy[k.m], uz = k.sign * f.uz[k.m];
+    add_c<ex>(sxx, 2 * ux);  // S_ab = d_b u_a + d_a u_b (times 10)
+    add_c<ey>(syy, 2 * uy);
+    add_c<ez>(szz, 2 * uz);
+    add_c<ey>(sxy, ux);
+    add_c<ex>(sxy, uy);
+    add_c<ez>(sxz, ux);
+    add_c<ex>(sxz, uz);
+    add_c<ez>(syz, uy);
+    add_c<ey>(syz, uz);
+  });
   d.sxx[n] = sxx * 0.1;
   d.syy[n] = syy * 0.1;
   d.szz[n] = szz * 0.1;
   d.sxy[n] = sxy * 0.1;
   d.sxz[n] = sxz * 0.1;
   d.syz[n] = syz * 0.1;
-  // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
-  d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2;
-  d.mu[n] = viscosity(p, phi);
 }
 
 // V_a = d_b (mu S_ab) by Eq. 15 at node n from its 14 neighbours nb(I).
@@ -185,6 +201,10 @@ RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, N
   d.vy[n] = vy * 0.1;
   d.vz[n] = vz * 0.1;
 }
+
+// The parts of a node's populations that one sweep of a row computes (store_populations): f or
+// g, of the rest particle and the faces or of the corners.
+constexpr int kPartF = 1, kPartG = 2, kPartFaces = 4, kPartCorners = 8;
 
 struct StreamConstants {
   double kappa, rest_trace, pressure_drop;
@@ -225,8 +245,8 @@ RBCFLOW_INLINE ClassTerms class_terms(const StreamConstants& k, const NodeFields
 //   f^c = F chem + E kappa G_ab c_a c_b  +-  3 E phi c.u,
 //   g^c = E (3 p - 1.5 |u|^2 + 4.5 (c.u)^2) + 0.75 E S_ab c_a c_b  +-  3 E (c.u + c.V).
 // Into out[I], out[-I] (f) and out[Q + I], out[Q - I] (g), component stride `stride`; only the
-// one along c_y = Cy unless Cy = 0.
-template <int Cy, int I>
+// one along c_y = Cy unless Cy = 0; only f or g as Part says (a set of Populations::Part).
+template <int Cy, int Part, int I>
 RBCFLOW_INLINE void store_pair(const StreamConstants& k, const NodeFields& n, const ClassTerms& t,
                                double* out, std::size_t stride) {
   constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
@@ -241,35 +261,43 @@ RBCFLOW_INLINE void store_pair(const StreamConstants& k, const NodeFields& n, co
   const double f_even = t.f_even + 4.5 * E * k.kappa * (cg * cg), f_odd = t.phi3 * cu;
   const double g_even = t.g_even + 4.5 * E * (cu * cu) + 0.75 * E * Scc,
                g_odd = 3.0 * E * (cu + cv);
+  constexpr bool f = (Part & kPartF) != 0, g = (Part & kPartG) != 0;
   if constexpr (Cy == 0 || ey == Cy) {
-    out[I * stride] = f_even + f_odd;
-    out[(Q + I) * stride] = g_even + g_odd;
+    if constexpr (f) out[I * stride] = f_even + f_odd;
+    if constexpr (g) out[(Q + I) * stride] = g_even + g_odd;
   }
   if constexpr (Cy == 0 || -ey == Cy) {
-    out[J * stride] = f_even - f_odd;
-    out[(Q + J) * stride] = g_even - g_odd;
+    if constexpr (f) out[J * stride] = f_even - f_odd;
+    if constexpr (g) out[(Q + J) * stride] = g_even - g_odd;
   }
 }
 
-// All 30 populations of a node (those along c_y = Cy unless Cy = 0): the rest particle (f with
-// H = 1, g with the trace term of the exact pressure moment, model.md §2) and 7 pairs.
-template <int Cy>
+// The populations of a node (those along c_y = Cy unless Cy = 0) that Part names: the rest
+// particle (f with H = 1, g with the trace term of the exact pressure moment, model.md §2) and
+// the 3 face pairs, or the 4 corner pairs; f, g or both. (The fields a part does not use are not
+// loaded: the compiler drops their loads.)
+template <int Cy, int Part>
 RBCFLOW_INLINE void store_populations(const StreamConstants& k, const NodeFields& n, double* out,
                                       std::size_t stride) {
   const double gg = n.gx * n.gx + n.gy * n.gy + n.gz * n.gz;
   const double uu = n.ux * n.ux + n.uy * n.uy + n.uz * n.uz;
-  if constexpr (Cy == 0) {
-    out[0] = n.phi + lattice::F[0] * n.chem;
-    out[Q * stride] = lattice::E[0] * (3.0 * n.p - 1.5 * uu) - k.rest_trace * (n.sxx + n.syy + n.szz);
+  if constexpr ((Part & kPartFaces) != 0) {
+    if constexpr (Cy == 0 && (Part & kPartF) != 0) out[0] = n.phi + lattice::F[0] * n.chem;
+    if constexpr (Cy == 0 && (Part & kPartG) != 0)
+      out[Q * stride] =
+          lattice::E[0] * (3.0 * n.p - 1.5 * uu) - k.rest_trace * (n.sxx + n.syy + n.szz);
+    const ClassTerms face = class_terms<1>(k, n, gg, uu);
+    store_pair<Cy, Part, 1>(k, n, face, out, stride);  // +-x
+    store_pair<Cy, Part, 2>(k, n, face, out, stride);  // +-y
+    store_pair<Cy, Part, 5>(k, n, face, out, stride);  // +-z
   }
-  const ClassTerms face = class_terms<1>(k, n, gg, uu), corner = class_terms<7>(k, n, gg, uu);
-  store_pair<Cy, 1>(k, n, face, out, stride);  // +-x
-  store_pair<Cy, 2>(k, n, face, out, stride);  // +-y
-  store_pair<Cy, 5>(k, n, face, out, stride);  // +-z
-  store_pair<Cy, 7>(k, n, corner, out, stride);   // (1, 1, 1) and its opposite
-  store_pair<Cy, 8>(k, n, corner, out, stride);   // (-1, 1, 1)
-  store_pair<Cy, 9>(k, n, corner, out, stride);   // (-1, -1, 1)
-  store_pair<Cy, 10>(k, n, corner, out, stride);  // (1, -1, 1)
+  if constexpr ((Part & kPartCorners) != 0) {
+    const ClassTerms corner = class_terms<7>(k, n, gg, uu);
+    store_pair<Cy, Part, 7>(k, n, corner, out, stride);   // (1, 1, 1) and its opposite
+    store_pair<Cy, Part, 8>(k, n, corner, out, stride);   // (-1, 1, 1)
+    store_pair<Cy, Part, 9>(k, n, corner, out, stride);   // (-1, -1, 1)
+    store_pair<Cy, Part, 10>(k, n, corner, out, stride);  // (1, -1, 1)
+  }
 }
 
 // The finite-difference neighbours of the nodes of row (y, z): per direction, the index of the
@@ -384,14 +412,22 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
   for_fd_nodes(
       box,
       [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
-        derivatives_at(p, f, d, n, nb);
+        phi_derivatives_at(p, f, d, n, nb);
       },
       [&](std::size_t n) {  // as the reference leaves them: no neighbours summed
         const double phi = f.phi[n];
         d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
-        d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
         d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
         d.mu[n] = viscosity(p, phi);
+      },
+      !derived.dead_derivatives);
+  for_fd_nodes(
+      box,
+      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+        velocity_derivatives_at(f, d, n, nb);
+      },
+      [&](std::size_t n) {
+        d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
       },
       !derived.dead_derivatives);
   derived.dead_derivatives = true;
@@ -505,21 +541,34 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
   }
 }
 
-// The populations of the node row at `row` into base (Populations::at), each node's fields
-// loaded once; only those along c_y = Cy unless Cy = 0: a row next to the tile is pulled from by
-// the tile's row beside it alone, along the 5 directions that point from it into the tile.
+// The populations of the node row at `row` into base (Populations::at); only those along
+// c_y = Cy unless Cy = 0: a row next to the tile is pulled from by the tile's row beside it
+// alone, along the 5 directions that point from it into the tile.
+// In 4 sweeps along the row, f and g each of the faces and of the corners: one sweep for all 30
+// populations read 18 fields from memory and wrote 30 rows of the tile at once, more streams
+// than the core keeps going (the pass 15-20 % slower on Zen 3, docs/performance.md, part 5
+// (12)); the sweeps after the first read the row's fields from L1.
 // (Function templates, not lambdas, in the loops: a closure there would not vectorise.)
 // S: the stride of the components, when it is one of Populations::fixed_strides (0: `stride`).
 // With a stride the compiler does not know, each of the 30 components took a pointer of its
 // own, most of them reloaded from the stack for every store (docs/performance.md, part 5 (11)).
+template <int Cy, int S, int Part>
+void sweep_row(const Box& box, const StreamConstants& k, const In f,
+               const DerivedView<const real> d, std::size_t row, double* base,
+               std::size_t stride) {
+  if constexpr (S > 0) stride = S;
+#pragma omp simd
+  for (int x = 0; x < box.nx; ++x)
+    store_populations<Cy, Part>(k, load_node(f, d, row + std::size_t(x)), base + x, stride);
+}
 template <int Cy, int S>
 void compute_row(const Box& box, const StreamConstants& k, const In f,
                  const DerivedView<const real> d, std::size_t row, double* base,
                  std::size_t stride) {
-  if constexpr (S > 0) stride = S;
-#pragma omp simd
-  for (int x = 0; x < box.nx; ++x)
-    store_populations<Cy>(k, load_node(f, d, row + std::size_t(x)), base + x, stride);
+  sweep_row<Cy, S, kPartF | kPartFaces>(box, k, f, d, row, base, stride);
+  sweep_row<Cy, S, kPartF | kPartCorners>(box, k, f, d, row, base, stride);
+  sweep_row<Cy, S, kPartG | kPartFaces>(box, k, f, d, row, base, stride);
+  sweep_row<Cy, S, kPartG | kPartCorners>(box, k, f, d, row, base, stride);
 }
 template <int S>
 void compute_row(int cy, const Box& box, const StreamConstants& k, const In f,
