@@ -245,7 +245,7 @@ RBCFLOW_INLINE ClassTerms class_terms(const StreamConstants& k, const NodeFields
 //   f^c = F chem + E kappa G_ab c_a c_b  +-  3 E phi c.u,
 //   g^c = E (3 p - 1.5 |u|^2 + 4.5 (c.u)^2) + 0.75 E S_ab c_a c_b  +-  3 E (c.u + c.V).
 // Into out[I], out[-I] (f) and out[Q + I], out[Q - I] (g), component stride `stride`; only the
-// one along c_y = Cy unless Cy = 0; only f or g as Part says (a set of Populations::Part).
+// one along c_y = Cy unless Cy = 0; only f, g or both as Part says (kPartF, kPartG).
 template <int Cy, int Part, int I>
 RBCFLOW_INLINE void store_pair(const StreamConstants& k, const NodeFields& n, const ClassTerms& t,
                                double* out, std::size_t stride) {
@@ -693,7 +693,9 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
                lattice::cz[i] * p.body_force[2]);
   const int nx = box.nx;
   // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node)
-  // in about 1 MB of the core's L2.
+  // in about 1 MB, the L2 of the cores this was tuned on. Where L2 is 512 KiB (Zen 3) they
+  // spill to L3; tiles small enough for it were slower there, their rows next to the tile
+  // computed too often (docs/performance.md, part 5 (11) and (12)).
   constexpr double cache = 1.0e6;
   const int tile =
       std::min(std::max(int(cache / (3 * 2 * Q * 8.0 * Populations::stride_for(nx))) - 2, 2), box.ny);

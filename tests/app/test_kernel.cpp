@@ -193,9 +193,10 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   fluid::reference::collide_and_stream(box, fl.params, fl.now, a, ra);
   fluid::fast::collide_and_stream(box, fl.params, fl.now, a, rb);
   // u is a sum of 15 populations of order E p (0.1) that cancels to order 1e-3: round-off of
-  // 1e-17 in the populations is 1e-14 relative in u. u_y and u_z, smaller in the drop than u_x,
-  // differ by up to 1.1e-13 of their own size: each component is judged by the velocity's size.
-  EXPECT_LE(state_difference(rb, ra), 1e-13);
+  // 1e-17 in the populations is 1e-14 relative in u; u_y and u_z, smaller in the drop
+  // than u_x, cancel further and differ by up to 1.2e-13 of their own size (each component
+  // judged by its own largest value, as fields_difference does).
+  EXPECT_LE(fields_difference(rb, ra), 2e-13);
   EXPECT_GT(relative_difference(ra.ux, fl.now.ux), 1e-6);  // the pass did change the fields
 }
 
