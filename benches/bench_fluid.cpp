@@ -3,6 +3,8 @@
 #include <benchmark/benchmark.h>
 
 #include "fluid/two_phase.hpp"
+#include "fluid/walls.hpp"
+#include "geometry/pipe.hpp"
 
 namespace {
 
@@ -51,8 +53,56 @@ void BM_CollideStream(benchmark::State& state) {
   report(state, fl);
 }
 
+// The paper's constricted circular pipe in its box of 105 x 56 x 56 (rbcflow bench's pipe case:
+// D = 49.6, Dmin = 19.2, Ls = 10 from x = 40), the fields after a few steps of the fluid alone.
+struct PaperPipe {
+  fluid::Fluid fl;
+  fluid::WallForcing w;
+};
+PaperPipe make_paper_pipe() {
+  geometry::Pipe pipe;
+  pipe.size = 49.6;
+  pipe.cy = pipe.cz = 27.5;
+  pipe.period = 105;
+  pipe.constriction = geometry::Constriction{40.0, 10.0, 19.2};
+  fluid::Box box(105, 56, 56, fluid::Face::wall, fluid::Face::wall);
+  box.set_dead(fluid::dead_nodes(box, pipe));
+  fluid::FluidParams p;
+  p.pressure_drop = 5.5e-6;
+  p.coexistence = fluid::maxwell_construction(p.phase);
+  PaperPipe c{fluid::Fluid(box, p),
+              fluid::make_wall_forcing(box, geometry::make_wall_points(pipe, 0, 1.0), 6)};
+  for (int i = 0; i < 5; ++i) {
+    fluid::step(c.fl);
+    fluid::apply_wall_forcing(c.w, c.fl.now);
+  }
+  return c;
+}
+
+// The wall forcing of one step (Eqs. 17-24), the fluid's u left as it was after each (u* again),
+// with its three parts' times as counters (ms).
+void BM_WallForcing(benchmark::State& state) {
+  PaperPipe c = make_paper_pipe();
+  const fluid::Fields start = c.fl.now;
+  double parts[3] = {0, 0, 0};
+  for (auto _ : state) {
+    fluid::apply_wall_forcing(c.w, c.fl.now);
+    state.PauseTiming();
+    c.fl.now = start;
+    parts[0] += c.w.last_times.interpolation;
+    parts[1] += c.w.last_times.iterations;
+    parts[2] += c.w.last_times.correction;
+    state.ResumeTiming();
+  }
+  const double per = 1e3 / double(state.iterations());
+  state.counters["interp_ms"] = parts[0] * per;
+  state.counters["products_ms"] = parts[1] * per;
+  state.counters["spread_ms"] = parts[2] * per;
+}
+
 }  // namespace
 
+BENCHMARK(BM_WallForcing)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_FluidStep)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Derivatives)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ViscousForce)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -421,7 +421,19 @@ RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* v, 
   std::memcpy(&x, v + j, sizeof x);
   s += w * x;
 }
-RBCFLOW_WALL_INLINE double lanes(const Packed& v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+// The lanes of three vectors summed, each (0 + 1) + (2 + 3): the pairs of a and b in one vector
+// (as one horizontal add), then its halves; c's pairs in one short vector. Six vector operations
+// for the three sums, where summing each on its own took eighteen.
+using Half = double __attribute__((vector_size(16)));
+RBCFLOW_WALL_INLINE void lanes(const Packed& a, const Packed& b, const Packed& c, double* out) {
+  const Packed ab =
+      __builtin_shufflevector(a, b, 0, 4, 2, 6) + __builtin_shufflevector(a, b, 1, 5, 3, 7);
+  const Half sum_ab = __builtin_shufflevector(ab, ab, 0, 1) + __builtin_shufflevector(ab, ab, 2, 3);
+  const Half cc = __builtin_shufflevector(c, c, 0, 2) + __builtin_shufflevector(c, c, 1, 3);
+  out[0] = sum_ab[0];
+  out[1] = sum_ab[1];
+  out[2] = cc[0] + cc[1];
+}
 
 // Row r of m times the vector v (by component) in out[0..2]. Two partial sums per component, the
 // chunks taken in turn, then added and their lanes (0 + 1) + (2 + 3): a fixed order, so the same
@@ -447,8 +459,7 @@ RBCFLOW_WALL_INLINE void chunk_row(const ChunkedRows& m, std::size_t r, const do
     chunk(s[1], c + 1);
   }
   if (c < end) chunk(s[0], c);
-  for (int d = 0; d < 3; ++d)
-    out[d] = lanes(s[0][d] + s[1][d]);
+  lanes(s[0][0] + s[1][0], s[0][1] + s[1][1], s[0][2] + s[1][2], out);
 }
 
 Packed load(const double* v) {
@@ -644,7 +655,7 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
 WallLoads wall_forcing_loads(const WallForcing& w) {
   WallLoads l;
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
-    l.interpolation += p.row ? 48.0 : 3.0 * double(__builtin_popcountll(p.live));
+    l.interpolation += p.row ? 64.0 : 3.0 * double(__builtin_popcountll(p.live));
   // The two stages as their loops go: 8 points at a time (the sums in registers) or, at a
   // ring's ends, one at a time. Stage 1: per diagonal, 2 weight vectors and 6 of G for 8 points,
   // a weight and 3 values of G for one. Stage 2: per term, its ratio and ring and 6 vectors of H

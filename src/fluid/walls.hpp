@@ -175,13 +175,13 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
 void apply_wall_forcing(WallForcing& w, Fields& f);
 
 // The loads (instructions, of 4 to 32 bytes) that apply_wall_forcing issues per step for its data,
-// not counting loop bookkeeping, by part: 48 a point for the interpolation by lines of 4 nodes (3
-// components, 16 lines; 3 a counted node for the others); per iteration, 5 a chunk of A (offset,
-// weights, G by component) and 8 a row (its base and pattern, the update) for the rows of A
-// still read, and the two stages of RingRows as their loops issue them (walls.cpp); and 5 a
-// chunk and 5 a node (base, pattern, u) for the spread and correction (a build without AVX splits
-// each 32-byte load in two: the count is then low). rbcflow bench takes this count at the rate of
-// loads from L1 as the bound of each part.
+// not counting loop bookkeeping, by part: 64 a point for the interpolation by lines of 4 nodes
+// (3 components and the line's mask, 16 lines; 3 a counted node for the others); per iteration,
+// 5 a chunk of A (offset, weights, G by component) and 8 a row (its base and pattern, the
+// update) for the rows of A still read, and the two stages of RingRows as their loops issue them
+// (walls.cpp); and 5 a chunk and 5 a node (base, pattern, u) for the spread and correction (a
+// build without AVX splits each 32-byte load in two: the count is then low). rbcflow bench takes
+// this count at the rate of loads from L1 as the bound of each part.
 struct WallLoads {
   double interpolation = 0, iterations = 0, correction = 0;
   double total() const { return interpolation + iterations + correction; }

@@ -190,33 +190,48 @@ using Lanes = long long __attribute__((vector_size(32)));
 
 using RealLine = lattice::real __attribute__((vector_size(4 * sizeof(lattice::real))));
 
-// Four consecutive values of a field, in double, times w; added to u where live. (By reference:
-// a vector type returned by value changes the ABI without AVX.) Loaded as one vector: copied
-// into an array and then built from its elements, GCC stored the line to the stack in two
-// 16-byte halves and read it back as 32 bytes, a store that cannot be forwarded to the load: on
-// AMD Zen 3 the interpolation took 5 ms a step instead of 0.9 (docs/performance.md, part 5 (11)).
+// The lanes of a line of 4 nodes that count, for each 4 bits of Point::live: all ones or zero.
+struct alignas(32) LineMasks {
+  long long m[16][4];
+};
+constexpr LineMasks line_masks() {
+  LineMasks t{};
+  for (int b = 0; b < 16; ++b)
+    for (int q = 0; q < 4; ++q)
+      t.m[b][q] = ((b >> q) & 1) ? -1 : 0;
+  return t;
+}
+constexpr LineMasks kLineMasks = line_masks();
+
+// Four consecutive values of a field, in double, the lanes that do not count cleared (as bits:
+// a NaN there is cleared too), times w added to u. (By reference: a vector type returned by
+// value changes the ABI without AVX.) Loaded as one vector: copied into an array and then built
+// from its elements, GCC stored the line to the stack in two 16-byte halves and read it back as
+// 32 bytes, a store that cannot be forwarded to the load: on AMD Zen 3 the interpolation took
+// 5 ms a step instead of 0.9 (docs/performance.md, part 5 (11)).
 void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& live) {
   RealLine r;
   std::memcpy(&r, v, sizeof r);
-  const Packed line = __builtin_convertvector(r, Packed);
-  u += live ? line * w : Packed{0, 0, 0, 0};
+  const Lanes line = (Lanes)__builtin_convertvector(r, Packed) & live;
+  u += (Packed)line * w;
 }
 
 // A point whose x nodes are a line of 4 (Point::row): the 16 lines (ky, kz) as short vectors
 // along x, the 3 components summed per lane over (kz, ky), then the lanes (0 + 1) + (2 + 3).
-// The lanes of nodes that do not count (bits of Point::live) are not added: selected, not
-// multiplied by 0, so that a dead node's value never enters.
+// The lanes of nodes that do not count (bits of Point::live) are cleared before the product, not
+// multiplied by 0, so that a dead node's value never enters. The mask of a line is read from a
+// table (kLineMasks), the line's cleared value and its product added in one FMA: about 11
+// instructions a line, where widening the bits to lanes and a select took 21 (part 5 (13)).
 void interpolate_row(const SeparableStencil::Point& p, const lattice::real* const f[3],
                      double out[3]) {
-  const Lanes bit = {1, 2, 4, 8};
   const Packed zero = {0, 0, 0, 0};
   Packed wx;
   std::memcpy(&wx, p.wx, sizeof wx);
   Packed u0 = zero, u1 = zero, u2 = zero;
   for (int kz = 0; kz < 4; ++kz)
     for (int ky = 0; ky < 4; ++ky) {
-      const long long line = (long long)((p.live >> (4 * ky + 16 * kz)) & 15u);
-      const Lanes live = ((Lanes{} + line) & bit) != 0;
+      Lanes live;
+      std::memcpy(&live, kLineMasks.m[(p.live >> (4 * ky + 16 * kz)) & 15u], sizeof live);
       const Packed w = (wx * p.wy[ky]) * p.wz[kz];  // Eq. 18, as build_stencil
       const std::size_t n = p.y[ky] + p.z[kz] + p.x[0];
       add_line(u0, f[0] + n, w, live);
