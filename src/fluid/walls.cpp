@@ -422,8 +422,8 @@ RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* v, 
   s += w * x;
 }
 // The lanes of three vectors summed, each (0 + 1) + (2 + 3): the pairs of a and b in one vector
-// (as one horizontal add), then its halves; c's pairs in one short vector. Six vector operations
-// for the three sums, where summing each on its own took eighteen.
+// (one shuffled add), then its halves; c's pairs in one short vector. About 11 vector operations
+// for the three sums, where summing each on its own took 18. (__builtin_shufflevector: GCC 12.)
 using Half = double __attribute__((vector_size(16)));
 RBCFLOW_WALL_INLINE void lanes(const Packed& a, const Packed& b, const Packed& c, double* out) {
   const Packed ab =

@@ -220,8 +220,9 @@ void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& l
 // along x, the 3 components summed per lane over (kz, ky), then the lanes (0 + 1) + (2 + 3).
 // The lanes of nodes that do not count (bits of Point::live) are cleared before the product, not
 // multiplied by 0, so that a dead node's value never enters. The mask of a line is read from a
-// table (kLineMasks), the line's cleared value and its product added in one FMA: about 11
-// instructions a line, where widening the bits to lanes and a select took 21 (part 5 (13)).
+// table (kLineMasks), the line's cleared value and its product added in one FMA (where the
+// target has FMA): about 11 instructions a line, where widening the bits to lanes and a select
+// took 21 (docs/performance.md, part 5 (13)).
 void interpolate_row(const SeparableStencil::Point& p, const lattice::real* const f[3],
                      double out[3]) {
   const Packed zero = {0, 0, 0, 0};
