@@ -17,8 +17,9 @@ class Exchange {
   virtual int rank() const = 0;
   virtual int ranks() const = 0;
   // Fills the two ghost planes of each field with the neighbouring slabs' planes as they are
-  // (the pressure jump across the periodic boundary is the fluid's business: fluid::step).
-  virtual void halo(const Box& box, std::span<Field* const> fields) = 0;
+  // (the pressure jump across the periodic boundary is the fluid's business: fluid::step); each
+  // field given by its first element, box.size() elements.
+  virtual void halo(const Box& box, std::span<real* const> fields) = 0;
   // Element-wise sum over the ranks; every rank gets the same bits.
   virtual void sum(std::span<double> v) = 0;
   virtual double max(double v) = 0;

@@ -1,7 +1,13 @@
 #include "fluid/grid.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <new>
+#include <stdexcept>
+#include <string>
+#include <utility>
 #if defined(__linux__)
 #include <sys/mman.h>
 #endif
@@ -19,10 +25,16 @@ bool field_in_huge_pages(std::size_t bytes) {
   return bytes >= kHugePage;
 }
 
+// The offset within a page of the next `fields` fields (5 cache lines further for each), and
+// of the first returned: every field, allocated alone or in a FieldBlock, at its own.
+std::size_t next_offsets(unsigned fields) {
+  static std::atomic<unsigned> count{0};
+  return kLine * ((5 * count.fetch_add(fields)) % (kPage / kLine));
+}
+
 // [raw, raw + 64 + offset + bytes): the pointer to free in the 8 bytes before the field.
 void* allocate_field(std::size_t bytes) {
-  static std::atomic<unsigned> count{0};
-  const std::size_t offset = kLine * ((5 * count++) % (kPage / kLine));
+  const std::size_t offset = next_offsets(1);
   const std::size_t total = bytes + kPage + kLine;
   char* raw = nullptr;
   if (field_in_huge_pages(bytes)) {
@@ -145,20 +157,179 @@ std::size_t Box::live_nodes() const {
   return n;
 }
 
-Derived::Derived(std::size_t n)
-    : chem(n),
-      gx(n),
-      gy(n),
-      gz(n),
-      sxx(n),
-      syy(n),
-      szz(n),
-      sxy(n),
-      sxz(n),
-      syz(n),
-      mu(n),
-      vx(n),
-      vy(n),
-      vz(n) {}
+namespace {
+// The smallest stride for fields of n elements: n rounded up to a cache line, + 5 cache lines.
+std::ptrdiff_t compact_stride(std::size_t n) {
+  const std::ptrdiff_t line = std::ptrdiff_t(kLine / sizeof(real));
+  return (std::ptrdiff_t(n) + line - 1) / line * line + 5 * line;
+}
+}  // namespace
+
+FieldBlock::FieldBlock(int count, std::size_t n, std::ptrdiff_t stride) : n_(n), count_(count) {
+  if (count <= 0) {
+    count_ = 0;
+    return;
+  }
+  static_assert(kBlockStride * std::ptrdiff_t(sizeof(real)) % std::ptrdiff_t(kHugePage) ==
+                5 * kLine);
+  const bool chosen = stride == 0;
+  if (chosen)
+    stride = std::ptrdiff_t(n) <= kBlockStride - 5 * std::ptrdiff_t(kLine / sizeof(real))
+                 ? kBlockStride
+                 : compact_stride(n);
+  // At a 2 MiB boundary, then at the page offset of the next field (next_offsets): the fields
+  // of the block take the offsets that count separate fields would (the stride adds 5 cache
+  // lines a field), so that no two fields of the fluid share a set of the L1 cache (with the
+  // block's fields at offsets of their own, 0 to 1920 bytes, collide ran 2x slower).
+  const std::size_t offset = kLine + next_offsets(unsigned(count));  // as allocate_field's
+  auto bytes_for = [&](std::ptrdiff_t s) {
+    return (std::size_t(count - 1) * std::size_t(s) + n) * sizeof(real);
+  };
+#if defined(__linux__)
+  void* m = MAP_FAILED;
+  while (true) {
+    map_bytes_ = bytes_for(stride) + kHugePage + offset;
+    m = mmap(nullptr, map_bytes_, PROT_READ | PROT_WRITE,
+             MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+    if (m != MAP_FAILED) break;
+    // The address space refused (ulimit -v): the fields packed, read one by one by the passes.
+    if (chosen && stride != compact_stride(n)) {
+      stride = compact_stride(n);
+      continue;
+    }
+    throw std::runtime_error("could not reserve " + std::to_string(map_bytes_ >> 20) + " MiB for " +
+                             std::to_string(count) +
+                             " fields of the fluid (mmap: " + std::strerror(errno) + ")");
+  }
+  map_ = m;
+  const auto start = (reinterpret_cast<std::uintptr_t>(m) + kHugePage - 1) / kHugePage * kHugePage;
+  base_ = reinterpret_cast<real*>(start + offset);
+#if defined(MADV_HUGEPAGE)
+  if (field_in_huge_pages(n * sizeof(real)))
+    (void)madvise(reinterpret_cast<void*>(start), bytes_for(stride) + offset, MADV_HUGEPAGE);
+#endif
+#else
+  map_bytes_ = bytes_for(stride) + kHugePage + offset;
+  map_ = ::operator new(map_bytes_, std::align_val_t(kHugePage));
+  base_ = reinterpret_cast<real*>(static_cast<char*>(map_) + offset);
+  for (int j = 0; j < count; ++j)
+    std::fill(base_ + j * stride, base_ + j * stride + n, real(0));
+#endif
+  stride_ = stride;
+}
+
+void FieldBlock::release() noexcept {
+  if (!map_) return;
+#if defined(__linux__)
+  munmap(map_, map_bytes_);
+#else
+  ::operator delete(map_, std::align_val_t(kHugePage));
+#endif
+  map_ = nullptr;
+  base_ = nullptr;
+}
+
+FieldBlock::~FieldBlock() {
+  release();
+}
+
+FieldBlock::FieldBlock(const FieldBlock& o) : FieldBlock(o.count_, o.n_, o.stride_) {
+  for (int j = 0; j < count_; ++j)
+    std::copy(o.field(j), o.field(j) + n_, field(j));
+}
+
+FieldBlock::FieldBlock(FieldBlock&& o) noexcept
+    : base_(std::exchange(o.base_, nullptr)),
+      map_(std::exchange(o.map_, nullptr)),
+      map_bytes_(std::exchange(o.map_bytes_, 0)),
+      n_(std::exchange(o.n_, 0)),
+      stride_(std::exchange(o.stride_, 0)),
+      count_(std::exchange(o.count_, 0)) {}
+
+FieldBlock& FieldBlock::operator=(const FieldBlock& o) {
+  if (this != &o) *this = FieldBlock(o);
+  return *this;
+}
+
+FieldBlock& FieldBlock::operator=(FieldBlock&& o) noexcept {
+  if (this != &o) {
+    release();
+    base_ = std::exchange(o.base_, nullptr);
+    map_ = std::exchange(o.map_, nullptr);
+    map_bytes_ = std::exchange(o.map_bytes_, 0);
+    n_ = std::exchange(o.n_, 0);
+    stride_ = std::exchange(o.stride_, 0);
+    count_ = std::exchange(o.count_, 0);
+  }
+  return *this;
+}
+
+bool FieldRef::operator==(const FieldRef& o) const {
+  return n_ == o.n_ && std::equal(begin(), end(), o.begin());
+}
+
+Derived::Derived(std::size_t n, std::ptrdiff_t block_stride)
+    : chem(n), gx(n), gy(n), gz(n), viscous_in(kViscousIn, n, block_stride), vx(n), vy(n), vz(n) {
+  bind();
+}
+
+void Derived::bind() {
+  const std::size_t n = viscous_in.size();
+  FieldRef* const refs[kViscousIn] = {&mu, &sxx, &syy, &szz, &sxy, &sxz, &syz};
+  for (int j = 0; j < kViscousIn; ++j)
+    *refs[j] = viscous_in.count() ? FieldRef(viscous_in.field(j), n) : FieldRef();
+}
+
+Derived::Derived(const Derived& o)
+    : chem(o.chem),
+      gx(o.gx),
+      gy(o.gy),
+      gz(o.gz),
+      viscous_in(o.viscous_in),
+      vx(o.vx),
+      vy(o.vy),
+      vz(o.vz),
+      dead_derivatives(o.dead_derivatives),
+      dead_viscous(o.dead_viscous) {
+  bind();
+}
+
+Derived::Derived(Derived&& o) noexcept
+    : chem(std::move(o.chem)),
+      gx(std::move(o.gx)),
+      gy(std::move(o.gy)),
+      gz(std::move(o.gz)),
+      viscous_in(std::move(o.viscous_in)),
+      vx(std::move(o.vx)),
+      vy(std::move(o.vy)),
+      vz(std::move(o.vz)),
+      dead_derivatives(o.dead_derivatives),
+      dead_viscous(o.dead_viscous) {
+  bind();
+  o.bind();
+}
+
+Derived& Derived::operator=(const Derived& o) {
+  if (this != &o) *this = Derived(o);
+  return *this;
+}
+
+Derived& Derived::operator=(Derived&& o) noexcept {
+  if (this != &o) {
+    chem = std::move(o.chem);
+    gx = std::move(o.gx);
+    gy = std::move(o.gy);
+    gz = std::move(o.gz);
+    viscous_in = std::move(o.viscous_in);
+    vx = std::move(o.vx);
+    vy = std::move(o.vy);
+    vz = std::move(o.vz);
+    dead_derivatives = o.dead_derivatives;
+    dead_viscous = o.dead_viscous;
+    bind();
+    o.bind();
+  }
+  return *this;
+}
 
 }  // namespace fluid

@@ -127,6 +127,67 @@ struct StaggeredAllocator {
 using lattice::real;  // double, or float with -DRBCFLOW_SINGLE=ON
 using Field = std::vector<real, StaggeredAllocator<real>>;
 
+// Fields at a fixed distance from one another: field j of a block begins j * stride() elements
+// after field 0. A pass that reads several of them at the same neighbours then needs one address
+// per neighbour, the fields at constant offsets from it (docs/performance.md, part 5 (13): the
+// viscous pass, which read 7 fields at 14 neighbours through 98 addresses reloaded from the
+// stack, issues 28 % fewer instructions so). The stride is kBlockStride, known at compile
+// time, for fields of up to 2^25 elements (33.5 million nodes a rank); a larger one
+// gets a stride of its own, and the passes read it as separate fields. The memory is reserved,
+// not committed, beyond each field's end (one mapping of about 1.5 GiB of address space for 7
+// fields, MAP_NORESERVE; where the address space is refused, ulimit -v, the fields packed at a
+// stride of their own instead; a field of 2 MiB or more is advised as huge pages, as
+// allocate_field does); consecutive fields are 5 cache lines apart within a page, as
+// StaggeredAllocator's, at the page offsets that as many separate fields would get.
+// Zero-initialised; copies are deep.
+inline constexpr std::ptrdiff_t kBlockStride =
+    std::ptrdiff_t(((std::size_t(1) << 28) + (std::size_t(1) << 21) + 5 * 64) / sizeof(real));
+class FieldBlock {
+ public:
+  FieldBlock() = default;
+  // count fields of n elements; stride 0: kBlockStride where n fits, else n's own.
+  FieldBlock(int count, std::size_t n, std::ptrdiff_t stride = 0);
+  FieldBlock(const FieldBlock& o);
+  FieldBlock(FieldBlock&& o) noexcept;
+  FieldBlock& operator=(const FieldBlock& o);
+  FieldBlock& operator=(FieldBlock&& o) noexcept;
+  ~FieldBlock();
+  real* field(int j) { return base_ + j * stride_; }
+  const real* field(int j) const { return base_ + j * stride_; }
+  int count() const { return count_; }
+  std::size_t size() const { return n_; }
+  std::ptrdiff_t stride() const { return stride_; }
+
+ private:
+  void release() noexcept;
+  real* base_ = nullptr;
+  void* map_ = nullptr;  // the mapping (or allocation) that holds the fields
+  std::size_t map_bytes_ = 0, n_ = 0;
+  std::ptrdiff_t stride_ = 0;
+  int count_ = 0;
+};
+
+// One field of a FieldBlock, read and written as a Field is (data, size, [], iteration, ==).
+class FieldRef {
+ public:
+  FieldRef() = default;
+  FieldRef(real* p, std::size_t n) : p_(p), n_(n) {}
+  real* data() { return p_; }
+  const real* data() const { return p_; }
+  std::size_t size() const { return n_; }
+  real& operator[](std::size_t i) { return p_[i]; }
+  const real& operator[](std::size_t i) const { return p_[i]; }
+  real* begin() { return p_; }
+  real* end() { return p_ + n_; }
+  const real* begin() const { return p_; }
+  const real* end() const { return p_ + n_; }
+  bool operator==(const FieldRef& o) const;
+
+ private:
+  real* p_ = nullptr;
+  std::size_t n_ = 0;
+};
+
 // The state of the fluid: order parameter, pressure, velocity.
 struct Fields {
   Field phi, p, ux, uy, uz;
@@ -138,14 +199,26 @@ struct Fields {
 struct Derived {
   Field chem;        // p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2
   Field gx, gy, gz;  // grad phi (Eq. 15)
-  Field sxx, syy, szz, sxy, sxz, syz;  // S = grad u + grad u^T (Eq. 15)
-  Field mu;                            // viscosity from phi
-  Field vx, vy, vz;                    // V = div(mu S)
+  // mu and S, what the viscous force reads, in one block: fields kMu, kSxx, ... of `viscous_in`.
+  enum : int { kMu, kSxx, kSyy, kSzz, kSxy, kSxz, kSyz, kViscousIn };
+  FieldBlock viscous_in;
+  FieldRef mu;                              // viscosity from phi
+  FieldRef sxx, syy, szz, sxy, sxz, syz;  // S = grad u + grad u^T (Eq. 15)
+  Field vx, vy, vz;                       // V = div(mu S)
   // The fast kernel writes the entries at the dead nodes once: they depend on phi there alone,
   // which no pass changes (dead nodes keep their state), and no live node reads them.
   bool dead_derivatives = false, dead_viscous = false;
   Derived() = default;
-  explicit Derived(std::size_t n);
+  // block_stride: FieldBlock's (0: kBlockStride where the box fits).
+  explicit Derived(std::size_t n, std::ptrdiff_t block_stride = 0);
+  Derived(const Derived& o);
+  Derived(Derived&& o) noexcept;
+  Derived& operator=(const Derived& o);
+  Derived& operator=(Derived&& o) noexcept;
+  ~Derived() = default;
+
+ private:
+  void bind();  // the FieldRefs to viscous_in's fields
 };
 
 }  // namespace fluid

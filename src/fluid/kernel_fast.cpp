@@ -20,6 +20,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -46,24 +48,25 @@ RBCFLOW_INLINE void for_directions(Fn&& fn) {
 }
 
 // a += c v for a lattice component c in {-1, 0, 1} known at compile time (a: a register, or a
-// field of the fluid's precision, added to in double).
-template <int C, class T>
-RBCFLOW_INLINE void add_c(T& a, double v) {
+// field of the fluid's precision, added to in double; or short vectors of doubles, a and v).
+template <int C, class T, class V>
+RBCFLOW_INLINE void add_c(T& a, V v) {
   if constexpr (C == 1) a = T(a + v);
   if constexpr (C == -1) a = T(a - v);
 }
 // c0 v0 + c1 v1 + ... for constants c in {-1, 0, 1}, begun at the first nonzero term: not
-// 0 + v, which the compiler must keep as an add (0 + -0 is +0), one vector add a term.
-template <int C0, int... C, class... V>
-RBCFLOW_INLINE double signed_sum(double v0, V... v) {
+// 0 + v, which the compiler must keep as an add (0 + -0 is +0), one vector add a term. T: double,
+// or a short vector of doubles.
+template <int C0, int... C, class T, class... V>
+RBCFLOW_INLINE T signed_sum(T v0, V... v) {
   if constexpr (sizeof...(C) == 0) {
-    if constexpr (C0 == 0) return 0.0;
+    if constexpr (C0 == 0) return T{};
     else if constexpr (C0 == 1) return v0;
     else return -v0;
   } else if constexpr (C0 == 0) {
     return signed_sum<C...>(v...);
   } else {
-    double s = v0;
+    T s = v0;
     if constexpr (C0 == -1) s = -v0;
     (add_c<C>(s, v), ...);
     return s;
@@ -361,13 +364,22 @@ void for_rows(const Box& box, Fn&& fn) {
 
 // node(n, nb) at every live node n of the box, nb(I) its finite-difference neighbours; dead(n)
 // at the dead nodes if dead_too. The bulk of each row is one vectorised loop.
-template <class Node, class Dead>
-void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too) {
+// With bulk0 given, bulk0(row, t, x0, x1) takes the runs of nodes with no dead neighbour (away
+// from the periodic x ends) instead (t: the row's FdRow, row: the index of its x = 0).
+template <class Node, class Dead, class Bulk0 = std::nullptr_t>
+void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too,
+                  Bulk0&& bulk0 = nullptr) {
   for_rows(box, [&](int y, int z) {
     const FdRow t(box, y, z);
     const std::size_t row = box.index(0, y, z);
     const Row& r = box.row(y, z);
     auto bulk = [&](int x0, int x1, std::uint16_t pattern) __attribute__((always_inline)) {
+      if constexpr (!std::is_same_v<std::decay_t<Bulk0>, std::nullptr_t>) {
+        if (pattern == 0) {
+          bulk0(row, t, x0, x1);
+          return;
+        }
+      }
       const FdRow u = pattern == 0 ? t : t.with_dead(pattern, row);
 #pragma omp simd
       for (int x = x0; x < x1; ++x)
@@ -433,14 +445,84 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
   derived.dead_derivatives = true;
 }
 
+namespace {
+
+// The viscous force of Eq. 15 (viscous_force_at, the same operations in the same order) on nodes
+// x0 .. x1 - 1 of a row with no dead neighbour, 4 nodes at a time in explicit short vectors, mu
+// and S read from their block at the compile-time stride S (Derived::viscous_in): one address a
+// neighbour, the 7 fields at constant offsets from it. The address goes through an empty asm, so
+// that the compiler keeps it as one register: otherwise it forms all 98 field addresses as
+// induction variables of their own and reloads them from the stack, as in the plain loop, and a
+// loop with an asm in it is not vectorised, hence the explicit vectors. A run's last nodes, fewer
+// than 4, are taken with the 4 before them as the last 4 of the run (computed twice, the same
+// values); a run shorter than 4 by viscous_force_at.
+template <std::ptrdiff_t S, class Node>
+RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
+                                      const FdRow& t, std::size_t row, int x0, int x1,
+                                      Node&& node) {
+  using P4 = double __attribute__((vector_size(32)));
+  using R4 = real __attribute__((vector_size(4 * sizeof(real))));
+  const auto load = [](const real* p) __attribute__((always_inline)) {
+    R4 r;
+    std::memcpy(&r, p, sizeof r);
+    return __builtin_convertvector(r, P4);
+  };
+  const auto store = [](real* p, P4 v) __attribute__((always_inline)) {
+    const R4 r = __builtin_convertvector(v, R4);
+    std::memcpy(p, &r, sizeof r);
+  };
+  auto four = [&](int x) __attribute__((always_inline)) {
+    P4 vx = {0, 0, 0, 0}, vy = vx, vz = vx;
+    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+      constexpr int I = decltype(ic)::value;
+      constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+      const real* q = block + (t.at[I] + std::size_t(x));
+      asm("" : "+r"(q));
+      const P4 mu = load(q + Derived::kMu * S);
+      const P4 sxx = load(q + Derived::kSxx * S), syy = load(q + Derived::kSyy * S),
+               szz = load(q + Derived::kSzz * S), sxy = load(q + Derived::kSxy * S),
+               sxz = load(q + Derived::kSxz * S), syz = load(q + Derived::kSyz * S);
+      vx += mu * signed_sum<ex, ey, ez>(sxx, sxy, sxz);
+      vy += mu * signed_sum<ex, ey, ez>(sxy, syy, syz);
+      vz += mu * signed_sum<ex, ey, ez>(sxz, syz, szz);
+    });
+    const std::size_t n = row + std::size_t(x);
+    store(vxp + n, vx * 0.1);
+    store(vyp + n, vy * 0.1);
+    store(vzp + n, vz * 0.1);
+  };
+  if (x1 - x0 < 4) {  // too short for a vector
+    for (int x = x0; x < x1; ++x)
+      node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+        return FdNeighbour{t.at[i] + std::size_t(x), t.sign[i]};
+      });
+    return;
+  }
+  int x = x0;
+  for (; x + 4 <= x1; x += 4)
+    four(x);
+  if (x < x1) four(x1 - 4);  // the last 4 again: each node's V is its own, the same bits
+}
+
+}  // namespace
+
 void compute_viscous_force(const Box& box, Derived& derived) {
   const DerivedView<real> d(derived);
-  for_fd_nodes(
-      box,
-      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
-        viscous_force_at(d, n, nb);
-      },
-      [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; }, !derived.dead_viscous);
+  auto node = [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+    viscous_force_at(d, n, nb);
+  };
+  auto dead = [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; };
+  if (derived.viscous_in.stride() == kBlockStride) {
+    const real* block = derived.viscous_in.field(0);
+    for_fd_nodes(box, node, dead, !derived.dead_viscous,
+                 [&](std::size_t row, const FdRow& t, int x0, int x1)
+                     __attribute__((always_inline)) {
+                       viscous_block_run<kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x0, x1,
+                                                       node);
+                     });
+  } else {  // a field too large for the block's stride: the fields read one by one
+    for_fd_nodes(box, node, dead, !derived.dead_viscous);
+  }
   derived.dead_viscous = true;
 }
 
@@ -552,8 +634,10 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
 // S: the stride of the components, when it is one of Populations::fixed_strides (0: `stride`).
 // With a stride the compiler does not know, each of the 30 components took a pointer of its
 // own, most of them reloaded from the stack for every store (docs/performance.md, part 5 (11)).
+// Not inlined: GCC's choice to inline some of them into collide_and_stream changed with the
+// code around them, and where it did the pass ran 1.8x slower (part 5 (13)).
 template <int Cy, int S, int Part>
-void sweep_row(const Box& box, const StreamConstants& k, const In f,
+__attribute__((noinline)) void sweep_row(const Box& box, const StreamConstants& k, const In f,
                const DerivedView<const real> d, std::size_t row, double* base,
                std::size_t stride) {
   if constexpr (S > 0) stride = S;
@@ -726,3 +810,4 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
 }  // namespace fluid::fast
 
 #undef RBCFLOW_INLINE
+

@@ -272,8 +272,8 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 namespace {
 
 // The ghost planes of `fields` from the neighbouring slabs (nothing to do in a whole box).
-void exchange_ghosts(Fluid& fl, std::initializer_list<Field*> fields) {
-  if (fl.exchange) fl.exchange->halo(fl.box, std::span<Field* const>(fields.begin(), fields.size()));
+void exchange_ghosts(Fluid& fl, std::initializer_list<real*> fields) {
+  if (fl.exchange) fl.exchange->halo(fl.box, std::span<real* const>(fields.begin(), fields.size()));
 }
 
 // The pressure jump of the periodic x boundary (model.md §3) in a slab's ghost planes: seen from
@@ -302,21 +302,22 @@ void step(Fluid& fluid) {
     copy_dead_state(fluid.box, f, fluid.next);
     fluid.dead_state_in_both = true;
   }
-  exchange_ghosts(fluid, {&f.phi, &f.p, &f.ux, &f.uy, &f.uz});
+  exchange_ghosts(fluid, {f.phi.data(), f.p.data(), f.ux.data(), f.uy.data(), f.uz.data()});
   add_pressure_jump(fluid);
   (fast ? fast::compute_derivatives : reference::compute_derivatives)(fluid.box, fluid.params,
                                                                       fluid.now, d);
   for (std::size_t n : m.flagged)
     d.mu[n] = m.viscosity;
-  exchange_ghosts(fluid, {&d.chem, &d.gx, &d.gy, &d.gz, &d.sxx, &d.syy, &d.szz, &d.sxy, &d.sxz,
-                          &d.syz, &d.mu});
+  exchange_ghosts(fluid, {d.chem.data(), d.gx.data(), d.gy.data(), d.gz.data(), d.sxx.data(),
+                          d.syy.data(), d.szz.data(), d.sxy.data(), d.sxz.data(), d.syz.data(),
+                          d.mu.data()});
   (fast ? fast::compute_viscous_force : reference::compute_viscous_force)(fluid.box, d);
   for (std::size_t k = 0; k < m.nodes.size(); ++k) {
     d.vx[m.nodes[k]] += m.fx[k];
     d.vy[m.nodes[k]] += m.fy[k];
     d.vz[m.nodes[k]] += m.fz[k];
   }
-  exchange_ghosts(fluid, {&d.vx, &d.vy, &d.vz});
+  exchange_ghosts(fluid, {d.vx.data(), d.vy.data(), d.vz.data()});
   (fast ? fast::collide_and_stream : reference::collide_and_stream)(fluid.box, fluid.params,
                                                                     fluid.now, fluid.d, fluid.next);
   std::swap(fluid.now, fluid.next);

@@ -24,20 +24,21 @@ namespace {
 const MPI_Datatype mpi_real = sizeof(lattice::real) == sizeof(float) ? MPI_FLOAT : MPI_DOUBLE;
 
 // Copies plane x of each field to buf (fields one after the other, each y + ny z), or back.
-void pack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x, lattice::real* buf) {
+void pack(const fluid::Box& b, std::span<lattice::real* const> fields, int x,
+          lattice::real* buf) {
   const std::size_t plane = std::size_t(b.ny) * b.nz;
   for (std::size_t k = 0; k < fields.size(); ++k) {
-    const lattice::real* f = fields[k]->data();
+    const lattice::real* f = fields[k];
 #pragma omp parallel for schedule(static)
     for (std::size_t yz = 0; yz < plane; ++yz)
       buf[k * plane + yz] = f[std::size_t(x) + std::size_t(b.nx) * yz];
   }
 }
-void unpack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x,
+void unpack(const fluid::Box& b, std::span<lattice::real* const> fields, int x,
             const lattice::real* buf) {
   const std::size_t plane = std::size_t(b.ny) * b.nz;
   for (std::size_t k = 0; k < fields.size(); ++k) {
-    lattice::real* f = fields[k]->data();
+    lattice::real* f = fields[k];
 #pragma omp parallel for schedule(static)
     for (std::size_t yz = 0; yz < plane; ++yz)
       f[std::size_t(x) + std::size_t(b.nx) * yz] = buf[k * plane + yz];
@@ -46,7 +47,7 @@ void unpack(const fluid::Box& b, std::span<fluid::Field* const> fields, int x,
 
 }  // namespace
 
-void MpiExchange::halo(const fluid::Box& box, std::span<fluid::Field* const> fields) {
+void MpiExchange::halo(const fluid::Box& box, std::span<lattice::real* const> fields) {
   const std::size_t plane = std::size_t(box.ny) * box.nz, n = plane * fields.size();
   const int left = (rank_ + ranks_ - 1) % ranks_, right = (rank_ + 1) % ranks_;
   send_.resize(n);

@@ -18,7 +18,7 @@ class MpiExchange final : public fluid::Exchange {
   MpiExchange();  // MPI_COMM_WORLD; MPI must be initialised
   int rank() const override { return rank_; }
   int ranks() const override { return ranks_; }
-  void halo(const fluid::Box& box, std::span<fluid::Field* const> fields) override;
+  void halo(const fluid::Box& box, std::span<lattice::real* const> fields) override;
   void sum(std::span<double> v) override;
   double max(double v) override;
   void gather(const fluid::Box& box, std::span<const fluid::Field* const> local,

@@ -4,12 +4,17 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
 #include <string>
 
 #include "fluid/grid.hpp"
+
+#if defined(__linux__)
+#include <sys/resource.h>
+#endif
 
 namespace {
 
@@ -84,6 +89,126 @@ TEST(Fields, LargeOnesInTransparentHugePages) {
   constexpr std::size_t n = (std::size_t(4) << 20) / sizeof(fluid::real);
   const fluid::Field f(n, 3.0);
   EXPECT_GE(huge_kb_at(address(f)), 2048) << "mode " << mode;
+}
+
+}  // namespace
+
+namespace {
+
+std::uintptr_t address(const fluid::real* p) {
+  return reinterpret_cast<std::uintptr_t>(p);
+}
+
+TEST(FieldBlock, FieldsAtTheCompileTimeStrideZeroedAndDeepCopied) {
+  const std::size_t n = 5000;
+  fluid::FieldBlock b(3, n);
+  ASSERT_EQ(b.stride(), fluid::kBlockStride);
+  EXPECT_EQ(b.count(), 3);
+  EXPECT_EQ(b.size(), n);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_EQ(b.field(j) - b.field(0), std::ptrdiff_t(j) * fluid::kBlockStride);
+    EXPECT_EQ(address(b.field(j)) % 64, 0u);
+    for (std::size_t i = 0; i < n; ++i)
+      ASSERT_EQ(b.field(j)[i], 0.0);
+    b.field(j)[n - 1] = fluid::real(j + 1);
+  }
+  fluid::FieldBlock c(b);
+  EXPECT_NE(c.field(0), b.field(0));
+  EXPECT_EQ(c.field(2)[n - 1], 3.0);
+  c.field(2)[n - 1] = 7.0;
+  EXPECT_EQ(b.field(2)[n - 1], 3.0) << "a copy is deep";
+  fluid::FieldBlock d(std::move(c));
+  EXPECT_EQ(c.count(), 0);
+  EXPECT_EQ(d.field(2)[n - 1], 7.0);
+  b = std::move(d);
+  EXPECT_EQ(b.field(2)[n - 1], 7.0);
+  b = fluid::FieldBlock(2, 10);
+  EXPECT_EQ(b.size(), 10u);
+}
+
+// A field larger than the compile-time stride allows gets a stride of its own (only mapped, not
+// touched, here: 2 x 256 MiB of address space).
+TEST(FieldBlock, LargeFieldsGetAStrideOfTheirOwn) {
+  const std::size_t n = std::size_t(fluid::kBlockStride);
+  const fluid::FieldBlock b(2, n);
+  EXPECT_GT(b.stride(), std::ptrdiff_t(n));
+  EXPECT_NE(b.stride(), fluid::kBlockStride);
+  EXPECT_EQ(b.field(1) - b.field(0), b.stride());
+  EXPECT_EQ(address(b.field(1)) % 64, 0u);
+  const fluid::FieldBlock given(2, 100, 128);
+  EXPECT_EQ(given.stride(), 128);
+}
+
+// The fluid's 24 fields, 7 of them in Derived's block, each at its own offset within a page, so
+// that no two share a set of the L1 cache; the block's fields where its FieldRefs point, after
+// a copy and a move too; a large block in huge pages.
+TEST(FieldBlock, DerivedsFieldsAtTheirOwnPageOffsets) {
+  const std::size_t n = (std::size_t(4) << 20) / sizeof(fluid::real);
+  const fluid::Fields f(n);
+  fluid::Derived d(n);
+  EXPECT_EQ(d.viscous_in.stride(), fluid::kBlockStride);
+  const fluid::FieldRef* refs[] = {&d.mu, &d.sxx, &d.syy, &d.szz, &d.sxy, &d.sxz, &d.syz};
+  for (int j = 0; j < fluid::Derived::kViscousIn; ++j) {
+    EXPECT_EQ(refs[j]->data(), d.viscous_in.field(j));
+    EXPECT_EQ(refs[j]->size(), n);
+  }
+  std::set<std::uintptr_t> offsets;
+  const fluid::Field* separate[] = {&f.phi, &f.p,  &f.ux, &f.uy, &f.uz, &d.chem,
+                                    &d.gx,  &d.gy, &d.gz, &d.vx, &d.vy, &d.vz};
+  for (const fluid::Field* g : separate)
+    offsets.insert(address(g->data()) % 4096);
+  for (const fluid::FieldRef* r : refs)
+    offsets.insert(address(r->data()) % 4096);
+  EXPECT_EQ(offsets.size(), 19u);
+  d.syz[n - 1] = 4.0;
+  fluid::Derived copy(d);
+  EXPECT_EQ(copy.syz.data(), copy.viscous_in.field(fluid::Derived::kSyz));
+  EXPECT_EQ(copy.syz[n - 1], 4.0);
+  EXPECT_TRUE(copy.syz == d.syz);
+  copy.syz[n - 1] = 5.0;
+  EXPECT_EQ(d.syz[n - 1], 4.0);
+  EXPECT_FALSE(copy.syz == d.syz);
+  const fluid::Derived moved(std::move(copy));
+  EXPECT_EQ(moved.syz.data(), moved.viscous_in.field(fluid::Derived::kSyz));
+  EXPECT_EQ(moved.syz[n - 1], 5.0);
+  EXPECT_EQ(copy.syz.size(), 0u);
+  const std::string mode = huge_page_mode();
+  if (mode == "always" || mode == "madvise") {
+    fluid::real* last = d.viscous_in.field(fluid::Derived::kSyz);
+    for (std::size_t i = 0; i < n; ++i)
+      last[i] = 1.0;
+    EXPECT_GE(huge_kb_at(address(last)), 2048) << "mode " << mode;
+  }
+}
+
+}  // namespace
+
+namespace {
+
+// Where the address space is limited (ulimit -v) below the block's reservation, the fields are
+// packed at a stride of their own; the run goes on. In a child process, whose limit the test
+// sets (not under AddressSanitizer, whose shadow memory needs far more address space).
+TEST(FieldBlockDeathTest, PackedWhereTheAddressSpaceIsLimited) {
+#if defined(__SANITIZE_ADDRESS__) || !defined(__linux__)
+  GTEST_SKIP() << "needs RLIMIT_AS, and no AddressSanitizer";
+#else
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        rlimit limit{};
+        getrlimit(RLIMIT_AS, &limit);
+        limit.rlim_cur = rlim_t(1) << 30;  // 1 GiB: less than 7 fields at kBlockStride
+        setrlimit(RLIMIT_AS, &limit);
+        fluid::Derived d(1000);
+        const bool packed =
+            d.viscous_in.stride() < fluid::kBlockStride &&
+            d.viscous_in.field(6) - d.viscous_in.field(0) == 6 * d.viscous_in.stride() &&
+            d.syz.data() == d.viscous_in.field(fluid::Derived::kSyz);
+        d.syz[999] = 1.0;
+        std::exit(packed && d.syz[999] == 1.0 ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "");
+#endif
 }
 
 }  // namespace
