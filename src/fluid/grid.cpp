@@ -173,7 +173,12 @@ FieldBlock::FieldBlock(int count, std::size_t n, std::ptrdiff_t stride) : n_(n),
   static_assert(kBlockStride * std::ptrdiff_t(sizeof(real)) % std::ptrdiff_t(kHugePage) ==
                 5 * kLine);
   const bool chosen = stride == 0;
-  if (chosen)
+  if (!chosen && stride < std::ptrdiff_t(n))
+    throw std::invalid_argument("FieldBlock: a stride shorter than the fields");
+#if !defined(__linux__)
+  if (chosen) stride = compact_stride(n);  // no reservation without mmap: packed
+#endif
+  if (stride == 0)
     stride = std::ptrdiff_t(n) <= kBlockStride - 5 * std::ptrdiff_t(kLine / sizeof(real))
                  ? kBlockStride
                  : compact_stride(n);
@@ -197,9 +202,10 @@ FieldBlock::FieldBlock(int count, std::size_t n, std::ptrdiff_t stride) : n_(n),
       stride = compact_stride(n);
       continue;
     }
+    const int error = errno;
     throw std::runtime_error("could not reserve " + std::to_string(map_bytes_ >> 20) + " MiB for " +
                              std::to_string(count) +
-                             " fields of the fluid (mmap: " + std::strerror(errno) + ")");
+                             " fields of the fluid (mmap: " + std::strerror(error) + ")");
   }
   map_ = m;
   const auto start = (reinterpret_cast<std::uintptr_t>(m) + kHugePage - 1) / kHugePage * kHugePage;
@@ -233,7 +239,9 @@ FieldBlock::~FieldBlock() {
   release();
 }
 
-FieldBlock::FieldBlock(const FieldBlock& o) : FieldBlock(o.count_, o.n_, o.stride_) {
+// A copy chooses its stride as a new block does (and so may fall back where the first did not).
+FieldBlock::FieldBlock(const FieldBlock& o)
+    : FieldBlock(o.count_, o.n_, o.stride_ == kBlockStride ? 0 : o.stride_) {
   for (int j = 0; j < count_; ++j)
     std::copy(o.field(j), o.field(j) + n_, field(j));
 }

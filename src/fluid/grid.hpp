@@ -132,14 +132,15 @@ using Field = std::vector<real, StaggeredAllocator<real>>;
 // per neighbour, the fields at constant offsets from it (docs/performance.md, part 5 (13): the
 // viscous pass, which read 7 fields at 14 neighbours through 98 addresses reloaded from the
 // stack, issues 28 % fewer instructions so). The stride is kBlockStride, known at compile
-// time, for fields of up to 2^25 elements (33.5 million nodes a rank); a larger one
-// gets a stride of its own, and the passes read it as separate fields. The memory is reserved,
-// not committed, beyond each field's end (one mapping of about 1.5 GiB of address space for 7
-// fields, MAP_NORESERVE; where the address space is refused, ulimit -v, the fields packed at a
-// stride of their own instead; a field of 2 MiB or more is advised as huge pages, as
-// allocate_field does); consecutive fields are 5 cache lines apart within a page, as
-// StaggeredAllocator's, at the page offsets that as many separate fields would get.
-// Zero-initialised; copies are deep.
+// time, for fields of up to kBlockStride - 5 cache lines elements (about 2^25 in double: 33.5
+// million nodes a rank); a larger one gets a stride of its own, and the passes read it as
+// separate fields. The memory is reserved, not committed, beyond each field's end (one mapping
+// of about 1.5 GiB of address space for 7 fields, MAP_NORESERVE, which a kernel in strict
+// overcommit counts in full; where the mapping is refused, as under ulimit -v, or off Linux,
+// the fields packed at a stride of their own instead; a field of 2 MiB or more is advised as
+// huge pages, as allocate_field does). At kBlockStride consecutive fields are 5 cache lines
+// apart within a page, as StaggeredAllocator's, at the page offsets that as many separate
+// fields would get. Zero-initialised; copies are deep.
 inline constexpr std::ptrdiff_t kBlockStride =
     std::ptrdiff_t(((std::size_t(1) << 28) + (std::size_t(1) << 21) + 5 * 64) / sizeof(real));
 class FieldBlock {

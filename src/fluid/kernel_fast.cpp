@@ -462,12 +462,13 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
                                       Node&& node) {
   using P4 = double __attribute__((vector_size(32)));
   using R4 = real __attribute__((vector_size(4 * sizeof(real))));
-  const auto load = [](const real* p) __attribute__((always_inline)) {
+  // (Vectors by reference: by value, a build without AVX warns of an ABI change.)
+  const auto load = [](P4& v, const real* p) __attribute__((always_inline)) {
     R4 r;
     std::memcpy(&r, p, sizeof r);
-    return __builtin_convertvector(r, P4);
+    v = __builtin_convertvector(r, P4);
   };
-  const auto store = [](real* p, P4 v) __attribute__((always_inline)) {
+  const auto store = [](real* p, const P4& v) __attribute__((always_inline)) {
     const R4 r = __builtin_convertvector(v, R4);
     std::memcpy(p, &r, sizeof r);
   };
@@ -478,18 +479,25 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
       constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
       const real* q = block + (t.at[I] + std::size_t(x));
       asm("" : "+r"(q));
-      const P4 mu = load(q + Derived::kMu * S);
-      const P4 sxx = load(q + Derived::kSxx * S), syy = load(q + Derived::kSyy * S),
-               szz = load(q + Derived::kSzz * S), sxy = load(q + Derived::kSxy * S),
-               sxz = load(q + Derived::kSxz * S), syz = load(q + Derived::kSyz * S);
+      P4 mu, sxx, syy, szz, sxy, sxz, syz;
+      load(mu, q + Derived::kMu * S);
+      load(sxx, q + Derived::kSxx * S);
+      load(syy, q + Derived::kSyy * S);
+      load(szz, q + Derived::kSzz * S);
+      load(sxy, q + Derived::kSxy * S);
+      load(sxz, q + Derived::kSxz * S);
+      load(syz, q + Derived::kSyz * S);
       vx += mu * signed_sum<ex, ey, ez>(sxx, sxy, sxz);
       vy += mu * signed_sum<ex, ey, ez>(sxy, syy, syz);
       vz += mu * signed_sum<ex, ey, ez>(sxz, syz, szz);
     });
     const std::size_t n = row + std::size_t(x);
-    store(vxp + n, vx * 0.1);
-    store(vyp + n, vy * 0.1);
-    store(vzp + n, vz * 0.1);
+    vx *= 0.1;
+    vy *= 0.1;
+    vz *= 0.1;
+    store(vxp + n, vx);
+    store(vyp + n, vy);
+    store(vzp + n, vz);
   };
   if (x1 - x0 < 4) {  // too short for a vector
     for (int x = x0; x < x1; ++x)

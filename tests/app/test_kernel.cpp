@@ -184,16 +184,19 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   EXPECT_LE(relative_difference(b.vz, a.vz), 1e-14);
   // The bulk of the fast viscous pass reads mu and S at the block's compile-time stride; with a
   // stride of their own (as a field too large for it gets) the pass takes them field by field,
-  // node by node: the same operations, so the same bits.
-  ASSERT_EQ(b.viscous_in.stride(), fluid::kBlockStride);
-  fluid::Derived own(box.size(), std::ptrdiff_t(box.size()) + 40);
-  ASSERT_NE(own.viscous_in.stride(), fluid::kBlockStride);
-  for (int j = 0; j < fluid::Derived::kViscousIn; ++j)
-    std::copy(b.viscous_in.field(j), b.viscous_in.field(j) + box.size(), own.viscous_in.field(j));
-  fluid::fast::compute_viscous_force(box, own);
-  EXPECT_EQ(own.vx, b.vx);
-  EXPECT_EQ(own.vy, b.vy);
-  EXPECT_EQ(own.vz, b.vz);
+  // node by node: the same operations, so the same values. (Where the block could not be
+  // reserved, as under ulimit -v, both take the field-by-field pass: nothing to compare.)
+  if (b.viscous_in.stride() == fluid::kBlockStride) {
+    fluid::Derived own(box.size(), std::ptrdiff_t(box.size()) + 40);
+    ASSERT_NE(own.viscous_in.stride(), fluid::kBlockStride);
+    for (int j = 0; j < fluid::Derived::kViscousIn; ++j)
+      std::copy(b.viscous_in.field(j), b.viscous_in.field(j) + box.size(),
+                own.viscous_in.field(j));
+    fluid::fast::compute_viscous_force(box, own);
+    EXPECT_EQ(own.vx, b.vx);
+    EXPECT_EQ(own.vy, b.vy);
+    EXPECT_EQ(own.vz, b.vz);
+  }
   // The fast collide leaves dead nodes alone: its output holds their state already, as in
   // fluid::step (copy_dead_state); every other node of it starts as NaN, which the pass must
   // replace.

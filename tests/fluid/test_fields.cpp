@@ -8,6 +8,7 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 #include "fluid/grid.hpp"
@@ -102,7 +103,7 @@ std::uintptr_t address(const fluid::real* p) {
 TEST(FieldBlock, FieldsAtTheCompileTimeStrideZeroedAndDeepCopied) {
   const std::size_t n = 5000;
   fluid::FieldBlock b(3, n);
-  ASSERT_EQ(b.stride(), fluid::kBlockStride);
+  if (b.stride() != fluid::kBlockStride) GTEST_SKIP() << "the reservation refused: packed";
   EXPECT_EQ(b.count(), 3);
   EXPECT_EQ(b.size(), n);
   for (int j = 0; j < 3; ++j) {
@@ -122,8 +123,17 @@ TEST(FieldBlock, FieldsAtTheCompileTimeStrideZeroedAndDeepCopied) {
   EXPECT_EQ(d.field(2)[n - 1], 7.0);
   b = std::move(d);
   EXPECT_EQ(b.field(2)[n - 1], 7.0);
+  const fluid::FieldBlock& same = b;
+  b = same;  // copy-assigned to itself: unchanged
+  EXPECT_EQ(b.field(2)[n - 1], 7.0);
+  fluid::FieldBlock e;
+  e = b;
+  EXPECT_NE(e.field(2), b.field(2));
+  EXPECT_EQ(e.field(2)[n - 1], 7.0);
   b = fluid::FieldBlock(2, 10);
   EXPECT_EQ(b.size(), 10u);
+  EXPECT_EQ(e.field(2)[n - 1], 7.0);
+  EXPECT_THROW(fluid::FieldBlock(2, 100, 64), std::invalid_argument);
 }
 
 // A field larger than the compile-time stride allows gets a stride of its own (only mapped, not
@@ -146,7 +156,7 @@ TEST(FieldBlock, DerivedsFieldsAtTheirOwnPageOffsets) {
   const std::size_t n = (std::size_t(4) << 20) / sizeof(fluid::real);
   const fluid::Fields f(n);
   fluid::Derived d(n);
-  EXPECT_EQ(d.viscous_in.stride(), fluid::kBlockStride);
+  if (d.viscous_in.stride() != fluid::kBlockStride) GTEST_SKIP() << "the reservation refused";
   const fluid::FieldRef* refs[] = {&d.mu, &d.sxx, &d.syy, &d.szz, &d.sxy, &d.sxz, &d.syz};
   for (int j = 0; j < fluid::Derived::kViscousIn; ++j) {
     EXPECT_EQ(refs[j]->data(), d.viscous_in.field(j));
@@ -172,6 +182,16 @@ TEST(FieldBlock, DerivedsFieldsAtTheirOwnPageOffsets) {
   EXPECT_EQ(moved.syz.data(), moved.viscous_in.field(fluid::Derived::kSyz));
   EXPECT_EQ(moved.syz[n - 1], 5.0);
   EXPECT_EQ(copy.syz.size(), 0u);
+  // Assigned, by copy and by move: the FieldRefs follow the block.
+  fluid::Derived assigned(10);
+  assigned = moved;
+  EXPECT_EQ(assigned.mu.data(), assigned.viscous_in.field(fluid::Derived::kMu));
+  EXPECT_EQ(assigned.syz.data(), assigned.viscous_in.field(fluid::Derived::kSyz));
+  EXPECT_EQ(assigned.syz.size(), n);
+  EXPECT_EQ(assigned.syz[n - 1], 5.0);
+  assigned = fluid::Derived(20);
+  EXPECT_EQ(assigned.sxx.data(), assigned.viscous_in.field(fluid::Derived::kSxx));
+  EXPECT_EQ(assigned.sxx.size(), 20u);
   const std::string mode = huge_page_mode();
   if (mode == "always" || mode == "madvise") {
     fluid::real* last = d.viscous_in.field(fluid::Derived::kSyz);
@@ -198,7 +218,7 @@ TEST(FieldBlockDeathTest, PackedWhereTheAddressSpaceIsLimited) {
         rlimit limit{};
         getrlimit(RLIMIT_AS, &limit);
         limit.rlim_cur = rlim_t(1) << 30;  // 1 GiB: less than 7 fields at kBlockStride
-        setrlimit(RLIMIT_AS, &limit);
+        if (setrlimit(RLIMIT_AS, &limit) != 0) std::exit(2);
         fluid::Derived d(1000);
         const bool packed =
             d.viscous_in.stride() < fluid::kBlockStride &&
