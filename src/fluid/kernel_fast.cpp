@@ -528,7 +528,7 @@ void compute_viscous_force(const Box& box, Derived& derived) {
                        viscous_block_run<kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x0, x1,
                                                        node);
                      });
-  } else {  // a field too large for the block's stride: the fields read one by one
+  } else {  // the block packed (fields too large for kBlockStride, or the reservation refused)
     for_fd_nodes(box, node, dead, !derived.dead_viscous);
   }
   derived.dead_viscous = true;
@@ -646,8 +646,8 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
 // code around them, and where it did the pass ran 1.8x slower (part 5 (13)).
 template <int Cy, int S, int Part>
 __attribute__((noinline)) void sweep_row(const Box& box, const StreamConstants& k, const In f,
-               const DerivedView<const real> d, std::size_t row, double* base,
-               std::size_t stride) {
+                                         const DerivedView<const real> d, std::size_t row,
+                                         double* base, std::size_t stride) {
   if constexpr (S > 0) stride = S;
 #pragma omp simd
   for (int x = 0; x < box.nx; ++x)
@@ -818,4 +818,3 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
 }  // namespace fluid::fast
 
 #undef RBCFLOW_INLINE
-
