@@ -421,6 +421,16 @@ RBCFLOW_WALL_INLINE void add_chunk(Packed& s, const Packed& w, const double* v, 
   std::memcpy(&x, v + j, sizeof x);
   s += w * x;
 }
+// A chunk's weights loaded once into a register for the three components' FMAs. GCC 12 folds
+// the load into each FMA otherwise: three loads where one does, in loops that the loads bound
+// (the general rows of A, all in L1, took 25 % longer). Without AVX the vector is two registers
+// and the compiler's choice stands.
+RBCFLOW_WALL_INLINE void load_weights(Packed& x, const double* v) {
+  std::memcpy(&x, v, sizeof x);
+#ifdef __AVX__
+  asm("" : "+x"(x));
+#endif
+}
 // The lanes of three vectors summed, each (0 + 1) + (2 + 3): the pairs of a and b in one vector
 // (one shuffled add), then its halves; c's pairs in one short vector. About 11 vector operations
 // for the three sums, where summing each on its own took 18. (__builtin_shufflevector: GCC 12.)
@@ -450,7 +460,7 @@ RBCFLOW_WALL_INLINE void chunk_row(const ChunkedRows& m, std::size_t r, const do
   Packed s[2][3] = {{zero, zero, zero}, {zero, zero, zero}};
   auto chunk = [&](Packed (&sum)[3], std::size_t at) __attribute__((always_inline)) {
     Packed a;
-    std::memcpy(&a, weight + 4 * at, sizeof a);
+    load_weights(a, weight + 4 * at);
     for (int d = 0; d < 3; ++d)
       add_chunk(sum[d], a, base[d], offset[at]);
   };
@@ -496,7 +506,9 @@ void band_product(const RingRows::Band& r, const double* diagonal, const double*
     const Packed zero = {0, 0, 0, 0};
     Packed sum[3][2] = {{zero, zero}, {zero, zero}, {zero, zero}};
     for (std::ptrdiff_t d = -band; d <= band; ++d) {
-      const Packed w0 = load(b + d * size + s), w1 = load(b + d * size + s + 4);
+      Packed w0, w1;
+      load_weights(w0, b + d * size + s);
+      load_weights(w1, b + d * size + s + 4);
       for (int a = 0; a < 3; ++a) {
         sum[a][0] += w0 * load(in[a] + s + d);
         sum[a][1] += w1 * load(in[a] + s + d + 4);
