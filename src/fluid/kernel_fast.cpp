@@ -463,10 +463,16 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
   using P4 = double __attribute__((vector_size(32)));
   using R4 = real __attribute__((vector_size(4 * sizeof(real))));
   // (Vectors by reference: by value, a build without AVX warns of an ABI change.)
+  // Each value loaded once and held in a register: GCC 12 otherwise folds the load into every
+  // operation that uses it (S_xy, say, enters V_x and V_y), 114 loads for 58 values a neighbour
+  // set, and the loads bound this loop (two 32-byte loads a cycle).
   const auto load = [](P4& v, const real* p) __attribute__((always_inline)) {
     R4 r;
     std::memcpy(&r, p, sizeof r);
     v = __builtin_convertvector(r, P4);
+#ifdef __AVX__
+    asm("" : "+x"(v));
+#endif
   };
   const auto store = [](real* p, const P4& v) __attribute__((always_inline)) {
     const R4 r = __builtin_convertvector(v, R4);
@@ -724,12 +730,19 @@ std::array<int, 3> ensure_planes(const Box& box, const StreamConstants& k, const
 // The nodes [x0, x1) of row (y, z), dead: their pattern of dead neighbours: the moments of the
 // 15 populations pulled from pop (Eqs. 5-9), summed in registers in direction order and stored
 // once. Across the periodic x boundary of a whole box the pull reads the wrap columns.
+// g_I lies Q strides after f_I wherever f_I is pulled from (bounced back or not), so one address
+// a direction serves both: at a stride S known at compile time (Populations::fixed_strides, 0:
+// the row's own) g_I is a constant displacement from it, 15 addresses where there were 30, most
+// of them reloaded from the stack. Body: some direction has a body force (without one, adding
+// its zeros cost 15 loads and 15 additions for every 4 nodes).
+template <int S, bool Body>
 RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
                               std::size_t row, int y, int z, int x0, int x1, std::uint16_t dead,
                               const std::array<int, 3>& planes, Populations& pop) {
-  // Per direction, where the arrivals of x come from (pf[x], pg[x]) and the body force they gain.
+  // Per direction, where the arrivals of x come from (pf[x], and g at pf[x + gs]) and the body
+  // force they gain.
+  const std::ptrdiff_t gs = std::ptrdiff_t(Q) * (S > 0 ? S : pop.stride);
   const double* pf[Q];
-  const double* pg[Q];
   double body[Q];
   const int own = pop.slot_of_y[std::size_t(y)];
   for (int i = 0; i < Q; ++i) {
@@ -741,12 +754,10 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
                       ((dead >> lattice::opposite[i]) & 1u) != 0;
     if (wall) {
       pf[i] = pop.at(planes[1], own, lattice::opposite[i]);
-      pg[i] = pop.at(planes[1], own, Q + lattice::opposite[i]);
       body[i] = 0.0;
     } else {
       const int rs = pop.slot_of_y[std::size_t(box.y.neighbour(y, -cy))];
       pf[i] = pop.at(planes[std::size_t(1 - cz)], rs, i) - cx;
-      pg[i] = pop.at(planes[std::size_t(1 - cz)], rs, Q + i) - cx;
       body[i] = k.cb[i];
     }
   }
@@ -756,7 +767,8 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
     for_directions<0>([&](auto ic) __attribute__((always_inline)) {
       constexpr int I = decltype(ic)::value;
       phi += pf[I][x];
-      const double g = pg[I][x] + body[I];
+      double g = pf[I][x + gs];
+      if constexpr (Body) g += body[I];
       p += g;
       add_c<lattice::cx[I]>(ux, g);
       add_c<lattice::cy[I]>(uy, g);
@@ -768,6 +780,21 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
     next.ux[n] = real(ux);
     next.uy[n] = real(uy);
     next.uz[n] = real(uz);
+  }
+}
+
+// pull_bulk at the row stride's compile-time value.
+template <bool Body>
+void pull_run(const Box& box, const StreamConstants& k, const Out next, std::size_t row, int y,
+              int z, int x0, int x1, std::uint16_t dead, const std::array<int, 3>& planes,
+              Populations& pop) {
+  constexpr const int* fs = Populations::fixed_strides;
+  switch (pop.stride) {
+    case fs[0]: pull_bulk<fs[0], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
+    case fs[1]: pull_bulk<fs[1], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
+    case fs[2]: pull_bulk<fs[2], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
+    case fs[3]: pull_bulk<fs[3], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
+    default: pull_bulk<0, Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
   }
 }
 
@@ -783,6 +810,7 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
     k.cb[i] = 3.0 * lattice::E[i] *
               (lattice::cx[i] * p.body_force[0] + lattice::cy[i] * p.body_force[1] +
                lattice::cz[i] * p.body_force[2]);
+  const bool body = std::any_of(std::begin(k.cb), std::end(k.cb), [](double c) { return c != 0.0; });
   const int nx = box.nx;
   // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node)
   // in about 1 MB, the L2 of the cores this was tuned on. Where L2 is 512 KiB (Zen 3) they
@@ -807,7 +835,10 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
           const std::size_t row = box.index(0, y, z);
           over_row(box.row(y, z),
                    [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
-                     pull_bulk(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+                     if (body)
+                       pull_run<true>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+                     else
+                       pull_run<false>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
                    });
         }
       }
