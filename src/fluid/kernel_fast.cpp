@@ -464,8 +464,8 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
   using R4 = real __attribute__((vector_size(4 * sizeof(real))));
   // (Vectors by reference: by value, a build without AVX warns of an ABI change.)
   // Each value loaded once and held in a register: GCC 12 otherwise folds the load into every
-  // operation that uses it (S_xy, say, enters V_x and V_y), 114 loads for 58 values a neighbour
-  // set, and the loads bound this loop (two 32-byte loads a cycle).
+  // operation that uses it (S_xy, say, enters V_x and V_y): 113 loads in a 4-node step of the
+  // loop, 83 this way, and the loads bound it (two 32-byte loads a cycle on Zen 3).
   const auto load = [](P4& v, const real* p) __attribute__((always_inline)) {
     R4 r;
     std::memcpy(&r, p, sizeof r);
