@@ -310,11 +310,13 @@ RBCFLOW_INLINE void store_populations(const StreamConstants& k, const NodeFields
 struct FdRow {
   std::size_t at[Q];
   double sign[Q];
+  bool all_plus = true;  // every sign 1: a row away from the box walls (most of them)
   FdRow(const Box& box, int y, int z) {
     for (int i = 0; i < Q; ++i) {
       at[i] = box.index(0, box.y.neighbour(y, lattice::cy[i]), box.z.neighbour(z, lattice::cz[i])) +
               std::size_t(lattice::cx[i]);  // modulo 2^64: at[i] + x is the index for x >= 1
       sign[i] = box.y.sign(y, lattice::cy[i]) * box.z.sign(z, lattice::cz[i]);
+      all_plus = all_plus && sign[i] == 1.0;
     }
   }
   FdRow with_dead(std::uint16_t dead, std::size_t row) const {
@@ -323,6 +325,7 @@ struct FdRow {
       if ((dead >> i) & 1u) {
         r.at[i] = row;
         r.sign[i] = -1.0;
+        r.all_plus = false;
       }
     }
     return r;
@@ -415,6 +418,138 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too,
   });
 }
 
+// The bulk of the finite-difference passes in explicit short vectors (velocity_block_run,
+// viscous_block_run): 4 nodes of a row at a time, each neighbour's fields read at constant
+// distances from one address. The address goes through an empty asm, so that the compiler keeps
+// it as one register: otherwise it forms every field's address at every neighbour as an
+// induction variable of its own (42 for u, 98 for mu and S) and reloads them from the stack,
+// as in the plain loop; and a loop with an asm in it is not vectorised, hence the vectors.
+using P4 = double __attribute__((vector_size(32)));
+using R4 = real __attribute__((vector_size(4 * sizeof(real))));
+// (Vectors by reference: by value, a build without AVX warns of an ABI change.)
+// Each value loaded once and held in a register: GCC 12 otherwise folds the load into every
+// operation that uses it (S_xy, say, enters V_x and V_y): 113 loads in a 4-node step of the
+// viscous loop, 83 this way, and the loads bound it (two 32-byte loads a cycle on Zen 3).
+RBCFLOW_INLINE void load4(P4& v, const real* p) {
+  R4 r;
+  std::memcpy(&r, p, sizeof r);
+  v = __builtin_convertvector(r, P4);
+#ifdef __AVX__
+  asm("" : "+x"(v));
+#endif
+}
+RBCFLOW_INLINE void store4(real* p, const P4& v) {
+  const R4 r = __builtin_convertvector(v, R4);
+  std::memcpy(p, &r, sizeof r);
+}
+// q + bytes, for a field at a fixed distance from another (not a pointer into the same array,
+// hence the integers).
+RBCFLOW_INLINE const real* at_bytes(const real* q, std::ptrdiff_t bytes) {
+  return reinterpret_cast<const real*>(reinterpret_cast<std::uintptr_t>(q) + std::uintptr_t(bytes));
+}
+RBCFLOW_INLINE std::ptrdiff_t bytes_between(const real* a, const real* b) {
+  return std::ptrdiff_t(reinterpret_cast<std::uintptr_t>(b) - reinterpret_cast<std::uintptr_t>(a));
+}
+// four(x) for x = x0, x0 + 4, ... of a run with no dead neighbour; its last nodes, fewer than
+// 4, taken with the 4 before them as the run's last 4 (computed twice, the same values); a run
+// shorter than 4 node by node.
+template <class Four, class Node>
+RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, Four&& four,
+                               Node&& node) {
+  if (x1 - x0 < 4) {  // too short for a vector
+    for (int x = x0; x < x1; ++x)
+      node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+        return FdNeighbour{t.at[i] + std::size_t(x), t.sign[i]};
+      });
+    return;
+  }
+  int x = x0;
+  for (; x + 4 <= x1; x += 4)
+    four(x);
+  if (x < x1) four(x1 - 4);  // the last 4 again: each node's value is its own, the same bits
+}
+
+// S by Eq. 15 (velocity_derivatives_at, the same operations in the same order) on a run of a
+// row with no dead neighbour: u_y and u_z read at their fixed distances (in bytes) from u_x,
+// one address a neighbour. AllPlus: every sign 1 (a row away from the box walls), u * 1 being u.
+template <bool AllPlus, class Node>
+RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, const FdRow& t,
+                                       std::size_t row, int x0, int x1, Node&& node) {
+  const std::ptrdiff_t dy = bytes_between(f.ux, f.uy), dz = bytes_between(f.ux, f.uz);
+  auto four = [&](int x) __attribute__((always_inline)) {
+    P4 sxx = {0, 0, 0, 0}, syy = sxx, szz = sxx, sxy = sxx, sxz = sxx, syz = sxx;
+    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+      constexpr int I = decltype(ic)::value;
+      constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+      const real* q = f.ux + (t.at[I] + std::size_t(x));
+      asm("" : "+r"(q));
+      P4 ux, uy, uz;
+      load4(ux, q);
+      load4(uy, at_bytes(q, dy));
+      load4(uz, at_bytes(q, dz));
+      if constexpr (!AllPlus) {
+        ux = t.sign[I] * ux;
+        uy = t.sign[I] * uy;
+        uz = t.sign[I] * uz;
+      }
+      add_c<ex>(sxx, 2 * ux);  // S_ab = d_b u_a + d_a u_b (times 10)
+      add_c<ey>(syy, 2 * uy);
+      add_c<ez>(szz, 2 * uz);
+      add_c<ey>(sxy, ux);
+      add_c<ex>(sxy, uy);
+      add_c<ez>(sxz, ux);
+      add_c<ex>(sxz, uz);
+      add_c<ez>(syz, uy);
+      add_c<ey>(syz, uz);
+    });
+    const std::size_t n = row + std::size_t(x);
+    store4(d.sxx + n, sxx * 0.1);
+    store4(d.syy + n, syy * 0.1);
+    store4(d.szz + n, szz * 0.1);
+    store4(d.sxy + n, sxy * 0.1);
+    store4(d.sxz + n, sxz * 0.1);
+    store4(d.syz + n, syz * 0.1);
+  };
+  vector_run(t, row, x0, x1, four, node);
+}
+
+// The viscous force of Eq. 15 (viscous_force_at, the same operations in the same order) on a
+// run of a row with no dead neighbour, mu and S read from their block at the compile-time stride
+// S (Derived::viscous_in): the 7 fields at constant offsets from one address a neighbour.
+template <std::ptrdiff_t S, class Node>
+RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
+                                      const FdRow& t, std::size_t row, int x0, int x1,
+                                      Node&& node) {
+  auto four = [&](int x) __attribute__((always_inline)) {
+    P4 vx = {0, 0, 0, 0}, vy = vx, vz = vx;
+    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+      constexpr int I = decltype(ic)::value;
+      constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+      const real* q = block + (t.at[I] + std::size_t(x));
+      asm("" : "+r"(q));
+      P4 mu, sxx, syy, szz, sxy, sxz, syz;
+      load4(mu, q + Derived::kMu * S);
+      load4(sxx, q + Derived::kSxx * S);
+      load4(syy, q + Derived::kSyy * S);
+      load4(szz, q + Derived::kSzz * S);
+      load4(sxy, q + Derived::kSxy * S);
+      load4(sxz, q + Derived::kSxz * S);
+      load4(syz, q + Derived::kSyz * S);
+      vx += mu * signed_sum<ex, ey, ez>(sxx, sxy, sxz);
+      vy += mu * signed_sum<ex, ey, ez>(sxy, syy, syz);
+      vz += mu * signed_sum<ex, ey, ez>(sxz, syz, szz);
+    });
+    const std::size_t n = row + std::size_t(x);
+    vx *= 0.1;
+    vy *= 0.1;
+    vz *= 0.1;
+    store4(vxp + n, vx);
+    store4(vyp + n, vy);
+    store4(vzp + n, vz);
+  };
+  vector_run(t, row, x0, x1, four, node);
+}
+
 }  // namespace
 
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fields,
@@ -441,84 +576,18 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
       [&](std::size_t n) {
         d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
       },
-      !derived.dead_derivatives);
+      !derived.dead_derivatives,
+      [&](std::size_t row, const FdRow& t, int x0, int x1) __attribute__((always_inline)) {
+        auto node = [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+          velocity_derivatives_at(f, d, n, nb);
+        };
+        if (t.all_plus)
+          velocity_block_run<true>(f, d, t, row, x0, x1, node);
+        else
+          velocity_block_run<false>(f, d, t, row, x0, x1, node);
+      });
   derived.dead_derivatives = true;
 }
-
-namespace {
-
-// The viscous force of Eq. 15 (viscous_force_at, the same operations in the same order) on nodes
-// x0 .. x1 - 1 of a row with no dead neighbour, 4 nodes at a time in explicit short vectors, mu
-// and S read from their block at the compile-time stride S (Derived::viscous_in): one address a
-// neighbour, the 7 fields at constant offsets from it. The address goes through an empty asm, so
-// that the compiler keeps it as one register: otherwise it forms all 98 field addresses as
-// induction variables of their own and reloads them from the stack, as in the plain loop, and a
-// loop with an asm in it is not vectorised, hence the explicit vectors. A run's last nodes, fewer
-// than 4, are taken with the 4 before them as the last 4 of the run (computed twice, the same
-// values); a run shorter than 4 by viscous_force_at.
-template <std::ptrdiff_t S, class Node>
-RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
-                                      const FdRow& t, std::size_t row, int x0, int x1,
-                                      Node&& node) {
-  using P4 = double __attribute__((vector_size(32)));
-  using R4 = real __attribute__((vector_size(4 * sizeof(real))));
-  // (Vectors by reference: by value, a build without AVX warns of an ABI change.)
-  // Each value loaded once and held in a register: GCC 12 otherwise folds the load into every
-  // operation that uses it (S_xy, say, enters V_x and V_y): 113 loads in a 4-node step of the
-  // loop, 83 this way, and the loads bound it (two 32-byte loads a cycle on Zen 3).
-  const auto load = [](P4& v, const real* p) __attribute__((always_inline)) {
-    R4 r;
-    std::memcpy(&r, p, sizeof r);
-    v = __builtin_convertvector(r, P4);
-#ifdef __AVX__
-    asm("" : "+x"(v));
-#endif
-  };
-  const auto store = [](real* p, const P4& v) __attribute__((always_inline)) {
-    const R4 r = __builtin_convertvector(v, R4);
-    std::memcpy(p, &r, sizeof r);
-  };
-  auto four = [&](int x) __attribute__((always_inline)) {
-    P4 vx = {0, 0, 0, 0}, vy = vx, vz = vx;
-    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
-      constexpr int I = decltype(ic)::value;
-      constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
-      const real* q = block + (t.at[I] + std::size_t(x));
-      asm("" : "+r"(q));
-      P4 mu, sxx, syy, szz, sxy, sxz, syz;
-      load(mu, q + Derived::kMu * S);
-      load(sxx, q + Derived::kSxx * S);
-      load(syy, q + Derived::kSyy * S);
-      load(szz, q + Derived::kSzz * S);
-      load(sxy, q + Derived::kSxy * S);
-      load(sxz, q + Derived::kSxz * S);
-      load(syz, q + Derived::kSyz * S);
-      vx += mu * signed_sum<ex, ey, ez>(sxx, sxy, sxz);
-      vy += mu * signed_sum<ex, ey, ez>(sxy, syy, syz);
-      vz += mu * signed_sum<ex, ey, ez>(sxz, syz, szz);
-    });
-    const std::size_t n = row + std::size_t(x);
-    vx *= 0.1;
-    vy *= 0.1;
-    vz *= 0.1;
-    store(vxp + n, vx);
-    store(vyp + n, vy);
-    store(vzp + n, vz);
-  };
-  if (x1 - x0 < 4) {  // too short for a vector
-    for (int x = x0; x < x1; ++x)
-      node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-        return FdNeighbour{t.at[i] + std::size_t(x), t.sign[i]};
-      });
-    return;
-  }
-  int x = x0;
-  for (; x + 4 <= x1; x += 4)
-    four(x);
-  if (x < x1) four(x1 - 4);  // the last 4 again: each node's V is its own, the same bits
-}
-
-}  // namespace
 
 void compute_viscous_force(const Box& box, Derived& derived) {
   const DerivedView<real> d(derived);

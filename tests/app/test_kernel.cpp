@@ -246,6 +246,52 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
   expect_passes_agree(sim.fluid);
 }
 
+// The bulk of the velocity-derivative and viscous passes (4 nodes at a time in short vectors,
+// velocity_block_run and viscous_block_run) gives the values that the node-by-node code gives:
+// the same operations in the same order. The nodes at x = 0 and nx - 1 of a periodic box are
+// taken node by node; the fields turned along x by s put the nodes x = nx - s and nx - 1 - s
+// there, which the unturned box takes in the bulk (in the rows next to the box walls too,
+// where u has a sign). S and V equal, bit for bit, at every node of every row.
+TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
+  const fluid::Fluid fl = drop_in_channel();
+  const fluid::Box& box = fl.box;
+  auto turned = [&](const auto& field, int s) {
+    auto out = field;
+    for (int z = 0; z < box.nz; ++z)
+      for (int y = 0; y < box.ny; ++y)
+        for (int x = 0; x < box.nx; ++x)
+          out[box.index((x + s) % box.nx, y, z)] = field[box.index(x, y, z)];
+    return out;
+  };
+  fluid::Derived bulk(box.size());
+  fluid::fast::compute_derivatives(box, fl.params, fl.now, bulk);
+  fluid::fast::compute_viscous_force(box, bulk);
+  std::size_t compared = 0, differ = 0;
+  for (int s = 1; s < box.nx; s += 2) {  // x' = 0 and nx - 1: x = nx - s and nx - 1 - s
+    fluid::Fields now = fl.now;
+    for (auto field : {&fluid::Fields::phi, &fluid::Fields::p, &fluid::Fields::ux,
+                       &fluid::Fields::uy, &fluid::Fields::uz})
+      now.*field = turned(fl.now.*field, s);
+    fluid::Derived ends(box.size());
+    fluid::fast::compute_derivatives(box, fl.params, now, ends);
+    fluid::fast::compute_viscous_force(box, ends);
+    for (int z = 0; z < box.nz; ++z)
+      for (int y = 0; y < box.ny; ++y)
+        for (const int x : {box.nx - s, box.nx - 1 - s}) {
+          const std::size_t n = box.index(x, y, z), m = box.index((x + s) % box.nx, y, z);
+          ++compared;
+          for (auto field : {&fluid::Derived::sxx, &fluid::Derived::syy, &fluid::Derived::szz,
+                             &fluid::Derived::sxy, &fluid::Derived::sxz, &fluid::Derived::syz})
+            differ += (ends.*field)[m] != (bulk.*field)[n];
+          for (auto field : {&fluid::Derived::vx, &fluid::Derived::vy, &fluid::Derived::vz})
+            differ += (ends.*field)[m] != (bulk.*field)[n];
+        }
+  }
+  EXPECT_EQ(compared, box.size());  // every node, the bulk's among them
+  EXPECT_EQ(differ, 0u);
+  EXPECT_GT(relative_difference(bulk.sxy, fluid::Derived(box.size()).sxy), 0.0);  // not all 0
+}
+
 // Long rows cut the collide pass into tiles of 2 rows, so that the rows beside a tile (which
 // hold 5 populations only) lie next to the pipe's dead nodes and its edge runs.
 TEST(FastKernel, LongConstrictedPipeInSmallTilesAgreesWithTheReference) {
