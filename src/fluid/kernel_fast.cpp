@@ -469,6 +469,56 @@ RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, 
   if (x < x1) four(x1 - 4);  // the last 4 again: each node's value is its own, the same bits
 }
 
+// p0 and viscosity (phase_field.hpp, two_phase.hpp) on 4 nodes: the same operations in the same
+// order (std::clamp's comparisons as its definition has them).
+RBCFLOW_INLINE P4 p0_4(const PhaseFieldParams& pf, const P4& phi) {
+  return phi * pf.temperature / (1.0 - pf.b * phi) - pf.a * phi * phi;
+}
+RBCFLOW_INLINE P4 viscosity4(const FluidParams& p, const P4& phi) {
+  const Coexistence& c = p.coexistence;
+  const P4 v = (phi - c.phi_min) * (1.0 / (c.phi_max - c.phi_min));
+  const P4 zero = {0, 0, 0, 0}, one = {1, 1, 1, 1};
+  const P4 s = v < zero ? zero : (one < v ? one : v);
+  return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
+}
+
+// The gradient of phi, chem and mu (phi_derivatives_at, the same operations in the same order)
+// on a run of a row with no dead neighbour: each neighbour's phi loaded once (GCC folded it into
+// each of the 2 to 4 sums it enters: 44 loads a node's neighbours where 14 do).
+template <class Node>
+RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const DerivedView<real> d,
+                                  const FdRow& t, std::size_t row, int x0, int x1, Node&& node) {
+  auto four = [&](int x) __attribute__((always_inline)) {
+    P4 sum = {0, 0, 0, 0}, gx = sum, gy = sum, gz = sum;
+    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+      constexpr int I = decltype(ic)::value;
+      const real* q = f.phi + (t.at[I] + std::size_t(x));
+      asm("" : "+r"(q));
+      P4 ph;
+      load4(ph, q);
+      sum += ph;
+      add_c<lattice::cx[I]>(gx, ph);  // Eq. 15 (times 10)
+      add_c<lattice::cy[I]>(gy, ph);
+      add_c<lattice::cz[I]>(gz, ph);
+    });
+    const std::size_t n = row + std::size_t(x);
+    P4 phi;
+    load4(phi, f.phi + n);
+    gx *= 0.1;
+    gy *= 0.1;
+    gz *= 0.1;
+    const P4 lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
+    const P4 grad2 = gx * gx + gy * gy + gz * gz;
+    store4(d.gx + n, gx);
+    store4(d.gy + n, gy);
+    store4(d.gz + n, gz);
+    store4(d.chem + n,
+           p0_4(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
+    store4(d.mu + n, viscosity4(p, phi));
+  };
+  vector_run(t, row, x0, x1, four, node);
+}
+
 // S by Eq. 15 (velocity_derivatives_at, the same operations in the same order) on a run of a
 // row with no dead neighbour: u_y and u_z read at their fixed distances (in bytes) from u_x,
 // one address a neighbour. AllPlus: every sign 1 (a row away from the box walls), u * 1 being u.
@@ -567,7 +617,13 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
         d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * (-14.0 * phi / 5.0);
         d.mu[n] = viscosity(p, phi);
       },
-      !derived.dead_derivatives);
+      !derived.dead_derivatives,
+      [&](std::size_t row, const FdRow& t, int x0, int x1) __attribute__((always_inline)) {
+        phi_block_run(p, f, d, t, row, x0, x1,
+                      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+                        phi_derivatives_at(p, f, d, n, nb);
+                      });
+      });
   for_fd_nodes(
       box,
       [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {

@@ -246,12 +246,12 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
   expect_passes_agree(sim.fluid);
 }
 
-// The bulk of the velocity-derivative and viscous passes (4 nodes at a time in short vectors,
-// velocity_block_run and viscous_block_run) gives the values that the node-by-node code gives:
+// The bulk of the finite-difference passes (4 nodes at a time in short vectors: phi_block_run,
+// velocity_block_run, viscous_block_run) gives the values that the node-by-node code gives:
 // the same operations in the same order. The nodes at x = 0 and nx - 1 of a periodic box are
 // taken node by node; the fields turned along x by s put the nodes x = nx - s and nx - 1 - s
 // there, which the unturned box takes in the bulk (in the rows next to the box walls too,
-// where u has a sign). S and V equal, bit for bit, at every node of every row.
+// where u has a sign). grad phi, chem, mu, S and V equal, bit for bit, at every node.
 TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
   const fluid::Fluid fl = drop_in_channel();
   const fluid::Box& box = fl.box;
@@ -281,9 +281,12 @@ TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
           const std::size_t n = box.index(x, y, z), m = box.index((x + s) % box.nx, y, z);
           ++compared;
           for (auto field : {&fluid::Derived::sxx, &fluid::Derived::syy, &fluid::Derived::szz,
-                             &fluid::Derived::sxy, &fluid::Derived::sxz, &fluid::Derived::syz})
+                             &fluid::Derived::sxy, &fluid::Derived::sxz, &fluid::Derived::syz,
+                             &fluid::Derived::mu})
             differ += (ends.*field)[m] != (bulk.*field)[n];
-          for (auto field : {&fluid::Derived::vx, &fluid::Derived::vy, &fluid::Derived::vz})
+          for (auto field : {&fluid::Derived::gx, &fluid::Derived::gy, &fluid::Derived::gz,
+                             &fluid::Derived::chem, &fluid::Derived::vx, &fluid::Derived::vy,
+                             &fluid::Derived::vz})
             differ += (ends.*field)[m] != (bulk.*field)[n];
         }
   }
