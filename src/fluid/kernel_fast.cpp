@@ -427,15 +427,17 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too,
 using P4 = double __attribute__((vector_size(32)));
 using R4 = real __attribute__((vector_size(4 * sizeof(real))));
 // (Vectors by reference: by value, a build without AVX warns of an ABI change.)
-// Each value loaded once and held in a register: GCC 12 otherwise folds the load into every
-// operation that uses it (S_xy, say, enters V_x and V_y): 113 loads in a 4-node step of the
-// viscous loop, 83 this way, and the loads bound it (two 32-byte loads a cycle on Zen 3).
+// Hold: the value loaded once and kept in a register. GCC 12 otherwise folds the load into each
+// operation that uses it: phi enters 2 to 4 sums, 51 loads in a 4-node step of the phi bulk
+// where 20 hold them. In the viscous bulk holding took 83 loads and 207 instructions where
+// folding took 113 and 164, and it ran 5-12 % slower: there the compiler's choice stands.
+template <bool Hold = true>
 RBCFLOW_INLINE void load4(P4& v, const real* p) {
   R4 r;
   std::memcpy(&r, p, sizeof r);
   v = __builtin_convertvector(r, P4);
 #ifdef __AVX__
-  asm("" : "+x"(v));
+  if constexpr (Hold) asm("" : "+x"(v));
 #endif
 }
 RBCFLOW_INLINE void store4(real* p, const P4& v) {
@@ -578,13 +580,13 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
       const real* q = block + (t.at[I] + std::size_t(x));
       asm("" : "+r"(q));
       P4 mu, sxx, syy, szz, sxy, sxz, syz;
-      load4(mu, q + Derived::kMu * S);
-      load4(sxx, q + Derived::kSxx * S);
-      load4(syy, q + Derived::kSyy * S);
-      load4(szz, q + Derived::kSzz * S);
-      load4(sxy, q + Derived::kSxy * S);
-      load4(sxz, q + Derived::kSxz * S);
-      load4(syz, q + Derived::kSyz * S);
+      load4<false>(mu, q + Derived::kMu * S);
+      load4<false>(sxx, q + Derived::kSxx * S);
+      load4<false>(syy, q + Derived::kSyy * S);
+      load4<false>(szz, q + Derived::kSzz * S);
+      load4<false>(sxy, q + Derived::kSxy * S);
+      load4<false>(sxz, q + Derived::kSxz * S);
+      load4<false>(syz, q + Derived::kSyz * S);
       vx += mu * signed_sum<ex, ey, ez>(sxx, sxy, sxz);
       vy += mu * signed_sum<ex, ey, ez>(sxy, syy, syz);
       vz += mu * signed_sum<ex, ey, ez>(sxz, syz, szz);
