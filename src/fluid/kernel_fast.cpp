@@ -4,7 +4,8 @@
 //    instead of one sweep of the row per direction;
 //  * the directions are unrolled at compile time, so that every c_i component is a constant and
 //    the products with 0 and +-1 vanish;
-//  * the bulk of a row is one branch-free loop along x that the compiler vectorises; walls of the
+//  * the bulk of a row is one branch-free loop along x, vectorised (by the compiler in collide and
+//    stream, in explicit short vectors in the finite-difference passes); walls of the
 //    box only change per-row constants (the neighbour row, the mirror sign, bounce-back), and so
 //    do dead neighbours for the runs of nodes next to them that share one pattern of dead
 //    neighbours (Row::EdgeRun: along a pipe's axis whole rows); in the finite-difference passes
@@ -76,6 +77,22 @@ RBCFLOW_INLINE T signed_sum(T v0, V... v) {
 template <int I>
 RBCFLOW_INLINE double dot_c(double wx, double wy, double wz) {
   return signed_sum<lattice::cx[I], lattice::cy[I], lattice::cz[I]>(wx, wy, wz);
+}
+// The sums of S (Eq. 15, times 10) with the neighbour along c_I, where u is (ux, uy, uz):
+// S_ab = d_b u_a + d_a u_b. T: double, or a short vector of doubles (the same operations).
+template <int I, class T>
+RBCFLOW_INLINE void add_strain(T& sxx, T& syy, T& szz, T& sxy, T& sxz, T& syz, const T& ux,
+                               const T& uy, const T& uz) {
+  constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
+  add_c<ex>(sxx, 2 * ux);
+  add_c<ey>(syy, 2 * uy);
+  add_c<ez>(szz, 2 * uz);
+  add_c<ey>(sxy, ux);
+  add_c<ex>(sxy, uy);
+  add_c<ez>(sxz, ux);
+  add_c<ex>(sxz, uz);
+  add_c<ez>(syz, uy);
+  add_c<ey>(syz, uz);
 }
 
 // The fields as plain pointers, read once per pass, so that the loops keep them in registers
@@ -167,18 +184,9 @@ RBCFLOW_INLINE void velocity_derivatives_at(const In f, const DerivedView<real> 
   double sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
-    constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
     const FdNeighbour k = nb(I);
     const double ux = k.sign * f.ux[k.m], uy = k.sign * f.uy[k.m], uz = k.sign * f.uz[k.m];
-    add_c<ex>(sxx, 2 * ux);  // S_ab = d_b u_a + d_a u_b (times 10)
-    add_c<ey>(syy, 2 * uy);
-    add_c<ez>(szz, 2 * uz);
-    add_c<ey>(sxy, ux);
-    add_c<ex>(sxy, uy);
-    add_c<ez>(sxz, ux);
-    add_c<ex>(sxz, uz);
-    add_c<ez>(syz, uy);
-    add_c<ey>(syz, uz);
+    add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
   });
   d.sxx[n] = sxx * 0.1;
   d.syy[n] = syy * 0.1;
@@ -418,9 +426,10 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too,
   });
 }
 
-// The bulk of the finite-difference passes in explicit short vectors (velocity_block_run,
-// viscous_block_run): 4 nodes of a row at a time, each neighbour's fields read at constant
-// distances from one address. The address goes through an empty asm, so that the compiler keeps
+// The bulk of the finite-difference passes in explicit short vectors (phi_block_run,
+// velocity_block_run, viscous_block_run): 4 nodes of a row at a time, each neighbour's fields
+// read from one index (u's three fields) or one address (the block of mu and S, its fields at
+// constant offsets). The index or address goes through an empty asm, so that the compiler keeps
 // it as one register: otherwise it forms every field's address at every neighbour as an
 // induction variable of its own (42 for u, 98 for mu and S) and reloads them from the stack,
 // as in the plain loop; and a loop with an asm in it is not vectorised, hence the vectors.
@@ -430,7 +439,7 @@ using R4 = real __attribute__((vector_size(4 * sizeof(real))));
 // Hold: the value loaded once and kept in a register. GCC 12 otherwise folds the load into each
 // operation that uses it: phi enters 2 to 4 sums, 51 loads in a 4-node step of the phi bulk
 // where 20 hold them. In the viscous bulk holding took 83 loads and 207 instructions where
-// folding took 113 and 164, and it ran 5-12 % slower: there the compiler's choice stands.
+// folding took 113 and 164, and it ran 3-14 % slower: there the compiler's choice stands.
 template <bool Hold = true>
 RBCFLOW_INLINE void load4(P4& v, const real* p) {
   R4 r;
@@ -444,17 +453,13 @@ RBCFLOW_INLINE void store4(real* p, const P4& v) {
   const R4 r = __builtin_convertvector(v, R4);
   std::memcpy(p, &r, sizeof r);
 }
-// q + bytes, for a field at a fixed distance from another (not a pointer into the same array,
-// hence the integers).
-RBCFLOW_INLINE const real* at_bytes(const real* q, std::ptrdiff_t bytes) {
-  return reinterpret_cast<const real*>(reinterpret_cast<std::uintptr_t>(q) + std::uintptr_t(bytes));
-}
-RBCFLOW_INLINE std::ptrdiff_t bytes_between(const real* a, const real* b) {
-  return std::ptrdiff_t(reinterpret_cast<std::uintptr_t>(b) - reinterpret_cast<std::uintptr_t>(a));
+// The element `bytes` bytes after p (a multiple of the element's size, in p's array).
+RBCFLOW_INLINE const real* at_offset(const real* p, std::size_t bytes) {
+  return reinterpret_cast<const real*>(reinterpret_cast<const char*>(p) + bytes);
 }
 // four(x) for x = x0, x0 + 4, ... of a run with no dead neighbour; its last nodes, fewer than
-// 4, taken with the 4 before them as the run's last 4 (computed twice, the same values); a run
-// shorter than 4 node by node.
+// 4, taken with the nodes before them as the run's last 4 (those computed twice, the same
+// values); a run shorter than 4 node by node.
 template <class Four, class Node>
 RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, Four&& four,
                                Node&& node) {
@@ -472,7 +477,8 @@ RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, 
 }
 
 // p0 and viscosity (phase_field.hpp, two_phase.hpp) on 4 nodes: the same operations in the same
-// order (std::clamp's comparisons as its definition has them).
+// order (the clamp's comparisons equivalent to std::clamp's, NaN and -0 included). (Returned by
+// value: always inlined, so that no ABI is involved.)
 RBCFLOW_INLINE P4 p0_4(const PhaseFieldParams& pf, const P4& phi) {
   return phi * pf.temperature / (1.0 - pf.b * phi) - pf.a * phi * phi;
 }
@@ -486,7 +492,7 @@ RBCFLOW_INLINE P4 viscosity4(const FluidParams& p, const P4& phi) {
 
 // The gradient of phi, chem and mu (phi_derivatives_at, the same operations in the same order)
 // on a run of a row with no dead neighbour: each neighbour's phi loaded once (GCC folded it into
-// each of the 2 to 4 sums it enters: 44 loads a node's neighbours where 14 do).
+// each of the 2 to 4 sums it enters: 51 loads a 4-node step, 20 so).
 template <class Node>
 RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const DerivedView<real> d,
                                   const FdRow& t, std::size_t row, int x0, int x1, Node&& node) {
@@ -522,37 +528,30 @@ RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const Derive
 }
 
 // S by Eq. 15 (velocity_derivatives_at, the same operations in the same order) on a run of a
-// row with no dead neighbour: u_y and u_z read at their fixed distances (in bytes) from u_x,
-// one address a neighbour. AllPlus: every sign 1 (a row away from the box walls), u * 1 being u.
+// row with no dead neighbour: u's three fields at one index a neighbour, from their own first
+// elements (kept in registers). AllPlus: every sign 1 (a row away from the box walls), u * 1
+// being u.
 template <bool AllPlus, class Node>
 RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, const FdRow& t,
                                        std::size_t row, int x0, int x1, Node&& node) {
-  const std::ptrdiff_t dy = bytes_between(f.ux, f.uy), dz = bytes_between(f.ux, f.uz);
   auto four = [&](int x) __attribute__((always_inline)) {
     P4 sxx = {0, 0, 0, 0}, syy = sxx, szz = sxx, sxy = sxx, sxz = sxx, syz = sxx;
     for_directions<1>([&](auto ic) __attribute__((always_inline)) {
       constexpr int I = decltype(ic)::value;
-      constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
-      const real* q = f.ux + (t.at[I] + std::size_t(x));
-      asm("" : "+r"(q));
+      // The neighbour's offset in bytes through the asm (an index there would be scaled by a
+      // shift of its own at every neighbour).
+      std::size_t b = (t.at[I] + std::size_t(x)) * sizeof(real);
+      asm("" : "+r"(b));
       P4 ux, uy, uz;
-      load4(ux, q);
-      load4(uy, at_bytes(q, dy));
-      load4(uz, at_bytes(q, dz));
+      load4(ux, at_offset(f.ux, b));
+      load4(uy, at_offset(f.uy, b));
+      load4(uz, at_offset(f.uz, b));
       if constexpr (!AllPlus) {
         ux = t.sign[I] * ux;
         uy = t.sign[I] * uy;
         uz = t.sign[I] * uz;
       }
-      add_c<ex>(sxx, 2 * ux);  // S_ab = d_b u_a + d_a u_b (times 10)
-      add_c<ey>(syy, 2 * uy);
-      add_c<ez>(szz, 2 * uz);
-      add_c<ey>(sxy, ux);
-      add_c<ex>(sxy, uy);
-      add_c<ez>(sxz, ux);
-      add_c<ex>(sxz, uz);
-      add_c<ez>(syz, uy);
-      add_c<ey>(syz, uz);
+      add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
     });
     const std::size_t n = row + std::size_t(x);
     store4(d.sxx + n, sxx * 0.1);
@@ -608,11 +607,14 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
                          Derived& derived) {
   const In f(fields);
   const DerivedView<real> d(derived);
+  auto phi_node = [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+    phi_derivatives_at(p, f, d, n, nb);
+  };
+  auto velocity_node = [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
+    velocity_derivatives_at(f, d, n, nb);
+  };
   for_fd_nodes(
-      box,
-      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
-        phi_derivatives_at(p, f, d, n, nb);
-      },
+      box, phi_node,
       [&](std::size_t n) {  // as the reference leaves them: no neighbours summed
         const double phi = f.phi[n];
         d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
@@ -621,28 +623,19 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
       },
       !derived.dead_derivatives,
       [&](std::size_t row, const FdRow& t, int x0, int x1) __attribute__((always_inline)) {
-        phi_block_run(p, f, d, t, row, x0, x1,
-                      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
-                        phi_derivatives_at(p, f, d, n, nb);
-                      });
+        phi_block_run(p, f, d, t, row, x0, x1, phi_node);
       });
   for_fd_nodes(
-      box,
-      [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
-        velocity_derivatives_at(f, d, n, nb);
-      },
+      box, velocity_node,
       [&](std::size_t n) {
         d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
       },
       !derived.dead_derivatives,
       [&](std::size_t row, const FdRow& t, int x0, int x1) __attribute__((always_inline)) {
-        auto node = [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
-          velocity_derivatives_at(f, d, n, nb);
-        };
         if (t.all_plus)
-          velocity_block_run<true>(f, d, t, row, x0, x1, node);
+          velocity_block_run<true>(f, d, t, row, x0, x1, velocity_node);
         else
-          velocity_block_run<false>(f, d, t, row, x0, x1, node);
+          velocity_block_run<false>(f, d, t, row, x0, x1, velocity_node);
       });
   derived.dead_derivatives = true;
 }
@@ -717,6 +710,20 @@ struct Populations {
     return first + ((std::size_t(plane) * rows + row) * 2 * Q + component) * stride + pad;
   }
 };
+
+// fn(std::integral_constant<int, S>{}) for S the row stride when it is one of
+// Populations::fixed_strides, else for S = 0 (the stride known at run time only).
+template <class Fn>
+RBCFLOW_INLINE void with_fixed_stride(int stride, Fn&& fn) {
+  constexpr const int* fs = Populations::fixed_strides;
+  switch (stride) {
+    case fs[0]: fn(std::integral_constant<int, fs[0]>{}); break;
+    case fs[1]: fn(std::integral_constant<int, fs[1]>{}); break;
+    case fs[2]: fn(std::integral_constant<int, fs[2]>{}); break;
+    case fs[3]: fn(std::integral_constant<int, fs[3]>{}); break;
+    default: fn(std::integral_constant<int, 0>{});
+  }
+}
 
 // The rows of tile [ya, yb) and the rows next to it that its rows pull from.
 void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
@@ -820,14 +827,9 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
     double* const base = pop.at(ps, rs, 0);
     const std::size_t stride = std::size_t(pop.stride);
     const int cy = pop.row_cy[std::size_t(rs)];
-    constexpr const int* fs = Populations::fixed_strides;
-    switch (pop.stride) {
-      case fs[0]: compute_row<fs[0]>(cy, box, k, f, d, row, base, stride); break;
-      case fs[1]: compute_row<fs[1]>(cy, box, k, f, d, row, base, stride); break;
-      case fs[2]: compute_row<fs[2]>(cy, box, k, f, d, row, base, stride); break;
-      case fs[3]: compute_row<fs[3]>(cy, box, k, f, d, row, base, stride); break;
-      default: compute_row<0>(cy, box, k, f, d, row, base, stride);
-    }
+    with_fixed_stride(pop.stride, [&](auto fixed) {
+      compute_row<decltype(fixed)::value>(cy, box, k, f, d, row, base, stride);
+    });
     if (!box.slab.split()) wrap_columns(pop, base, k.pressure_drop);
   }
 }
@@ -915,14 +917,9 @@ template <bool Body>
 void pull_run(const Box& box, const StreamConstants& k, const Out next, std::size_t row, int y,
               int z, int x0, int x1, std::uint16_t dead, const std::array<int, 3>& planes,
               Populations& pop) {
-  constexpr const int* fs = Populations::fixed_strides;
-  switch (pop.stride) {
-    case fs[0]: pull_bulk<fs[0], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
-    case fs[1]: pull_bulk<fs[1], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
-    case fs[2]: pull_bulk<fs[2], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
-    case fs[3]: pull_bulk<fs[3], Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop); break;
-    default: pull_bulk<0, Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
-  }
+  with_fixed_stride(pop.stride, [&](auto fixed) {
+    pull_bulk<decltype(fixed)::value, Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+  });
 }
 
 }  // namespace

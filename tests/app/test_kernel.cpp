@@ -251,10 +251,18 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
 // the same operations in the same order. The nodes at x = 0 and nx - 1 of a periodic box are
 // taken node by node; the fields turned along x by s put the nodes x = nx - s and nx - 1 - s
 // there, which the unturned box takes in the bulk (in the rows next to the box walls too,
-// where u has a sign). grad phi, chem, mu, S and V equal, bit for bit, at every node.
+// where u has a sign). grad phi, chem, mu, S and V equal, bit for bit, at every node (nx even:
+// the turns s = 1, 3, ... take each x once). A few nodes have phi beyond the two phases', so
+// that the viscosity's clamp takes both of its ends.
 TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
-  const fluid::Fluid fl = drop_in_channel();
+  fluid::Fluid fl = drop_in_channel();
   const fluid::Box& box = fl.box;
+  ASSERT_EQ(box.nx % 2, 0);
+  const fluid::Coexistence& c = fl.params.coexistence;
+  for (int x = 3; x < box.nx; x += 5) {
+    fl.now.phi[box.index(x, 4, 3)] = c.phi_min - 0.01;
+    fl.now.phi[box.index(x, 7, 5)] = c.phi_max + 0.01;
+  }
   auto turned = [&](const auto& field, int s) {
     auto out = field;
     for (int z = 0; z < box.nz; ++z)
@@ -264,6 +272,9 @@ TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
     return out;
   };
   fluid::Derived bulk(box.size());
+  // Where the block could not be reserved (ulimit -v) the viscous pass is node by node in both.
+  if (bulk.viscous_in.stride() != fluid::kBlockStride)
+    std::printf("the block of mu and S not reserved: V compared node by node with itself\n");
   fluid::fast::compute_derivatives(box, fl.params, fl.now, bulk);
   fluid::fast::compute_viscous_force(box, bulk);
   std::size_t compared = 0, differ = 0;
