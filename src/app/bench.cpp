@@ -191,11 +191,14 @@ PipeTimes time_pipe(const BenchOptions& o) {
     const fluid::WallForcing& w = *sim.walls;
     // The rows of A still read, and the two stages of the others (RingRows): 4 band values or
     // 4 points' terms count as a chunk (a weight vector or none, and G or H by component).
+    // An entry of the rows taken 4 at a time (QuadRows) counts as a chunk too: a weight, and G
+    // by component for its 4 rows.
     const fluid::RingRows& rr = w.rings;
-    const double two_stage = double(rr.products());
-    r.a_products = (double(rr.a_entries) + two_stage) * w.iterations;
+    const double two_stage = double(rr.products()), quad_entries = double(w.quads.weight.size());
+    r.a_products = (double(rr.a_entries) + two_stage + 4 * quad_entries) * w.iterations;
     r.chunked_entries = r.a_products + double(w.spread.entries);
-    r.chunks = (double(rr.a_chunks) + two_stage / 4) * w.iterations + double(w.spread.chunks);
+    r.chunks = (double(rr.a_chunks) + two_stage / 4 + quad_entries) * w.iterations +
+               double(w.spread.chunks);
     r.wall_loads = fluid::wall_forcing_loads(w);
   }
   r.vertices = double(sim.membranes.cells.at(0).x.size());

@@ -328,6 +328,105 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     rr.h[c].assign(n, 0.0);
 }
 
+// WallForcing::quads from the rows of A that RingRows left general (see QuadRows); general then
+// keeps the others, and its counts of chunks and entries are taken again.
+void build_quad_rows(WallForcing& w, const geometry::WallPoints& p, const SparseRows& a) {
+  RingRows& rr = w.rings;
+  QuadRows& qr = w.quads;
+  const std::size_t n = p.x.size();
+  std::vector<std::size_t> start;  // ring i: points start[i] .. start[i + 1] (as build_ring_rows)
+  for (std::size_t k = 0; k < n; ++k)
+    if (k == 0 || p.x[k] != p.x[k - 1]) start.push_back(k);
+  start.push_back(n);
+  const std::size_t rings = start.size() - 1;
+  std::vector<std::size_t> ring(n);
+  for (std::size_t i = 0; i < rings; ++i)
+    for (std::size_t k = start[i]; k < start[i + 1]; ++k)
+      ring[k] = i;
+  auto size_of = [&](std::size_t i) { return start[i + 1] - start[i]; };
+  auto turn = [&](std::size_t j, std::size_t q) {  // point j turned q quarters
+    const std::size_t i = ring[j], f = start[i], size = size_of(i);
+    return f + (j - f + q * (size / 4)) % size;
+  };
+  std::vector<unsigned char> general(rings, 0), shared(rings, 0), quad(rings, 0);
+  for (std::uint32_t k : rr.general)
+    general[ring[k]] = 1;
+  for (std::size_t k : w.shared_local)
+    shared[ring[k]] = 1;
+  std::vector<double> row(n, 0.0);
+  for (std::size_t i = 0; i < rings; ++i) {
+    const std::size_t f = start[i], m = size_of(i) / 4;
+    bool same = general[i] && !shared[i] && m > 0 && size_of(i) % 4 == 0;
+    for (std::size_t k = f; k < f + m && same; ++k) {
+      double largest = 0;
+      for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
+        largest = std::max(largest, std::abs(a.value[e]));
+        same = same && size_of(ring[a.col[e]]) % 4 == 0;
+      }
+      // Row k turned against row k + q m, entry by entry, both ways (each entry of either found
+      // in the other, at its turned column).
+      auto matches = [&](std::size_t from, std::size_t to, std::size_t q) {
+        bool all = true;
+        for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
+          row[a.col[e]] = a.value[e];
+        for (std::size_t e = a.begin[from]; e < a.begin[from + 1] && all; ++e)
+          all = std::abs(row[turn(a.col[e], q)] - a.value[e]) <= 1e-13 * largest;
+        for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
+          row[a.col[e]] = 0.0;
+        return all;
+      };
+      for (std::size_t q = 1; q < 4 && same; ++q)
+        same = matches(k, k + q * m, q) && matches(k + q * m, k, 4 - q);
+    }
+    quad[i] = same ? 1 : 0;
+  }
+  // The rings the quads read, copied into gq in ring order: 8 values a group of 4 points.
+  std::vector<unsigned char> read(rings, 0);
+  for (std::size_t i = 0; i < rings; ++i) {
+    if (!quad[i]) continue;
+    for (std::size_t k = start[i]; k < start[i] + size_of(i) / 4; ++k)
+      for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e)
+        read[ring[a.col[e]]] = 1;
+  }
+  std::vector<std::size_t> at(rings, 0);
+  std::size_t values = 0;
+  for (std::size_t i = 0; i < rings; ++i) {
+    if (!read[i]) continue;
+    at[i] = values;
+    qr.rings.push_back({std::uint32_t(start[i]), std::uint32_t(size_of(i) / 4), values});
+    values += 2 * size_of(i);
+  }
+  for (int c = 0; c < 3; ++c)
+    qr.gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (QuadRows::groups)
+  for (std::size_t i = 0; i < rings; ++i) {
+    if (!quad[i]) continue;
+    const std::size_t m = size_of(i) / 4;
+    for (std::size_t k = start[i]; k < start[i] + m; ++k) {
+      QuadRows::Quad qd{std::uint32_t(k), std::uint32_t(m), qr.offset.size(), 0};
+      for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
+        const std::size_t j = a.col[e], i2 = ring[j], m2 = size_of(i2) / 4, s2 = j - start[i2];
+        qr.offset.push_back(std::uint32_t(at[i2] + 8 * (s2 % m2) + s2 / m2));
+        qr.weight.push_back(a.value[e]);
+      }
+      while ((qr.offset.size() - qd.begin) % 4 != 0) {  // padded with zeros: 4 entries a step
+        qr.offset.push_back(qr.offset[qd.begin]);
+        qr.weight.push_back(0.0);
+      }
+      qd.end = qr.offset.size();
+      qr.quads.push_back(qd);
+    }
+  }
+  std::vector<std::uint32_t> rest;
+  rr.a_chunks = rr.a_entries = 0;
+  for (std::uint32_t k : rr.general) {
+    if (quad[ring[k]]) continue;
+    rest.push_back(k);
+    rr.a_entries += a.begin[k + 1] - a.begin[k];
+    rr.a_chunks += w.a.pattern_begin[w.a.row_pattern[k] + 1] - w.a.pattern_begin[w.a.row_pattern[k]];
+  }
+  rr.general = std::move(rest);
+}
+
 // WallForcing::spread from the stencil's node-ordered weights (their points ascending per node).
 void build_spread(WallForcing& w) {
   const ibm::Stencil& s = w.stencil;
@@ -373,6 +472,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
                 rows.begin[k + 1] - rows.begin[k], w.stencil.points, std::uint32_t(k));
   w.a.done();
   build_ring_rows(w, points, rows, box.slab.split() ? double(box.slab.period) : double(box.nx));
+  build_quad_rows(w, points, rows);
   build_spread(w);
   for (int a = 0; a < 3; ++a) {
     w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
@@ -558,6 +658,48 @@ void near_rings(const RingRows::Ring& r, const RingRows::Term* terms, const doub
   }
 }
 
+// QuadRows::gq from G on one ring: group t holds points t + (r mod 4) m at r = 0..7.
+void copy_quads(const QuadRows::Ring& r, const double* const g[3], double* const gq[3]) {
+  const std::size_t m = r.m;
+  for (int a = 0; a < 3; ++a) {
+    const double* in = g[a] + r.first;
+    double* out = gq[a] + r.at;
+    for (std::size_t t = 0; t < m; ++t) {
+      const double v[4] = {in[t], in[t + m], in[t + 2 * m], in[t + 3 * m]};
+      for (int q = 0; q < 8; ++q)
+        out[8 * t + std::size_t(q)] = v[q % 4];
+    }
+  }
+}
+
+// The 4 rows of a quad (QuadRows), lane q the row first + q m, and their update next = G -
+// (U_0 + A G): four partial sums by component, the entries taken in turn, then added
+// (0 + 1) + (2 + 3): a fixed order, so the same bits for any thread count.
+void quad_product(const QuadRows::Quad& qd, const std::uint32_t* offset, const double* weight,
+                  const double* const gq[3], const double* const g[3], const double* const u[3],
+                  double* const next[3]) {
+  const Packed zero = {0, 0, 0, 0};
+  Packed s[4][3] = {{zero, zero, zero}, {zero, zero, zero}, {zero, zero, zero}, {zero, zero, zero}};
+  auto entry = [&](Packed (&sum)[3], std::size_t e) __attribute__((always_inline)) {
+    const Packed w4 = {weight[e], weight[e], weight[e], weight[e]};
+    for (int a = 0; a < 3; ++a)
+      add_chunk(sum[a], w4, gq[a], offset[e]);
+  };
+  for (std::size_t e = qd.begin; e < qd.end; e += 4) {  // a multiple of 4 (zeros after)
+    entry(s[0], e);
+    entry(s[1], e + 1);
+    entry(s[2], e + 2);
+    entry(s[3], e + 3);
+  }
+  for (int a = 0; a < 3; ++a) {
+    const Packed ag = (s[0][a] + s[1][a]) + (s[2][a] + s[3][a]);
+    for (int q = 0; q < 4; ++q) {
+      const std::size_t k = qd.first + std::size_t(q) * qd.m;
+      next[a][k] = g[a][k] - (u[a][k] + ag[q]);
+    }
+  }
+}
+
 // One iteration of Eqs. 21-24 on the points: next = G - (U_0 + A G), A G being the velocity that
 // spreading G adds, interpolated back. In a split box a shared point's row of A holds this slab's
 // nodes only: its A G (in a_g) is summed over the ranks and its next taken again.
@@ -567,16 +709,24 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
       next[a][k] = g[a][k] - (w.u_points[a][k] + ag[a]);
   };
   RingRows& rr = w.rings;
+  QuadRows& qr = w.quads;
   double* const h[3] = {rr.h[0].data(), rr.h[1].data(), rr.h[2].data()};
+  double* const gq[3] = {qr.groups(0), qr.groups(1), qr.groups(2)};
   const double* const u[3] = {w.u_points[0].data(), w.u_points[1].data(), w.u_points[2].data()};
 #pragma omp parallel
   {
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < qr.rings.size(); ++i)
+      copy_quads(qr.rings[i], g, gq);
+#pragma omp for schedule(static)  // its barrier: H and gq complete
     for (std::size_t b = 0; b < rr.bands.size(); ++b)
       band_product(rr.bands[b], rr.diagonal.data(), g, h);  // stage 1
 #pragma omp for schedule(static) nowait
     for (std::size_t i = 0; i < rr.rings.size(); ++i)  // stage 2
       near_rings(rr.rings[i], rr.terms.data(), h, g, u, next);
+#pragma omp for schedule(static) nowait
+    for (std::size_t q = 0; q < qr.quads.size(); ++q)
+      quad_product(qr.quads[q], qr.offset.data(), qr.weight.data(), gq, g, u, next);
 #pragma omp for schedule(static)
     for (std::size_t q = 0; q < rr.general.size(); ++q) {
       const std::size_t k = rr.general[q];
@@ -684,8 +834,14 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
     const double vector = 8 * std::floor(size / 8);
     stages += vector / 8 * (8 * terms + 12) + (size - vector) * (5 * terms + 6);
   }
+  // The rows 4 at a time: per entry its offset, weight and G by component; per quad G and U_0 of
+  // its 4 rows by component; and G copied into groups, 3 loads a point of the rings copied.
+  const QuadRows& qr = w.quads;
+  double quads = 5.0 * double(qr.weight.size()) + 24.0 * double(qr.quads.size());
+  for (const QuadRows::Ring& r : qr.rings)
+    quads += 3.0 * 4.0 * double(r.m);
   l.iterations = double(w.iterations) *
-                 (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) + stages);
+                 (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) + stages + quads);
   l.correction = 5.0 * double(w.spread.chunks) + 5.0 * double(w.stencil.nodes.size());
   return l;
 }

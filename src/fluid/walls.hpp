@@ -116,6 +116,44 @@ struct RingRows {
   }
 };
 
+// The rows of A that the section's quarter turns let be taken 4 at a time. A ring of n points
+// (n a multiple of 4, as make_wall_points places them) turned by a quarter about the pipe's axis
+// is itself, point s going to s + n/4; where the lattice, its walls and its dead nodes are
+// unchanged by that turn too (a section centred between nodes, the same faces in y and z), so
+// is A: A_{turn k, turn j} = A_kj. The 4 points s, s + m, s + 2m, s + 3m of a ring (m = n/4)
+// are a quad, and the 4 rows of a quad are one row's entries against G turned:
+//   (A G)_{k + q m} = sum over the entries (j, a) of row k of a G_{turn^q j}.
+// G is copied, ring by ring, into groups of the 4 turned points held twice (8 values: point
+// t' + (r mod 4) m' at r = 0..7), so that the 4 values a row's entry needs for the 4 rows are
+// one unaligned load at its place q' in its group: one weight and 3 loads an entry for 4 rows,
+// where a chunk of about 3.4 entries of one row took 5 loads, and a row's own work (its pattern,
+// its sums) done once for 4. A ring is taken this way only if each of its rows turned equals
+// row k entry by entry to 1e-14 of the row's largest; its columns' rings must have a multiple
+// of 4 points. The constriction's rows are these (the straight rings take two stages, RingRows).
+struct QuadRows {
+  struct Quad {
+    std::uint32_t first, m;   // its first point (row), and a quarter of its ring
+    std::size_t begin, end;   // its entries: offset[e] (in gq, its column's place), weight[e];
+                              // a multiple of 4, the last padded with zero weights
+  };
+  struct Ring {
+    std::uint32_t first, m;  // a ring whose G is copied into gq, at `at`
+    std::size_t at;
+  };
+  std::vector<Quad> quads;
+  std::vector<std::uint32_t> offset;
+  std::vector<double> weight;
+  std::vector<Ring> rings;
+  std::vector<double> gq[3];  // G by groups, per component (from groups(c))
+  std::size_t rows() const { return 4 * quads.size(); }
+  // Component c's first group, at a cache line boundary: a group's 4 values at any of its
+  // places then never straddle two lines.
+  double* groups(int c) {
+    const auto p = reinterpret_cast<std::uintptr_t>(gq[c].data());
+    return gq[c].data() + (64 - p % 64) % 64 / sizeof(double);
+  }
+};
+
 struct WallForcing {
   ibm::Stencil stencil;  // Peskin weights of every wall point, computed once (the wall is fixed)
   ibm::SeparableStencil separable;  // the same weights for the interpolations (less to read)
@@ -129,6 +167,7 @@ struct WallForcing {
   // x_m = stencil.nodes[m] (the stencil's node-ordered weights; base column the first point).
   ChunkedRows spread;
   RingRows rings;  // the rows of A taken in two stages (the others are read from `a`)
+  QuadRows quads;  // the rows of A taken 4 at a time (RingRows::general holds the rest)
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
@@ -178,8 +217,9 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 // not counting loop bookkeeping, by part: 64 a point for the interpolation by lines of 4 nodes
 // (3 components and the line's mask, 16 lines; 3 a counted node for the others); per iteration,
 // 5 a chunk of A (offset, weights, G by component) and 8 a row (its base and pattern, the
-// update) for the rows of A still read, and the two stages of RingRows as their loops issue them
-// (walls.cpp); and 5 a chunk and 5 a node (base, pattern, u) for the spread and correction (a
+// update) for the rows of A still read, the two stages of RingRows as their loops issue them
+// (walls.cpp), and for QuadRows 5 an entry, 24 a quad (G and U_0 of its 4 rows) and 3 a point
+// of the rings copied into its groups; and 5 a chunk and 5 a node (base, pattern, u) for the spread and correction (a
 // build without AVX splits each 32-byte load in two: the count is then low). rbcflow bench takes
 // this count at the rate of loads from L1 as the bound of each part.
 struct WallLoads {

@@ -84,9 +84,11 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
   EXPECT_GT(w.a.entries, 20 * w.stencil.points);  // each point overlaps many others
-  // The straight stretch's rings in two stages (RingRows), the constriction's rows from A.
+  // The straight stretch's rings in two stages (RingRows), the constriction's rows from A, 4 at
+  // a time by the section's quarter turns (QuadRows: the pipe centred between nodes).
   EXPECT_GT(w.rings.rows(), 0u);
-  EXPECT_GT(w.rings.general.size(), w.stencil.points / 2);
+  EXPECT_GT(w.quads.rows(), w.stencil.points / 2);
+  EXPECT_EQ(w.rings.rows() + w.quads.rows() + w.rings.general.size(), w.stencil.points);
   double seconds = 0;
   const double difference = relative_difference(w, box, &seconds);
   EXPECT_LT(difference, 1e-13);
@@ -146,9 +148,41 @@ TEST(WallForcing, RingsThatDifferSlightlyStayRowsOfA) {
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
   ASSERT_EQ(points.rings, 16);
   EXPECT_GT(w.rings.rows(), 0u);
-  EXPECT_GT(w.rings.general.size(), w.stencil.points / 3);
+  EXPECT_GT(w.rings.general.size() + w.quads.rows(), w.stencil.points / 3);
   double seconds = 0;
   EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
+}
+
+// The constriction's rows 4 at a time need A unchanged by the section's quarter turn. A square
+// constricted pipe centred between nodes has it (its perimeter's points turn into one another
+// too); off the centre, or with rings of 30 points (not a multiple of 4), the rows stay rows of
+// A. Each gives the forcing of the lattice iterations.
+TEST(WallForcing, QuarterTurnsTakeTheConstrictionsRowsFourAtATimeWhereTheLatticeHasThem) {
+  struct Case {
+    geometry::PipeShape shape;
+    double centre;
+    int points_per_ring;
+    bool quads;
+  };
+  for (const Case c : {Case{geometry::PipeShape::square, 8.5, 0, true},
+                       Case{geometry::PipeShape::circular, 8.3, 0, false},
+                       Case{geometry::PipeShape::circular, 8.5, 30, false}}) {
+    geometry::Pipe pipe;
+    pipe.shape = c.shape;
+    pipe.size = 11;
+    pipe.cy = pipe.cz = c.centre;
+    pipe.period = 16;
+    pipe.constriction = geometry::Constriction{3.0, 4.0, 7.0};
+    fluid::Box box(16, 18, 18, fluid::Face::wall, fluid::Face::wall);
+    box.set_dead(fluid::dead_nodes(box, pipe));
+    const geometry::WallPoints points = geometry::make_wall_points(pipe, c.points_per_ring, 1.0);
+    fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+    EXPECT_EQ(w.quads.rows() > 0, c.quads) << c.centre;
+    EXPECT_EQ(w.rings.rows() + w.quads.rows() + w.rings.general.size(), w.stencil.points);
+    EXPECT_GT(c.quads ? w.quads.rows() : w.rings.general.size(), w.stencil.points / 3);
+    double seconds = 0;
+    EXPECT_LT(relative_difference(w, box, &seconds), 1e-13) << c.centre;
+  }
 }
 
 // A chunk covers the 4 columns from its first (offsets from the row, cyclic): the ones absent
