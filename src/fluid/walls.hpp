@@ -127,9 +127,11 @@ struct RingRows {
 // t' + (r mod 4) m' at r = 0..7), so that the 4 values a row's entry needs for the 4 rows are
 // one unaligned load at its place q' in its group: one weight and 3 loads an entry for 4 rows,
 // where a chunk of about 3.4 entries of one row took 5 loads, and a row's own work (its pattern,
-// its sums) done once for 4. A ring is taken this way only if each of its rows turned equals
-// row k entry by entry to 1e-14 of the row's largest; its columns' rings must have a multiple
-// of 4 points. The constriction's rows are these (the straight rings take two stages, RingRows).
+// its sums) done once for 4 (the groups at cache lines: a load never straddles two; straddling,
+// a quarter of them did, the rows took 35 % longer). A ring is taken this way only if each of
+// its rows turned equals row k entry by entry, both ways, to 1e-13 of the row's largest (A's
+// own round-off reaches 1.2e-14 there); its columns' rings must have a multiple of 4 points.
+// The constriction's rows are these (the straight rings take two stages, RingRows).
 struct QuadRows {
   struct Quad {
     std::uint32_t first, m;   // its first point (row), and a quarter of its ring
