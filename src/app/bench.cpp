@@ -192,7 +192,8 @@ PipeTimes time_pipe(const BenchOptions& o) {
     // The rows of A still read, and the two stages of the others (RingRows): 4 band values or
     // 4 points' terms count as a chunk (a weight vector or none, and G or H by component).
     // An entry of the rows taken 4 at a time (QuadRows) counts as a chunk too: a weight, and G
-    // by component for its 4 rows.
+    // by component for its 4 rows (108 bytes where a chunk has 132; the copy of G into the
+    // groups not counted).
     const fluid::RingRows& rr = w.rings;
     const double two_stage = double(rr.products()), quad_entries = double(w.quads.weight.size());
     r.a_products = (double(rr.a_entries) + two_stage + 4 * quad_entries) * w.iterations;

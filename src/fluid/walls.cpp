@@ -421,8 +421,9 @@ void build_quad_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
   for (std::uint32_t k : rr.general) {
     if (quad[ring[k]]) continue;
     rest.push_back(k);
+    const std::uint32_t pattern = w.a.row_pattern[k];
     rr.a_entries += a.begin[k + 1] - a.begin[k];
-    rr.a_chunks += w.a.pattern_begin[w.a.row_pattern[k] + 1] - w.a.pattern_begin[w.a.row_pattern[k]];
+    rr.a_chunks += w.a.pattern_begin[pattern + 1] - w.a.pattern_begin[pattern];
   }
   rr.general = std::move(rest);
 }

@@ -68,10 +68,11 @@ void extend_cyclic(double* const v[3], std::size_t n, int reach);
 // row of A is about 14 chunks with their offsets.
 // A ring is taken this way only if every entry of its rows equals r A_{k'j} to 1e-14 of the
 // row's largest. That is checked entry by entry when it is built, so it holds wherever it is
-// used, constriction or not. The other rows stay rows of A: the constriction's and those of
-// rings within reach of it (4 along x), rings closer than 0.5 apart, the rings of a shared point
-// in a split box and those within reach of them, and any ring of a period too short to tell
-// its neighbours from their periodic images.
+// used, constriction or not. The other rows (general): the constriction's and those of rings
+// within reach of it (4 along x), rings closer than 0.5 apart, the rings of a shared point in a
+// split box and those within reach of them, and any ring of a period too short to tell its
+// neighbours from their periodic images. Where the section's quarter turns hold they are taken
+// 4 at a time (QuadRows); the rest stay rows of A.
 struct RingRows {
   // Stage 1 on one ring of `size` points from `first`: H_s = sum over d = -band .. band of
   // B_d[s] G_{(s + d) mod size}, B_d[s] = diagonal[values + (d + band) size + s] (the ring's
@@ -117,7 +118,8 @@ struct RingRows {
 };
 
 // The rows of A that the section's quarter turns let be taken 4 at a time. A ring of n points
-// (n a multiple of 4, as make_wall_points places them) turned by a quarter about the pipe's axis
+// (n a multiple of 4, as make_wall_points places them by the spacing; a points_per_ring that is
+// not refuses the quads) turned by a quarter about the pipe's axis
 // is itself, point s going to s + n/4; where the lattice, its walls and its dead nodes are
 // unchanged by that turn too (a section centred between nodes, the same faces in y and z), so
 // is A: A_{turn k, turn j} = A_kj. The 4 points s, s + m, s + 2m, s + 3m of a ring (m = n/4)
@@ -168,7 +170,7 @@ struct WallForcing {
   // The spread (Eq. 21): row m holds W(x_m - X_k) for the points k that reach the node
   // x_m = stencil.nodes[m] (the stencil's node-ordered weights; base column the first point).
   ChunkedRows spread;
-  RingRows rings;  // the rows of A taken in two stages (the others are read from `a`)
+  RingRows rings;  // the rows of A taken in two stages (the others: QuadRows, or read from `a`)
   QuadRows quads;  // the rows of A taken 4 at a time (RingRows::general holds the rest)
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
@@ -221,9 +223,10 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 // 5 a chunk of A (offset, weights, G by component) and 8 a row (its base and pattern, the
 // update) for the rows of A still read, the two stages of RingRows as their loops issue them
 // (walls.cpp), and for QuadRows 5 an entry, 24 a quad (G and U_0 of its 4 rows) and 3 a point
-// of the rings copied into its groups; and 5 a chunk and 5 a node (base, pattern, u) for the spread and correction (a
-// build without AVX splits each 32-byte load in two: the count is then low). rbcflow bench takes
-// this count at the rate of loads from L1 as the bound of each part.
+// of the rings copied into its groups; and 5 a chunk and 5 a node (base, pattern, u) for the
+// spread and correction (a build without AVX splits each 32-byte load in two: the count is
+// then low). rbcflow bench takes this count at the rate of loads from L1 as the bound of each
+// part.
 struct WallLoads {
   double interpolation = 0, iterations = 0, correction = 0;
   double total() const { return interpolation + iterations + correction; }

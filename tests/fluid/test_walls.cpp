@@ -134,8 +134,8 @@ TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
 
 // A constriction a thousand times too shallow to change the rings' point counts: its rings
 // differ from the straight ones by 1e-7 of a lattice unit, so their rows match r A_{k'j} to about
-// 1e-8 only. They must stay rows of A (the build's check of 1e-14 of a row's largest entry), or
-// the forcing would be off by that much.
+// 1e-8 only. They must not take two stages (the build's check of 1e-14 of a row's largest entry),
+// or the forcing would be off by that much; they stay rows of A, or are taken by quarter turns.
 TEST(WallForcing, RingsThatDifferSlightlyStayRowsOfA) {
   geometry::Pipe pipe;
   pipe.size = 11;
@@ -155,33 +155,36 @@ TEST(WallForcing, RingsThatDifferSlightlyStayRowsOfA) {
 
 // The constriction's rows 4 at a time need A unchanged by the section's quarter turn. A square
 // constricted pipe centred between nodes has it (its perimeter's points turn into one another
-// too); off the centre, or with rings of 30 points (not a multiple of 4), the rows stay rows of
-// A. Each gives the forcing of the lattice iterations.
+// too); off the centre (by 0.2, or by 1e-9 in z: the check's tolerance is 1e-13 of a row's
+// largest entry), or with rings of 30 points (not a multiple of 4), the rows stay rows of A.
+// Each gives the forcing of the lattice iterations.
 TEST(WallForcing, QuarterTurnsTakeTheConstrictionsRowsFourAtATimeWhereTheLatticeHasThem) {
   struct Case {
     geometry::PipeShape shape;
-    double centre;
+    double cy, cz;
     int points_per_ring;
     bool quads;
   };
-  for (const Case c : {Case{geometry::PipeShape::square, 8.5, 0, true},
-                       Case{geometry::PipeShape::circular, 8.3, 0, false},
-                       Case{geometry::PipeShape::circular, 8.5, 30, false}}) {
+  for (const Case c : {Case{geometry::PipeShape::square, 8.5, 8.5, 0, true},
+                       Case{geometry::PipeShape::circular, 8.3, 8.3, 0, false},
+                       Case{geometry::PipeShape::circular, 8.5, 8.5 + 1e-9, 0, false},
+                       Case{geometry::PipeShape::circular, 8.5, 8.5, 30, false}}) {
     geometry::Pipe pipe;
     pipe.shape = c.shape;
     pipe.size = 11;
-    pipe.cy = pipe.cz = c.centre;
+    pipe.cy = c.cy;
+    pipe.cz = c.cz;
     pipe.period = 16;
     pipe.constriction = geometry::Constriction{3.0, 4.0, 7.0};
     fluid::Box box(16, 18, 18, fluid::Face::wall, fluid::Face::wall);
     box.set_dead(fluid::dead_nodes(box, pipe));
     const geometry::WallPoints points = geometry::make_wall_points(pipe, c.points_per_ring, 1.0);
     fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
-    EXPECT_EQ(w.quads.rows() > 0, c.quads) << c.centre;
+    EXPECT_EQ(w.quads.rows() > 0, c.quads) << c.cy << " " << c.cz;
     EXPECT_EQ(w.rings.rows() + w.quads.rows() + w.rings.general.size(), w.stencil.points);
     EXPECT_GT(c.quads ? w.quads.rows() : w.rings.general.size(), w.stencil.points / 3);
     double seconds = 0;
-    EXPECT_LT(relative_difference(w, box, &seconds), 1e-13) << c.centre;
+    EXPECT_LT(relative_difference(w, box, &seconds), 1e-13) << c.cy << " " << c.cz;
   }
 }
 
