@@ -476,20 +476,6 @@ RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, 
   if (x < x1) four(x1 - 4);  // the last 4 again: each node's value is its own, the same bits
 }
 
-// p0 and viscosity (phase_field.hpp, two_phase.hpp) on 4 nodes: the same operations in the same
-// order (the clamp's comparisons equivalent to std::clamp's, NaN and -0 included). (Returned by
-// value: always inlined, so that no ABI is involved.)
-RBCFLOW_INLINE P4 p0_4(const PhaseFieldParams& pf, const P4& phi) {
-  return phi * pf.temperature / (1.0 - pf.b * phi) - pf.a * phi * phi;
-}
-RBCFLOW_INLINE P4 viscosity4(const FluidParams& p, const P4& phi) {
-  const Coexistence& c = p.coexistence;
-  const P4 v = (phi - c.phi_min) * (1.0 / (c.phi_max - c.phi_min));
-  const P4 zero = {0, 0, 0, 0}, one = {1, 1, 1, 1};
-  const P4 s = v < zero ? zero : (one < v ? one : v);
-  return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
-}
-
 // The gradient of phi, chem and mu (phi_derivatives_at, the same operations in the same order)
 // on a run of a row with no dead neighbour: each neighbour's phi loaded once (GCC folded it into
 // each of the 2 to 4 sums it enters: 51 loads a 4-node step, 20 so).
@@ -521,8 +507,8 @@ RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const Derive
     store4(d.gy + n, gy);
     store4(d.gz + n, gz);
     store4(d.chem + n,
-           p0_4(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
-    store4(d.mu + n, viscosity4(p, phi));
+           p0_of(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
+    store4(d.mu + n, viscosity_of(p, phi));
   };
   vector_run(t, row, x0, x1, four, node);
 }

@@ -17,9 +17,12 @@ struct Coexistence {
 };
 
 // p0(phi) = phi T / (1 - b phi) - a phi^2 (Eq. 13); inline, for the fluid kernels' inner loops.
-inline double p0(const PhaseFieldParams& pf, double phi) {
+// T: double, or a short vector of doubles (the fast kernel's bulk: the same operations).
+template <class T>
+inline T p0_of(const PhaseFieldParams& pf, T phi) {
   return phi * pf.temperature / (1.0 - pf.b * phi) - pf.a * phi * phi;
 }
+inline double p0(const PhaseFieldParams& pf, double phi) { return p0_of<double>(pf, phi); }
 // Chemical potential with d(mu)/d(phi) = p0'(phi) / phi (the equal-area rule in p against 1/phi).
 double chemical_potential(const PhaseFieldParams& pf, double phi);
 

@@ -2,7 +2,6 @@
 // Inamuro's two-phase lattice kinetic scheme (Eqs. 5-16) in the distribution-free form of
 // model.md §2: the populations f^c_i, g^c_i are functions of the macroscopic fields, so one
 // step is  derivatives -> viscous force -> pull-stream of f^c, g^c -> new phi, p, u.
-#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -58,12 +57,18 @@ struct Fluid {
 };
 
 // Viscosity from phi: mu_A + (mu_B - mu_A) clip((phi - phi_min)/(phi_max - phi_min), 0, 1).
-inline double viscosity(const FluidParams& p, double phi) {
+// T: double, or a short vector of doubles (the fast kernel's bulk: the same operations; the
+// clip's comparisons as std::clamp's, NaN and -0 included).
+template <class T>
+inline T viscosity_of(const FluidParams& p, T phi) {
   const Coexistence& c = p.coexistence;
   // A product with the reciprocal, which a loop computes once, not a division per node.
-  const double s = std::clamp((phi - c.phi_min) * (1.0 / (c.phi_max - c.phi_min)), 0.0, 1.0);
+  const T v = (phi - c.phi_min) * (1.0 / (c.phi_max - c.phi_min));
+  const T zero = T{}, one = zero + 1.0;
+  const T s = v < zero ? zero : (one < v ? one : v);
   return p.mu_outer + (p.mu_inner - p.mu_outer) * s;
 }
+inline double viscosity(const FluidParams& p, double phi) { return viscosity_of<double>(p, phi); }
 
 namespace reference {
 // Eqs. 13-16: chem = p0 - kappa phi lap(phi) - kappa/6 |grad phi|^2, grad phi, S, mu.

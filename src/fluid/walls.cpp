@@ -207,16 +207,23 @@ std::int64_t cyclic(std::int64_t d, std::int64_t n) {
   return d;
 }
 
+// The rings of the wall's points, the runs of points of one x: ring i is points start[i] ..
+// start[i + 1] of the returned start (its last entry the number of points).
+std::vector<std::size_t> ring_starts(const geometry::WallPoints& p) {
+  std::vector<std::size_t> start;
+  for (std::size_t k = 0; k < p.x.size(); ++k)
+    if (k == 0 || p.x[k] != p.x[k - 1]) start.push_back(k);
+  start.push_back(p.x.size());
+  return start;
+}
+
 // WallForcing::rings from the rows of A (see RingRows). The rings are the runs of points of one
 // x; period: the box's length along x.
 void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const SparseRows& a,
                      double period) {
   RingRows& rr = w.rings;
   const std::size_t n = p.x.size();
-  std::vector<std::size_t> start;  // ring i: points start[i] .. start[i + 1]
-  for (std::size_t k = 0; k < n; ++k)
-    if (k == 0 || p.x[k] != p.x[k - 1]) start.push_back(k);
-  start.push_back(n);
+  const std::vector<std::size_t> start = ring_starts(p);
   const int rings = int(start.size()) - 1;
   auto first_of = [&](int i) { return start[std::size_t(i)]; };
   auto size_of = [&](int i) { return start[std::size_t(i) + 1] - start[std::size_t(i)]; };
@@ -334,10 +341,7 @@ void build_quad_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
   RingRows& rr = w.rings;
   QuadRows& qr = w.quads;
   const std::size_t n = p.x.size();
-  std::vector<std::size_t> start;  // ring i: points start[i] .. start[i + 1] (as build_ring_rows)
-  for (std::size_t k = 0; k < n; ++k)
-    if (k == 0 || p.x[k] != p.x[k - 1]) start.push_back(k);
-  start.push_back(n);
+  const std::vector<std::size_t> start = ring_starts(p);
   const std::size_t rings = start.size() - 1;
   std::vector<std::size_t> ring(n);
   for (std::size_t i = 0; i < rings; ++i)
