@@ -26,6 +26,9 @@
 #include <utility>
 #include <vector>
 
+#include <omp.h>
+
+#include "fluid/tiles.hpp"
 #include "fluid/two_phase.hpp"
 #include "lattice/d3q15.hpp"
 
@@ -364,12 +367,12 @@ template <class Fn>
 void for_rows(const Box& box, Fn&& fn) {
   constexpr double cache = 1.0e6;        // bytes of L2 for one tile's three planes
   constexpr double bytes_per_node = 22 * 8;  // the fields one pass touches per node, at most
-  const int tile = std::min(std::max(int(cache / (3 * bytes_per_node * box.nx)) - 2, 2), box.ny);
-  const int tiles = (box.ny + tile - 1) / tile;
+  const Tiles tiles(box.ny, std::max(int(cache / (3 * bytes_per_node * box.nx)) - 2, 2),
+                    omp_get_max_threads());
 #pragma omp parallel for schedule(dynamic, 1)
-  for (int t = 0; t < tiles; ++t)
+  for (int t = 0; t < tiles.count; ++t)
     for (int z = 0; z < box.nz; ++z)
-      for (int y = t * tile; y < std::min(box.ny, (t + 1) * tile); ++y)
+      for (int y = tiles.begin(t); y < tiles.end(t); ++y)
         fn(y, z);
 }
 
@@ -926,18 +929,21 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
   // in about 1 MB, the L2 of the cores this was tuned on. Where L2 is 512 KiB (Zen 3) they
   // spill to L3; tiles small enough for it were slower there, their rows next to the tile
   // computed too often (docs/performance.md, part 5 (11) and (12)).
+  // The tiles do not depend on the number of threads: the rows beside a tile are computed by
+  // compute_row's 5-direction form, whose rounding may differ from the whole row's (FMAs
+  // contracted otherwise), so that their places must not move with the threads. Where one tile
+  // does not hold the plane, an even number of them shares them equally between 2 threads.
   constexpr double cache = 1.0e6;
-  const int tile =
-      std::min(std::max(int(cache / (3 * 2 * Q * 8.0 * Populations::stride_for(nx))) - 2, 2), box.ny);
-  const int tiles = (box.ny + tile - 1) / tile;
+  const int most = std::max(int(cache / (3 * 2 * Q * 8.0 * Populations::stride_for(nx))) - 2, 2);
+  const Tiles tiles(box.ny, most, box.ny > most ? 2 : 1);
 #pragma omp parallel
   {
     static thread_local Populations pop;
-    pop.reset(box, tile + 2);
+    pop.reset(box, tiles.largest + 2);
     pop.row_y.clear();
 #pragma omp for schedule(dynamic, 1)
-    for (int t = 0; t < tiles; ++t) {
-      const int ya = t * tile, yb = std::min(box.ny, ya + tile);
+    for (int t = 0; t < tiles.count; ++t) {
+      const int ya = tiles.begin(t), yb = tiles.end(t);
       tile_rows(box, ya, yb, pop);
       for (int z = 0; z < box.nz; ++z) {
         const std::array<int, 3> planes = ensure_planes(box, k, f, d, z, pop);

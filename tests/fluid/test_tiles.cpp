@@ -1,0 +1,42 @@
+// The fast kernel's tiles of rows (fluid::Tiles): every row in one tile, in order, no tile above
+// its largest size, sizes within one row of each other, a count that the threads divide.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "fluid/tiles.hpp"
+
+namespace {
+
+void expect_tiles(int ny, int most, int multiple, int count) {
+  const fluid::Tiles t(ny, most, multiple);
+  EXPECT_EQ(t.count, count) << ny << " rows, at most " << most << ", a multiple of " << multiple;
+  EXPECT_EQ(t.begin(0), 0);
+  EXPECT_EQ(t.end(t.count - 1), ny);
+  int smallest = ny, largest = 0;
+  for (int k = 0; k < t.count; ++k) {
+    EXPECT_EQ(t.end(k), k + 1 < t.count ? t.begin(k + 1) : ny);
+    const int size = t.end(k) - t.begin(k);
+    smallest = std::min(smallest, size);
+    largest = std::max(largest, size);
+  }
+  EXPECT_GE(smallest, 1);
+  EXPECT_LE(largest, most);
+  EXPECT_LE(largest - smallest, 1);
+  EXPECT_EQ(largest, t.largest);
+}
+
+TEST(Tiles, ShareThePlanesRowsEquallyAmongTheThreads) {
+  expect_tiles(56, 16, 2, 4);   // the paper's box, the derivatives' tiles: 14 rows each
+  expect_tiles(56, 16, 3, 6);   // 9 or 10 rows
+  expect_tiles(64, 12, 2, 6);   // 10 or 11 rows (12, 12, 12, 12, 12, 4 before)
+  expect_tiles(64, 7, 2, 10);   // collide at 128 x 64 x 64: 6 or 7 rows
+  expect_tiles(64, 7, 1, 10);
+  expect_tiles(56, 7, 2, 8);    // collide at the paper's size: 7 rows each, as before
+  expect_tiles(12, 26, 1, 1);   // one tile holds the plane
+  expect_tiles(12, 26, 2, 2);
+  expect_tiles(3, 2, 8, 3);     // never more tiles than rows
+  expect_tiles(1, 5, 2, 1);
+}
+
+}  // namespace
