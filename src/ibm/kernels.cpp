@@ -216,6 +216,15 @@ void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& l
   u += (Packed)line * w;
 }
 
+// The cache line after the one at v. The points go in the order of their first node, so that
+// the next points' lines lie one node further along x each (a pipe's points at one place in
+// their rings, ring after ring): 48 streams, more than the hardware's prefetchers follow (the
+// interpolation in the paper's pipe at 2 threads 0.45 -> 0.37 ms a step with this, on AMD Zen
+// 5; a line further ahead gained less, docs/performance.md, part 5 (15)).
+void prefetch_next_line(const lattice::real* v) {
+  __builtin_prefetch(reinterpret_cast<const char*>(v) + 64);
+}
+
 // A point whose x nodes are a line of 4 (Point::row): the 16 lines (ky, kz) as short vectors
 // along x, the 3 components summed per lane over (kz, ky), then the lanes (0 + 1) + (2 + 3).
 // The lanes of nodes that do not count (bits of Point::live) are cleared before the product, not
@@ -235,6 +244,9 @@ void interpolate_row(const SeparableStencil::Point& p, const lattice::real* cons
       std::memcpy(&live, kLineMasks.m[(p.live >> (4 * ky + 16 * kz)) & 15u], sizeof live);
       const Packed w = (wx * p.wy[ky]) * p.wz[kz];  // Eq. 18, as build_stencil
       const std::size_t n = p.y[ky] + p.z[kz] + p.x[0];
+      prefetch_next_line(f[0] + n);
+      prefetch_next_line(f[1] + n);
+      prefetch_next_line(f[2] + n);
       add_line(u0, f[0] + n, w, live);
       add_line(u1, f[1] + n, w, live);
       add_line(u2, f[2] + n, w, live);
