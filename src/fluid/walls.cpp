@@ -732,7 +732,7 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
 #pragma omp for schedule(static) nowait
     for (std::size_t q = 0; q < qr.quads.size(); ++q)
       quad_product(qr.quads[q], qr.offset.data(), qr.weight.data(), gq, g, u, next);
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) nowait  // the region's end is the barrier
     for (std::size_t q = 0; q < rr.general.size(); ++q) {
       const std::size_t k = rr.general[q];
       double r[3];
