@@ -47,6 +47,32 @@ int wrap(int j, int n) {
   return ((j % n) + n) % n;
 }
 
+// m.stencil and m.flagged from the vertices at xyz. The two are each a sort, independent: one
+// thread each. An error in either (a vertex beyond a wall face makes build_stencil throw) is
+// thrown again after the sections, the stencil's first.
+void build_stencil_and_flags(Membranes& m, const fluid::Box& box,
+                             const std::vector<double> (&xyz)[3]) {
+  std::exception_ptr error[2];
+#pragma omp parallel sections
+  {
+#pragma omp section
+    try {
+      ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
+                         m.stencil);
+    } catch (...) {
+      error[0] = std::current_exception();
+    }
+#pragma omp section
+    try {
+      flagged_nodes(m, box, m.flagged);
+    } catch (...) {
+      error[1] = std::current_exception();
+    }
+  }
+  for (const std::exception_ptr& e : error)
+    if (e) std::rethrow_exception(e);
+}
+
 }  // namespace
 
 void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
@@ -65,28 +91,14 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
     }
   }
   fluid::NodeForces& out = fluid.membrane;
-  // The stencil and the flagged nodes are each a sort, independent: one thread each. An error
-  // in either (a vertex beyond a wall face makes build_stencil throw) is thrown again after the
-  // sections, the stencil's first.
-  std::exception_ptr error[2];
-#pragma omp parallel sections
-  {
-#pragma omp section
-    try {
-      ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
-                         m.stencil);
-    } catch (...) {
-      error[0] = std::current_exception();
-    }
-#pragma omp section
-    try {
-      flagged_nodes(m, box, out.flagged);
-    } catch (...) {
-      error[1] = std::current_exception();
-    }
-  }
-  for (const std::exception_ptr& e : error)
-    if (e) std::rethrow_exception(e);
+  // Where every vertex reaches the nodes it reached at the last step, with a nonzero weight on
+  // each (it has stayed in its lattice cell), only the weights change: the flagged nodes are
+  // those cells' corners still, and the stencil needs no sort (the two sorts took about 90 us a
+  // step of the paper's cell on 2 threads: docs/performance.md, part 5 (15)).
+  if (!ibm::update_stencil_weights(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
+                                   m.stencil))
+    build_stencil_and_flags(m, box, xyz);
+  out.flagged = m.flagged;
   out.nodes = m.stencil.nodes;
   out.fx.resize(out.nodes.size());
   out.fy.resize(out.nodes.size());

@@ -36,6 +36,7 @@ struct Membranes {
   double velocity_alpha = 0.5;  // see interpolate_velocity
   bool conserve_volume = false;  // see conserve_volume
   ibm::Stencil stencil;         // every vertex of every cell, cell after cell
+  std::vector<std::size_t> flagged;  // flagged_nodes of the vertices the stencil was built for
   // In a box split over ranks every rank holds all cells; the stencil holds the nodes of this
   // slab, and the interpolated velocities are summed over the ranks (the same on all of them).
   fluid::Exchange* exchange = nullptr;

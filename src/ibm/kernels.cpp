@@ -65,6 +65,30 @@ Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std:
   return s;
 }
 
+namespace {
+
+// entry(node, w) for each node that point k reaches with a nonzero weight w (Eq. 18), in the
+// order of kz, ky, kx, skipping other slabs' nodes and dead ones.
+template <class Entry>
+void point_entries(const Grid& grid, double x, double y, double z, Kernel kernel, Entry&& entry) {
+  const Axis1D a[3] = {axis_weights(x, kernel), axis_weights(y, kernel), axis_weights(z, kernel)};
+  for (int kz = 0; kz < a[2].count; ++kz)
+    for (int ky = 0; ky < a[1].count; ++ky)
+      for (int kx = 0; kx < a[0].count; ++kx) {
+        const double w = a[0].w[kx] * a[1].w[ky] * a[2].w[kz];  // Eq. 18
+        if (w == 0.0) continue;
+        const int j[3] = {x_node(grid, a[0].first + kx),
+                          wrap_or_throw(a[1].first + ky, grid.ny, grid.periodic[1], 1),
+                          wrap_or_throw(a[2].first + kz, grid.nz, grid.periodic[2], 2)};
+        if (j[0] < 0) continue;  // another slab's node
+        const std::size_t node = grid.index(j[0], j[1], j[2]);
+        if (grid.dead && grid.dead[node]) continue;
+        entry(node, w);
+      }
+}
+
+}  // namespace
+
 void build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
                    const std::vector<double>& z, Kernel kernel, Stencil& s) {
   s.points = x.size();
@@ -75,27 +99,15 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
   s.node_begin.clear();
   s.node_point.clear();
   s.node_weight.clear();
+  s.node_entry.clear();
   s.work_point.clear();
   s.point_begin.push_back(0);
-  const int n[3] = {grid.nx, grid.ny, grid.nz};
   for (std::size_t k = 0; k < s.points; ++k) {
-    const Axis1D a[3] = {axis_weights(x[k], kernel), axis_weights(y[k], kernel),
-                         axis_weights(z[k], kernel)};
-    for (int kz = 0; kz < a[2].count; ++kz)
-      for (int ky = 0; ky < a[1].count; ++ky)
-        for (int kx = 0; kx < a[0].count; ++kx) {
-          const double w = a[0].w[kx] * a[1].w[ky] * a[2].w[kz];  // Eq. 18
-          if (w == 0.0) continue;
-          const int j[3] = {x_node(grid, a[0].first + kx),
-                            wrap_or_throw(a[1].first + ky, n[1], grid.periodic[1], 1),
-                            wrap_or_throw(a[2].first + kz, n[2], grid.periodic[2], 2)};
-          if (j[0] < 0) continue;  // another slab's node
-          const std::size_t node = grid.index(j[0], j[1], j[2]);
-          if (grid.dead && grid.dead[node]) continue;
-          s.point_node.push_back(node);
-          s.point_weight.push_back(w);
-          s.work_point.push_back(std::uint32_t(k));
-        }
+    point_entries(grid, x[k], y[k], z[k], kernel, [&](std::size_t node, double w) {
+      s.point_node.push_back(node);
+      s.point_weight.push_back(w);
+      s.work_point.push_back(std::uint32_t(k));
+    });
     s.point_begin.push_back(s.point_node.size());
   }
   // The transpose, grouped by node in increasing node order, each node's entries in their order:
@@ -116,8 +128,36 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
     }
     s.node_point.push_back(s.work_point[e]);
     s.node_weight.push_back(s.point_weight[e]);
+    s.node_entry.push_back(std::uint32_t(e));
   }
   s.node_begin.push_back(s.node_point.size());
+}
+
+bool update_stencil_weights(const Grid& grid, const std::vector<double>& x,
+                            const std::vector<double>& y, const std::vector<double>& z,
+                            Kernel kernel, Stencil& s) {
+  if (x.size() != s.points || s.point_begin.size() != s.points + 1) return false;
+  // The points' entries against the stencil's, weights into a work array until all match.
+  std::vector<double>& w = s.node_weight;  // its old values are rewritten below in any case
+  bool same = true;
+  std::size_t e = 0;
+  for (std::size_t k = 0; k < s.points && same; ++k) {
+    point_entries(grid, x[k], y[k], z[k], kernel, [&](std::size_t node, double weight) {
+      same = same && e < s.point_begin[k + 1] && s.point_node[e] == node;
+      if (same) w[e] = weight;  // node_weight as scratch: as many entries as point_weight
+      ++e;
+    });
+    same = same && e == s.point_begin[k + 1];
+  }
+  if (!same) {  // node_weight back from point_weight, which is untouched
+    for (std::size_t j = 0; j < s.node_entry.size(); ++j)
+      s.node_weight[j] = s.point_weight[s.node_entry[j]];
+    return false;
+  }
+  std::swap(s.point_weight, s.node_weight);
+  for (std::size_t j = 0; j < s.node_entry.size(); ++j)
+    s.node_weight[j] = s.point_weight[s.node_entry[j]];
+  return true;
 }
 
 // The nodes of point k + 8 are prefetched: a cell's vertices reach nodes scattered over the

@@ -43,6 +43,9 @@ struct Stencil {
   std::vector<std::size_t> node_begin;  // per reached node: range in node_point / node_weight
   std::vector<std::uint32_t> node_point;
   std::vector<double> node_weight;
+  // The entry (in point order) of each node-ordered entry: node_weight[j] =
+  // point_weight[node_entry[j]].
+  std::vector<std::uint32_t> node_entry;
   // build_stencil's work arrays, reused: (node, entry) pairs to sort, and each entry's point.
   std::vector<std::uint64_t> work;
   std::vector<std::uint32_t> work_point;
@@ -77,6 +80,14 @@ Stencil build_stencil(const Grid& grid, const std::vector<double>& x, const std:
 // nothing once its vectors have grown to their sizes.
 void build_stencil(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
                    const std::vector<double>& z, Kernel kernel, Stencil& s);
+// The weights of s, built by build_stencil for the same grid, kernel and number of points,
+// computed again for the points' new places, where each point still reaches the nodes it
+// reached, with a nonzero weight on each (a cell's vertices move by far less than a lattice
+// spacing a step): the same arrays as build_stencil would give, without its sort. Returns false,
+// s unchanged, where the nodes or the entries would differ: then build_stencil is needed.
+bool update_stencil_weights(const Grid& grid, const std::vector<double>& x,
+                            const std::vector<double>& y, const std::vector<double>& z,
+                            Kernel kernel, Stencil& s);
 
 // U_k = sum_x u(x) W(x - X_k) (Eq. 17) and G(x) = sum_k G_k W(x - X_k) dV (Eq. 21, dV = 1, one
 // value per reached node in s.nodes order), for the three components in one pass over the weights.

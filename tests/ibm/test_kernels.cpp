@@ -147,6 +147,58 @@ TEST(Stencil, DeadNodesAreSkipped) {
   EXPECT_EQ(s.nodes.size(), 26u);  // 3^3 nonzero weights at integer positions, minus the dead one
 }
 
+// The arrays of two stencils, all equal (the weights bit for bit).
+void expect_same_stencil(const Stencil& a, const Stencil& b) {
+  EXPECT_EQ(a.points, b.points);
+  EXPECT_EQ(a.point_begin, b.point_begin);
+  EXPECT_EQ(a.point_node, b.point_node);
+  EXPECT_EQ(a.point_weight, b.point_weight);
+  EXPECT_EQ(a.nodes, b.nodes);
+  EXPECT_EQ(a.node_begin, b.node_begin);
+  EXPECT_EQ(a.node_point, b.node_point);
+  EXPECT_EQ(a.node_weight, b.node_weight);
+  EXPECT_EQ(a.node_entry, b.node_entry);
+}
+
+// A cell's vertices move by far less than a spacing a step: where each stays in its lattice cell
+// the weights alone are computed again, and the stencil is the one a build gives; where one
+// leaves its cell, or gets a zero weight, the update refuses and leaves the stencil as it was.
+TEST(Stencil, WeightsOfPointsThatStayInTheirCellsAreUpdatedAsABuildGivesThem) {
+  Grid g = grid(12);
+  std::vector<unsigned char> dead(12 * 12 * 12, 0);
+  for (std::size_t n = 0; n < dead.size(); n += 11)
+    dead[n] = 1;
+  g.dead = dead.data();
+  for (const Kernel kernel : {Kernel::trilinear, Kernel::peskin4}) {
+    Points p = random_points(200, 2.1, 9.9, 5);
+    p.x[0] = 11.6;  // its kernel wraps across the periodic x boundary
+    Stencil s = build_stencil(g, p.x, p.y, p.z, kernel);
+    const std::vector<double> first = s.point_weight;
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> step(-0.01, 0.01);
+    for (int steps = 0; steps < 5; ++steps) {
+      for (std::vector<double>* c : {&p.x, &p.y, &p.z})
+        for (double& v : *c) {
+          const double w = v + step(rng);
+          if (std::floor(w) == std::floor(v) && w != std::floor(w)) v = w;  // in its cell
+        }
+      ASSERT_TRUE(update_stencil_weights(g, p.x, p.y, p.z, kernel, s));
+      const Stencil fresh = build_stencil(g, p.x, p.y, p.z, kernel);
+      expect_same_stencil(s, fresh);
+    }
+    EXPECT_NE(s.point_weight, first);  // the weights did change
+    const Stencil before = s;
+    for (const double to : {std::floor(p.y[7]) + 1.02, std::floor(p.y[7])}) {
+      Points q = p;
+      q.y[7] = to;  // into the next cell along y; onto a node (a zero weight)
+      EXPECT_FALSE(update_stencil_weights(g, q.x, q.y, q.z, kernel, s));
+      expect_same_stencil(s, before);
+    }
+    EXPECT_FALSE(update_stencil_weights(g, {5.5}, {5.5}, {5.5}, kernel, s));  // other points
+    expect_same_stencil(s, before);
+  }
+}
+
 TEST(Stencil, OneAndTwoThreadsSpreadIdentically) {
   const Grid g = grid(16);
   const Points p = random_points(400, 2.0, 13.0, 17);
