@@ -42,6 +42,16 @@ Grid grid(int n) {
   return g;
 }
 
+// grid(n) with every `every`-th node dead (held in dead).
+Grid grid_with_dead_nodes(int n, std::size_t every, std::vector<unsigned char>& dead) {
+  Grid g = grid(n);
+  dead.assign(std::size_t(n) * std::size_t(n) * std::size_t(n), 0);
+  for (std::size_t m = 0; m < dead.size(); m += every)
+    dead[m] = 1;
+  g.dead = dead.data();
+  return g;
+}
+
 struct Points {
   std::vector<double> x, y, z;
 };
@@ -164,11 +174,8 @@ void expect_same_stencil(const Stencil& a, const Stencil& b) {
 // the weights alone are computed again, and the stencil is the one a build gives; where one
 // leaves its cell, or gets a zero weight, the update refuses and leaves the stencil as it was.
 TEST(Stencil, WeightsOfPointsThatStayInTheirCellsAreUpdatedAsABuildGivesThem) {
-  Grid g = grid(12);
-  std::vector<unsigned char> dead(12 * 12 * 12, 0);
-  for (std::size_t n = 0; n < dead.size(); n += 11)
-    dead[n] = 1;
-  g.dead = dead.data();
+  std::vector<unsigned char> dead;
+  const Grid g = grid_with_dead_nodes(12, 11, dead);
   for (const Kernel kernel : {Kernel::trilinear, Kernel::peskin4}) {
     Points p = random_points(200, 2.1, 9.9, 5);
     p.x[0] = 11.6;  // its kernel wraps across the periodic x boundary
@@ -222,11 +229,8 @@ TEST(Stencil, OneAndTwoThreadsSpreadIdentically) {
 TEST(SeparableStencil, InterpolatesAsTheStencil) {
   // Points across the periodic x boundary and next to dead nodes; a field that is NaN at the dead
   // nodes, so that a dead node counted by mistake, even with a zero weight, would show.
-  Grid g = grid(16);
-  std::vector<unsigned char> dead(16 * 16 * 16, 0);
-  for (std::size_t n = 0; n < dead.size(); n += 7)
-    dead[n] = 1;
-  g.dead = dead.data();
+  std::vector<unsigned char> dead;
+  const Grid g = grid_with_dead_nodes(16, 7, dead);
   Points p = random_points(300, 2.0, 13.0, 23);
   p.x.push_back(0.3);  // reaches x = -1 -> 15
   p.y.push_back(6.0);  // an integer coordinate: zero weights at distance 2
