@@ -131,30 +131,28 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
     s.node_entry.push_back(std::uint32_t(e));
   }
   s.node_begin.push_back(s.node_point.size());
+  s.work_weight.resize(s.point_weight.size());  // for update_stencil_weights: no allocation there
 }
 
 bool update_stencil_weights(const Grid& grid, const std::vector<double>& x,
                             const std::vector<double>& y, const std::vector<double>& z,
                             Kernel kernel, Stencil& s) {
   if (x.size() != s.points || s.point_begin.size() != s.points + 1) return false;
-  // The points' entries against the stencil's, weights into a work array until all match.
-  std::vector<double>& w = s.node_weight;  // its old values are rewritten below in any case
+  // The points' entries against the stencil's, their weights into work_weight until all match.
+  std::vector<double>& w = s.work_weight;
+  w.resize(s.point_weight.size());
   bool same = true;
   std::size_t e = 0;
   for (std::size_t k = 0; k < s.points && same; ++k) {
     point_entries(grid, x[k], y[k], z[k], kernel, [&](std::size_t node, double weight) {
       same = same && e < s.point_begin[k + 1] && s.point_node[e] == node;
-      if (same) w[e] = weight;  // node_weight as scratch: as many entries as point_weight
+      if (same) w[e] = weight;
       ++e;
     });
     same = same && e == s.point_begin[k + 1];
   }
-  if (!same) {  // node_weight back from point_weight, which is untouched
-    for (std::size_t j = 0; j < s.node_entry.size(); ++j)
-      s.node_weight[j] = s.point_weight[s.node_entry[j]];
-    return false;
-  }
-  std::swap(s.point_weight, s.node_weight);
+  if (!same) return false;
+  std::swap(s.point_weight, w);
   for (std::size_t j = 0; j < s.node_entry.size(); ++j)
     s.node_weight[j] = s.point_weight[s.node_entry[j]];
   return true;
@@ -267,7 +265,7 @@ void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& l
 // The cache line after the one at v. The points go in the order of their first node, so that
 // the next points' lines lie one node further along x each (a pipe's points at one place in
 // their rings, ring after ring): 48 streams, more than the hardware's prefetchers follow (the
-// interpolation in the paper's pipe at 2 threads 0.45 -> 0.37 ms a step with this, on AMD Zen
+// interpolation in the paper's pipe at 2 threads 0.46 -> 0.38 ms a step with this, on AMD Zen
 // 5; a line further ahead gained less, docs/performance.md, part 5 (15)).
 void prefetch_next_line(const lattice::real* v) {
   __builtin_prefetch(reinterpret_cast<const char*>(v) + 64);

@@ -46,9 +46,11 @@ struct Stencil {
   // The entry (in point order) of each node-ordered entry: node_weight[j] =
   // point_weight[node_entry[j]].
   std::vector<std::uint32_t> node_entry;
-  // build_stencil's work arrays, reused: (node, entry) pairs to sort, and each entry's point.
+  // build_stencil's work arrays, reused: (node, entry) pairs to sort, and each entry's point;
+  // update_stencil_weights' new weights.
   std::vector<std::uint64_t> work;
   std::vector<std::uint32_t> work_point;
+  std::vector<double> work_weight;
 };
 
 // The same weights of Peskin's kernel in separable form, for interpolation: per point the 4
@@ -84,7 +86,8 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
 // computed again for the points' new places, where each point still reaches the nodes it
 // reached, with a nonzero weight on each (a cell's vertices move by far less than a lattice
 // spacing a step): the same arrays as build_stencil would give, without its sort. Returns false,
-// s unchanged, where the nodes or the entries would differ: then build_stencil is needed.
+// s unchanged (but for its work arrays), where the nodes or the entries would differ: then
+// build_stencil is needed. Throws as build_stencil does, s unchanged too.
 bool update_stencil_weights(const Grid& grid, const std::vector<double>& x,
                             const std::vector<double>& y, const std::vector<double>& z,
                             Kernel kernel, Stencil& s);

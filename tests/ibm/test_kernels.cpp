@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include "ibm/kernels.hpp"
 
@@ -202,6 +203,10 @@ TEST(Stencil, WeightsOfPointsThatStayInTheirCellsAreUpdatedAsABuildGivesThem) {
       expect_same_stencil(s, before);
     }
     EXPECT_FALSE(update_stencil_weights(g, {5.5}, {5.5}, {5.5}, kernel, s));  // other points
+    expect_same_stencil(s, before);
+    Points q = p;
+    q.y[3] = 11.5;  // its kernel beyond the wall face at y = 11: as build_stencil, an error
+    EXPECT_THROW(update_stencil_weights(g, q.x, q.y, q.z, kernel, s), std::invalid_argument);
     expect_same_stencil(s, before);
   }
 }
