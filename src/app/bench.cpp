@@ -153,6 +153,7 @@ struct PipeTimes {
   StepTimes t;
   fluid::WallForcing::Times walls;  // the medians of its parts
   double total = 0, nodes = 0, weights = 0, vertices = 0;
+  long stencil_builds = 0;  // timed steps that built the cell's stencil (not updated it)
   double a_products = 0;   // the products' multiply-adds per component, all iterations
   double chunked_entries = 0;  // those, and the spread's entries
   double chunks = 0;           // the products' chunks of 4 (all iterations), and the spread's
@@ -165,6 +166,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
   for (int s = 0; s < 2; ++s)
     time_step(sim);
   PipeTimes r;
+  const long builds_before = sim.membranes.stencil_builds;
   std::vector<double> fluid, walls, cells, total, wall_parts[3];
   for (long s = 0; s < o.steps; ++s) {
     StepTimes t;
@@ -179,6 +181,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
     wall_parts[1].push_back(sim.walls->last_times.iterations);
     wall_parts[2].push_back(sim.walls->last_times.correction);
   }
+  r.stencil_builds = sim.membranes.stencil_builds - builds_before;
   r.total = perf::median(total);
   r.t = {perf::median(fluid), perf::median(walls), perf::median(cells)};
   if (sim.walls) {
@@ -280,7 +283,10 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << fixed(100 * pipe.t.fluid / (pipe.total - pipe.t.walls + walls.bound_seconds(m)), 0)
       << " % with the wall forcing at its bound; at "
       << fixed(100 * fluid_total.seconds / pipe.total, 0)
-      << " % of the box's fluid step without walls (whose dead nodes the pipe skips)\n";
+      << " % of the box's fluid step without walls (whose dead nodes the pipe skips); the cell's "
+      << "stencil built in " << pipe.stencil_builds << " of " << o.steps
+      << " steps (its weights updated in the others: a cell from rest rarely leaves its lattice "
+         "cells)\n";
 
   nlohmann::json j;
   j["size"] = {o.nx, o.ny, o.nz};
@@ -292,6 +298,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["mlups_fluid_reference"] = reference.mlups();
   j["mlups_total"] = 1e-6 * pipe.nodes / pipe.total;
   j["mlups_pipe_fluid"] = 1e-6 * pipe.nodes / pipe.t.fluid;
+  j["cell_stencil_builds"] = pipe.stencil_builds;
   j["ms_derivatives"] = 1e3 * phases[0].seconds;
   j["ms_viscous"] = 1e3 * phases[1].seconds;
   j["ms_collide"] = 1e3 * phases[2].seconds;

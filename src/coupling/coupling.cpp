@@ -52,6 +52,7 @@ int wrap(int j, int n) {
 // thrown again after the sections, the stencil's first.
 void build_stencil_and_flags(Membranes& m, const fluid::Box& box,
                              const std::vector<double> (&xyz)[3]) {
+  ++m.stencil_builds;
   std::exception_ptr error[2];
 #pragma omp parallel sections
   {

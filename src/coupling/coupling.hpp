@@ -37,6 +37,7 @@ struct Membranes {
   bool conserve_volume = false;  // see conserve_volume
   ibm::Stencil stencil;         // every vertex of every cell, cell after cell
   std::vector<std::size_t> flagged;  // flagged_nodes of the vertices the stencil was built for
+  long stencil_builds = 0;  // steps that built the stencil (the others updated its weights)
   // In a box split over ranks every rank holds all cells; the stencil holds the nodes of this
   // slab, and the interpolated velocities are summed over the ranks (the same on all of them).
   fluid::Exchange* exchange = nullptr;

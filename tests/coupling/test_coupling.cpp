@@ -274,6 +274,58 @@ TEST(Coupling, MembraneFlagsAreTheCornersOfTheCellsHoldingAVertex) {
   EXPECT_EQ(others + expected.size(), box.size());
 }
 
+// A periodic box of 24 x 20 x 20 with one biconcave cell (D0 = 10 at (12.3, 9.7, 10.1)), its
+// forces spread once.
+struct OneCell {
+  fluid::Box box{24, 20, 20, fluid::Face::periodic, fluid::Face::periodic};
+  fluid::Fluid fl{box, fluid::FluidParams{}};
+  Membranes m;
+  OneCell() {
+    m.cells.push_back(make_test_cell(Shape::biconcave, 10.0, {12.3, 9.7, 10.1}));
+    coupling::spread_membrane_forces(m, fl);
+  }
+};
+
+// Vertices that stay in their lattice cells: the next step updates the stencil's weights, and
+// the stencil and the flags are those the vertices give (the flags the fluid sees too, in a new
+// fluid); a vertex that leaves its cell makes the step build them again.
+TEST(Coupling, StencilIsBuiltAgainOnlyWhereAVertexLeavesItsCell) {
+  OneCell c;
+  const fluid::Box& box = c.box;
+  fluid::Fluid& fl = c.fl;
+  Membranes& m = c.m;
+  EXPECT_EQ(m.stencil_builds, 1);
+  auto expect_as_built = [&](const fluid::Fluid& f) {
+    ibm::Stencil fresh;
+    std::vector<double> xyz[3];
+    for (const Vec3& v : m.cells[0].x) {
+      xyz[0].push_back(v.x);
+      xyz[1].push_back(v.y);
+      xyz[2].push_back(v.z);
+    }
+    ibm::build_stencil(coupling::grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
+                       fresh);
+    EXPECT_EQ(m.stencil.point_weight, fresh.point_weight);
+    EXPECT_EQ(m.stencil.node_weight, fresh.node_weight);
+    EXPECT_EQ(f.membrane.nodes, fresh.nodes);
+    std::vector<std::size_t> flagged;
+    coupling::flagged_nodes(m, box, flagged);
+    EXPECT_EQ(f.membrane.flagged, flagged);
+  };
+  for (Vec3& v : m.cells[0].x) {  // 1e-3 along x: in its cell still (none within 1e-3 of a face)
+    ASSERT_NE(std::floor(v.x + 1e-3), std::floor(v.x) + 1.0);
+    v.x += 1e-3;
+  }
+  fluid::Fluid other(box, fluid::FluidParams{});
+  coupling::spread_membrane_forces(m, other);
+  EXPECT_EQ(m.stencil_builds, 1);  // updated
+  expect_as_built(other);
+  m.cells[0].x[5].x = std::floor(m.cells[0].x[5].x) + 1.25;  // into the next cell
+  coupling::spread_membrane_forces(m, fl);
+  EXPECT_EQ(m.stencil_builds, 2);
+  expect_as_built(fl);
+}
+
 // phi from the meshes: the inside fraction of each node's unit cube sums to the mesh volume,
 // nodes whose cube the surface misses are phi_max (inside) or phi_min (outside) exactly.
 TEST(Coupling, InitialPhaseHoldsTheCellVolume) {
@@ -435,11 +487,9 @@ TEST(Coupling, MembraneFlagsDoNotWrapAcrossAWall) {
 // The time-centred vertex velocity of the run: U_j = u + alpha (V + F + body force) interpolated,
 // here with uniform fields, so U_j is exactly that sum; alpha = 0 is U_j = u (Eq. 25).
 TEST(Coupling, TimeCentredVelocityAddsHalfTheCollisionsMomentum) {
-  const fluid::Box box(24, 20, 20, fluid::Face::periodic, fluid::Face::periodic);
-  fluid::Fluid fl(box, fluid::FluidParams{});
-  Membranes m;
-  m.cells.push_back(make_test_cell(Shape::biconcave, 10.0, {12.3, 9.7, 10.1}));
-  coupling::spread_membrane_forces(m, fl);
+  OneCell c;
+  fluid::Fluid& fl = c.fl;
+  Membranes& m = c.m;
   const Vec3 a{0.0123, -0.0047, 0.0031}, v{2e-4, -3e-4, 5e-5};
   const std::array<double, 3> body = {1e-5, 0.0, -2e-5};
   std::fill(fl.now.ux.begin(), fl.now.ux.end(), a.x);
