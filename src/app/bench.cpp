@@ -285,8 +285,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << fixed(100 * fluid_total.seconds / pipe.total, 0)
       << " % of the box's fluid step without walls (whose dead nodes the pipe skips); the cell's "
       << "stencil built in " << pipe.stencil_builds << " of " << o.steps
-      << " steps (its weights updated in the others: a cell from rest rarely leaves its lattice "
-         "cells)\n";
+      << " steps (its weights updated in the others)\n";
 
   nlohmann::json j;
   j["size"] = {o.nx, o.ny, o.nz};
