@@ -913,6 +913,22 @@ void pull_run(const Box& box, const StreamConstants& k, const Out next, std::siz
 
 }  // namespace
 
+// Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node) in
+// about 2.5 MB, more than a core's L2 (1 MiB on Zen 5, 512 KiB on Zen 3), so that they are in
+// L2 and L3: tiles of about 20 rows. Where the 3 planes fitted L2 (tiles of 7 rows at
+// nx = 105 and 128 with 1 MB) collide took 14-20 % longer on Zen 5 (docs/performance.md,
+// part 5 (16)): each tile also computes the 2 rows beside it, a third more rows at 7.
+// The tiles do not depend on the number of threads: the rows beside a tile are computed by
+// compute_row's 5-direction form, whose rounding may differ from the whole row's (FMAs
+// contracted otherwise), so that their places must not move with the threads. Where one tile
+// does not hold the plane, an even number of them shares them equally between 2 threads.
+Tiles collide_tiles(const Box& box) {
+  constexpr double cache = 2.5e6;
+  const int most =
+      std::max(int(cache / (3 * 2 * Q * 8.0 * Populations::stride_for(box.nx))) - 2, 2);
+  return Tiles(box.ny, most, box.ny > most ? 2 : 1);
+}
+
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fields,
                         const Derived& derived, Fields& next_fields) {
   const In f(fields);
@@ -924,28 +940,22 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
               (lattice::cx[i] * p.body_force[0] + lattice::cy[i] * p.body_force[1] +
                lattice::cz[i] * p.body_force[2]);
   const bool body = std::any_of(std::begin(k.cb), std::end(k.cb), [](double c) { return c != 0.0; });
-  const int nx = box.nx;
-  // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node)
-  // in about 1 MB, the L2 of the cores this was tuned on. Where L2 is 512 KiB (Zen 3) they
-  // spill to L3; tiles small enough for it were slower there, their rows next to the tile
-  // computed too often (docs/performance.md, part 5 (11) and (12)).
-  // The tiles do not depend on the number of threads: the rows beside a tile are computed by
-  // compute_row's 5-direction form, whose rounding may differ from the whole row's (FMAs
-  // contracted otherwise), so that their places must not move with the threads. Where one tile
-  // does not hold the plane, an even number of them shares them equally between 2 threads.
-  constexpr double cache = 1.0e6;
-  const int most = std::max(int(cache / (3 * 2 * Q * 8.0 * Populations::stride_for(nx))) - 2, 2);
-  const Tiles tiles(box.ny, most, box.ny > most ? 2 : 1);
+  const Tiles tiles = collide_tiles(box);
+  // Where the threads outnumber the tiles, or do not divide them, each tile's planes go in
+  // chunks along z, so that the threads share tiles x chunks. A chunk's planes beside it are
+  // computed by compute_plane as every plane is: the chunks change no bit.
+  const Tiles chunks = plane_chunks(box.nz, tiles.count, omp_get_max_threads());
 #pragma omp parallel
   {
     static thread_local Populations pop;
     pop.reset(box, tiles.largest + 2);
     pop.row_y.clear();
 #pragma omp for schedule(dynamic, 1)
-    for (int t = 0; t < tiles.count; ++t) {
+    for (int b = 0; b < tiles.count * chunks.count; ++b) {
+      const int t = b / chunks.count, c = b % chunks.count;
       const int ya = tiles.begin(t), yb = tiles.end(t);
       tile_rows(box, ya, yb, pop);
-      for (int z = 0; z < box.nz; ++z) {
+      for (int z = chunks.begin(c); z < chunks.end(c); ++z) {
         const std::array<int, 3> planes = ensure_planes(box, k, f, d, z, pop);
         for (int y = ya; y < yb; ++y) {
           const std::size_t row = box.index(0, y, z);

@@ -7,6 +7,7 @@
 // 32 rows, the other 24.)
 #include <algorithm>
 #include <cstdint>
+#include <numeric>
 
 namespace fluid {
 
@@ -20,5 +21,13 @@ struct Tiles {
   int begin(int t) const { return int(std::int64_t(t) * ny / count); }
   int end(int t) const { return begin(t + 1); }
 };
+
+// The nz planes in chunks of consecutive planes, for a pass whose `tiles` tiles of rows must not
+// change with the number of threads (collide's): as many chunks (at most nz) as make
+// tiles x chunks a multiple of the threads, so that each thread takes the same number of
+// blocks. One chunk where the threads divide the tiles.
+inline Tiles plane_chunks(int nz, int tiles, int threads) {
+  return Tiles(nz, nz, threads / std::gcd(tiles, threads));
+}
 
 }  // namespace fluid

@@ -8,6 +8,7 @@
 #include "fluid/exchange.hpp"
 #include "fluid/grid.hpp"
 #include "fluid/phase_field.hpp"
+#include "fluid/tiles.hpp"
 
 namespace fluid {
 
@@ -87,6 +88,9 @@ void compute_viscous_force(const Box& box, Derived& d);
 // (copy_dead_state; step() does this once, Fluid::dead_state_in_both).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
                         Fields& next);
+// The tiles of rows that collide sweeps along z (each in chunks of planes, plane_chunks): the
+// same for any number of threads.
+Tiles collide_tiles(const Box& box);
 }  // namespace fast
 
 // At every dead node: u = 0 in f, and next gets f's state (phi, p, u = 0), the state that the

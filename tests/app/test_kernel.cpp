@@ -89,7 +89,6 @@ steps = 100
 
 // A drop in a channel: box walls in y, periodic z, a body force with the pressure drop, the
 // exact pressure moment: the rows where populations bounce back with the body force dropped.
-// Long rows (nx = 120) make the collide pass cut the rows into several tiles along y.
 fluid::Fluid drop_in_channel(int nx = 20, int ny = 12, int nz = 10,
                              fluid::Face fy = fluid::Face::wall,
                              fluid::Face fz = fluid::Face::periodic) {
@@ -142,20 +141,22 @@ std::pair<app::Simulation, app::Simulation> simulate_both(const io::Case& c, int
 
 }  // namespace
 
-// Rows long enough for several tiles of the collide pass (their edge rows pull from the next
-// tile's), periodic y (the tile at y = 0 pulls from y = ny - 1) and walls in z.
+// Rows enough for several tiles of the collide pass (their edge rows pull from the next tile's),
+// periodic y (the tile at y = 0 pulls from y = ny - 1) and walls in z.
 TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
-  const fluid::Fluid start = drop_in_channel(120, 22, 6, fluid::Face::periodic, fluid::Face::wall);
+  const fluid::Fluid start = drop_in_channel(120, 50, 6, fluid::Face::periodic, fluid::Face::wall);
+  ASSERT_EQ(fluid::fast::collide_tiles(start.box).count, 4);
   const auto [a, b] = step_both(start, 20);
   EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);  // the steps changed the flow
 }
 
 // The rows next to a tile get the populations of the 5 directions that point into it only;
-// with periodic y and ny = 3, long rows make tiles of 2 rows, and the one row left is the row
-// both below and above the first tile, pulled from along c_y = +1 and -1.
+// with periodic y and ny = 3, long rows make tiles of 1 and 2 rows, and the row of the first is
+// both below and above the second, pulled from along c_y = +1 and -1.
 TEST(FastKernel, RowBelowAndAboveATileAgreesWithTheReference) {
-  const fluid::Fluid start = drop_in_channel(300, 3, 4, fluid::Face::periodic, fluid::Face::wall);
+  const fluid::Fluid start = drop_in_channel(900, 3, 4, fluid::Face::periodic, fluid::Face::wall);
+  ASSERT_EQ(fluid::fast::collide_tiles(start.box).count, 2);
   const auto [a, b] = step_both(start, 10);
   // u_y is 20 times smaller than u_x here (7.5e-5 against 1.6e-3), and its round-off alone is
   // 1e-12 of its own size: each component is judged by the velocity's size (5e-14).
@@ -311,7 +312,7 @@ TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
 TEST(FastKernel, LongConstrictedPipeInSmallTilesAgreesWithTheReference) {
   const io::Case c = io::parse_case(R"(
 [lattice]
-nx = 300
+nx = 900
 ny = 14
 nz = 14
 [fluid]
@@ -330,6 +331,7 @@ min_diameter = 5.0
 )",
                                     "kernel");
   const auto [a, b] = simulate_both(c, 10);
+  EXPECT_EQ(fluid::fast::collide_tiles(a.fluid.box).largest, 2);
   ASSERT_FALSE(a.fluid.box.dead.empty());
   EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), 1e-12);
   EXPECT_GT(fluid::max_speed(a.fluid.box, a.fluid.now), 1e-5);  // the pipe flows
@@ -399,26 +401,56 @@ TEST(FastKernel, DeadNodesHoldTheirStateInBothBuffers) {
               1e-12 * fluid::total_phi(a.fluid));
 }
 
+// Collide's tiles of rows at the paper's size and at the bench's: 4 of 14 and 16 rows (3 planes of
+// a tile's populations, 2.2 and 2.4 MB), 2 for each of 2 threads.
+TEST(FastKernel, CollideTilesAreOfAbout20Rows) {
+  const fluid::Tiles paper =
+      fluid::fast::collide_tiles(fluid::Box(105, 56, 56, fluid::Face::wall, fluid::Face::wall));
+  EXPECT_EQ(paper.count, 4);
+  EXPECT_EQ(paper.largest, 14);
+  const fluid::Tiles bench =
+      fluid::fast::collide_tiles(fluid::Box(128, 64, 64, fluid::Face::wall, fluid::Face::wall));
+  EXPECT_EQ(bench.count, 4);
+  EXPECT_EQ(bench.largest, 16);
+}
+
+// 1, 2 and 3 threads: the pipe's collide in one tile of rows cut into 1, 2 and 3 chunks of planes;
+// the channel's in 4 tiles (1, 1 and 3 chunks), the threads sharing 4 or 12 blocks.
 TEST(FastKernel, ResultsAreTheSameForAnyNumberOfThreads) {
   const io::Case c = io::parse_case(kPipeWithCell, "kernel");
-  app::Simulation one = app::make_simulation(c), two = app::make_simulation(c);
   const int threads = omp_get_max_threads();
-  for (int s = 0; s < 20; ++s) {
-    omp_set_num_threads(1);
-    app::time_step(one);
-    omp_set_num_threads(2);
-    app::time_step(two);
+  std::vector<app::Simulation> sims;
+  std::vector<fluid::Fluid> channels;
+  const fluid::Fluid channel = drop_in_channel(120, 50, 6, fluid::Face::periodic, fluid::Face::wall);
+  ASSERT_EQ(fluid::fast::collide_tiles(channel.box).count, 4);
+  for (int t = 1; t <= 3; ++t) {
+    omp_set_num_threads(t);
+    sims.push_back(app::make_simulation(c));
+    channels.push_back(channel);
+    for (int s = 0; s < 20; ++s) {
+      app::time_step(sims.back());
+      if (s < 5) fluid::step(channels.back());
+    }
   }
   omp_set_num_threads(threads);
-  EXPECT_EQ(one.fluid.now.phi, two.fluid.now.phi);
-  EXPECT_EQ(one.fluid.now.p, two.fluid.now.p);
-  EXPECT_EQ(one.fluid.now.ux, two.fluid.now.ux);
-  EXPECT_EQ(one.fluid.now.uz, two.fluid.now.uz);
-  EXPECT_EQ(one.membranes.cells[0].x, two.membranes.cells[0].x);
+  ASSERT_EQ(fluid::fast::collide_tiles(sims[0].fluid.box).count, 1);
+  for (int t = 2; t <= 3; ++t) {
+    const app::Simulation& one = sims[0];
+    const app::Simulation& other = sims[std::size_t(t - 1)];
+    EXPECT_EQ(one.fluid.now.phi, other.fluid.now.phi) << t << " threads";
+    EXPECT_EQ(one.fluid.now.p, other.fluid.now.p) << t << " threads";
+    EXPECT_EQ(one.fluid.now.ux, other.fluid.now.ux) << t << " threads";
+    EXPECT_EQ(one.fluid.now.uz, other.fluid.now.uz) << t << " threads";
+    EXPECT_EQ(one.membranes.cells[0].x, other.membranes.cells[0].x) << t << " threads";
+    for (auto f : {&fluid::Fields::phi, &fluid::Fields::p, &fluid::Fields::ux,
+                          &fluid::Fields::uy, &fluid::Fields::uz})
+      EXPECT_EQ(channels[0].now.*f, channels[std::size_t(t - 1)].now.*f) << t << " threads";
+  }
+  EXPECT_GT(relative_difference(channels[0].now.uy, channel.now.uy), 1e-3);  // it stepped
   omp_set_num_threads(1);
-  const double s1 = fluid::total_phi(two.fluid);
+  const double s1 = fluid::total_phi(sims[1].fluid);
   omp_set_num_threads(2);
-  const double s2 = fluid::total_phi(two.fluid);
+  const double s2 = fluid::total_phi(sims[1].fluid);
   omp_set_num_threads(threads);
   EXPECT_EQ(s1, s2);  // sums in a fixed order
 }

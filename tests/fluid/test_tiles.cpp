@@ -39,4 +39,21 @@ TEST(Tiles, ShareThePlanesRowsEquallyAmongTheThreads) {
   expect_tiles(1, 5, 2, 1);
 }
 
+// Collide's tiles do not change with the threads; its chunks of planes make the blocks, tiles x
+// chunks, a multiple of the threads.
+TEST(Tiles, ChunksOfPlanesMakeTheBlocksAMultipleOfTheThreads) {
+  EXPECT_EQ(fluid::plane_chunks(56, 4, 1).count, 1);
+  EXPECT_EQ(fluid::plane_chunks(56, 4, 2).count, 1);
+  EXPECT_EQ(fluid::plane_chunks(56, 4, 4).count, 1);
+  EXPECT_EQ(fluid::plane_chunks(56, 4, 3).count, 3);   // 12 blocks, 4 a thread
+  EXPECT_EQ(fluid::plane_chunks(56, 4, 8).count, 2);
+  EXPECT_EQ(fluid::plane_chunks(56, 4, 6).count, 3);
+  EXPECT_EQ(fluid::plane_chunks(20, 1, 2).count, 2);
+  EXPECT_EQ(fluid::plane_chunks(3, 1, 8).count, 3);    // never more chunks than planes
+  const fluid::Tiles c = fluid::plane_chunks(56, 4, 3);
+  EXPECT_EQ(c.begin(0), 0);
+  EXPECT_EQ(c.end(2), 56);
+  EXPECT_LE(c.largest, 19);
+}
+
 }  // namespace
