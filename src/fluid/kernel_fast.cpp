@@ -430,43 +430,66 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too,
 }
 
 // The bulk of the finite-difference passes in explicit short vectors (phi_block_run,
-// velocity_block_run, viscous_block_run): 4 nodes of a row at a time, each neighbour's fields
+// velocity_block_run, viscous_block_run): L nodes of a row at a time, each neighbour's fields
 // read from one index (u's three fields) or one address (the block of mu and S, its fields at
 // constant offsets). The index or address goes through an empty asm, so that the compiler keeps
 // it as one register: otherwise it forms every field's address at every neighbour as an
 // induction variable of its own (42 for u, 98 for mu and S) and reloads them from the stack,
 // as in the plain loop; and a loop with an asm in it is not vectorised, hence the vectors.
-using P4 = double __attribute__((vector_size(32)));
-using R4 = real __attribute__((vector_size(4 * sizeof(real))));
+// L = 4 (256 bits of doubles), or 8 (512 bits) for the derivatives where the core has AVX-512:
+// on Zen 5 8 lanes took the derivatives 7 % faster and the viscous force 12-18 % slower
+// (docs/performance.md, part 5 (16)); GCC 12 takes the machine's -march=native as preferring
+// 256 bits, so that only the explicit vectors are 512 bits wide.
+template <int L>
+struct Lanes;
+template <>
+struct Lanes<4> {
+  using D = double __attribute__((vector_size(4 * sizeof(double))));
+  using R = real __attribute__((vector_size(4 * sizeof(real))));
+};
+template <>
+struct Lanes<8> {
+  using D = double __attribute__((vector_size(8 * sizeof(double))));
+  using R = real __attribute__((vector_size(8 * sizeof(real))));
+};
+#ifdef __AVX512F__
+constexpr int kDerivativeLanes = 8;
+#else
+constexpr int kDerivativeLanes = 4;
+#endif
+constexpr int kViscousLanes = 4;
 // (Vectors by reference: by value, a build without AVX warns of an ABI change.)
 // Hold: the value loaded once and kept in a register. GCC 12 otherwise folds the load into each
 // operation that uses it: phi enters 2 to 4 sums, 51 loads in a 4-node step of the phi bulk
 // where 20 hold them. In the viscous bulk holding took 83 loads and 207 instructions where
 // folding took 113 and 164, and it ran 3-14 % slower: there the compiler's choice stands.
-template <bool Hold = true>
-RBCFLOW_INLINE void load4(P4& v, const real* p) {
-  R4 r;
+template <int L, bool Hold = true>
+RBCFLOW_INLINE void load(typename Lanes<L>::D& v, const real* p) {
+  typename Lanes<L>::R r;
   std::memcpy(&r, p, sizeof r);
-  v = __builtin_convertvector(r, P4);
-#ifdef __AVX__
+  v = __builtin_convertvector(r, typename Lanes<L>::D);
+#ifdef __AVX512F__
+  if constexpr (Hold) asm("" : "+v"(v));
+#elif defined(__AVX__)
   if constexpr (Hold) asm("" : "+x"(v));
 #endif
 }
-RBCFLOW_INLINE void store4(real* p, const P4& v) {
-  const R4 r = __builtin_convertvector(v, R4);
+template <int L>
+RBCFLOW_INLINE void store(real* p, const typename Lanes<L>::D& v) {
+  const auto r = __builtin_convertvector(v, typename Lanes<L>::R);
   std::memcpy(p, &r, sizeof r);
 }
 // The element `bytes` bytes after p (a multiple of the element's size, in p's array).
 RBCFLOW_INLINE const real* at_offset(const real* p, std::size_t bytes) {
   return reinterpret_cast<const real*>(reinterpret_cast<const char*>(p) + bytes);
 }
-// four(x) for x = x0, x0 + 4, ... of a run with no dead neighbour; its last nodes, fewer than
-// 4, taken with the nodes before them as the run's last 4 (those computed twice, the same
-// values); a run shorter than 4 node by node.
-template <class Four, class Node>
-RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, Four&& four,
+// lanes(x) for x = x0, x0 + L, ... of a run with no dead neighbour; its last nodes, fewer than
+// L, taken with the nodes before them as the run's last L (those computed twice, the same
+// values); a run shorter than L node by node.
+template <int L, class Lanes, class Node>
+RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, Lanes&& lanes,
                                Node&& node) {
-  if (x1 - x0 < 4) {  // too short for a vector
+  if (x1 - x0 < L) {  // too short for a vector
     for (int x = x0; x < x1; ++x)
       node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
         return FdNeighbour{t.at[i] + std::size_t(x), t.sign[i]};
@@ -474,9 +497,9 @@ RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, 
     return;
   }
   int x = x0;
-  for (; x + 4 <= x1; x += 4)
-    four(x);
-  if (x < x1) four(x1 - 4);  // the last 4 again: each node's value is its own, the same bits
+  for (; x + L <= x1; x += L)
+    lanes(x);
+  if (x < x1) lanes(x1 - L);  // the last L again: each node's value is its own, the same bits
 }
 
 // The gradient of phi, chem and mu (phi_derivatives_at, the same operations in the same order)
@@ -485,35 +508,37 @@ RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, 
 template <class Node>
 RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const DerivedView<real> d,
                                   const FdRow& t, std::size_t row, int x0, int x1, Node&& node) {
-  auto four = [&](int x) __attribute__((always_inline)) {
-    P4 sum = {0, 0, 0, 0}, gx = sum, gy = sum, gz = sum;
+  constexpr int L = kDerivativeLanes;
+  using V = typename Lanes<L>::D;
+  auto lanes = [&](int x) __attribute__((always_inline)) {
+    V sum = {}, gx = sum, gy = sum, gz = sum;
     for_directions<1>([&](auto ic) __attribute__((always_inline)) {
       constexpr int I = decltype(ic)::value;
       const real* q = f.phi + (t.at[I] + std::size_t(x));
       asm("" : "+r"(q));
-      P4 ph;
-      load4(ph, q);
+      V ph;
+      load<L>(ph, q);
       sum += ph;
       add_c<lattice::cx[I]>(gx, ph);  // Eq. 15 (times 10)
       add_c<lattice::cy[I]>(gy, ph);
       add_c<lattice::cz[I]>(gz, ph);
     });
     const std::size_t n = row + std::size_t(x);
-    P4 phi;
-    load4(phi, f.phi + n);
+    V phi;
+    load<L>(phi, f.phi + n);
     gx *= 0.1;
     gy *= 0.1;
     gz *= 0.1;
-    const P4 lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
-    const P4 grad2 = gx * gx + gy * gy + gz * gz;
-    store4(d.gx + n, gx);
-    store4(d.gy + n, gy);
-    store4(d.gz + n, gz);
-    store4(d.chem + n,
+    const V lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
+    const V grad2 = gx * gx + gy * gy + gz * gz;
+    store<L>(d.gx + n, gx);
+    store<L>(d.gy + n, gy);
+    store<L>(d.gz + n, gz);
+    store<L>(d.chem + n,
            p0_of(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
-    store4(d.mu + n, viscosity_of(p, phi));
+    store<L>(d.mu + n, viscosity_of(p, phi));
   };
-  vector_run(t, row, x0, x1, four, node);
+  vector_run<L>(t, row, x0, x1, lanes, node);
 }
 
 // S by Eq. 15 (velocity_derivatives_at, the same operations in the same order) on a run of a
@@ -523,18 +548,20 @@ RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const Derive
 template <bool AllPlus, class Node>
 RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, const FdRow& t,
                                        std::size_t row, int x0, int x1, Node&& node) {
-  auto four = [&](int x) __attribute__((always_inline)) {
-    P4 sxx = {0, 0, 0, 0}, syy = sxx, szz = sxx, sxy = sxx, sxz = sxx, syz = sxx;
+  constexpr int L = kDerivativeLanes;
+  using V = typename Lanes<L>::D;
+  auto lanes = [&](int x) __attribute__((always_inline)) {
+    V sxx = {}, syy = sxx, szz = sxx, sxy = sxx, sxz = sxx, syz = sxx;
     for_directions<1>([&](auto ic) __attribute__((always_inline)) {
       constexpr int I = decltype(ic)::value;
       // The neighbour's offset in bytes through the asm (an index there would be scaled by a
       // shift of its own at every neighbour).
       std::size_t b = (t.at[I] + std::size_t(x)) * sizeof(real);
       asm("" : "+r"(b));
-      P4 ux, uy, uz;
-      load4(ux, at_offset(f.ux, b));
-      load4(uy, at_offset(f.uy, b));
-      load4(uz, at_offset(f.uz, b));
+      V ux, uy, uz;
+      load<L>(ux, at_offset(f.ux, b));
+      load<L>(uy, at_offset(f.uy, b));
+      load<L>(uz, at_offset(f.uz, b));
       if constexpr (!AllPlus) {
         ux = t.sign[I] * ux;
         uy = t.sign[I] * uy;
@@ -543,14 +570,14 @@ RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, co
       add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
     });
     const std::size_t n = row + std::size_t(x);
-    store4(d.sxx + n, sxx * 0.1);
-    store4(d.syy + n, syy * 0.1);
-    store4(d.szz + n, szz * 0.1);
-    store4(d.sxy + n, sxy * 0.1);
-    store4(d.sxz + n, sxz * 0.1);
-    store4(d.syz + n, syz * 0.1);
+    store<L>(d.sxx + n, sxx * 0.1);
+    store<L>(d.syy + n, syy * 0.1);
+    store<L>(d.szz + n, szz * 0.1);
+    store<L>(d.sxy + n, sxy * 0.1);
+    store<L>(d.sxz + n, sxz * 0.1);
+    store<L>(d.syz + n, syz * 0.1);
   };
-  vector_run(t, row, x0, x1, four, node);
+  vector_run<L>(t, row, x0, x1, lanes, node);
 }
 
 // The viscous force of Eq. 15 (viscous_force_at, the same operations in the same order) on a
@@ -560,21 +587,23 @@ template <std::ptrdiff_t S, class Node>
 RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
                                       const FdRow& t, std::size_t row, int x0, int x1,
                                       Node&& node) {
-  auto four = [&](int x) __attribute__((always_inline)) {
-    P4 vx = {0, 0, 0, 0}, vy = vx, vz = vx;
+  constexpr int L = kViscousLanes;
+  using V = typename Lanes<L>::D;
+  auto lanes = [&](int x) __attribute__((always_inline)) {
+    V vx = {}, vy = vx, vz = vx;
     for_directions<1>([&](auto ic) __attribute__((always_inline)) {
       constexpr int I = decltype(ic)::value;
       constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
       const real* q = block + (t.at[I] + std::size_t(x));
       asm("" : "+r"(q));
-      P4 mu, sxx, syy, szz, sxy, sxz, syz;
-      load4<false>(mu, q + Derived::kMu * S);
-      load4<false>(sxx, q + Derived::kSxx * S);
-      load4<false>(syy, q + Derived::kSyy * S);
-      load4<false>(szz, q + Derived::kSzz * S);
-      load4<false>(sxy, q + Derived::kSxy * S);
-      load4<false>(sxz, q + Derived::kSxz * S);
-      load4<false>(syz, q + Derived::kSyz * S);
+      V mu, sxx, syy, szz, sxy, sxz, syz;
+      load<L, false>(mu, q + Derived::kMu * S);
+      load<L, false>(sxx, q + Derived::kSxx * S);
+      load<L, false>(syy, q + Derived::kSyy * S);
+      load<L, false>(szz, q + Derived::kSzz * S);
+      load<L, false>(sxy, q + Derived::kSxy * S);
+      load<L, false>(sxz, q + Derived::kSxz * S);
+      load<L, false>(syz, q + Derived::kSyz * S);
       vx += mu * signed_sum<ex, ey, ez>(sxx, sxy, sxz);
       vy += mu * signed_sum<ex, ey, ez>(sxy, syy, syz);
       vz += mu * signed_sum<ex, ey, ez>(sxz, syz, szz);
@@ -583,11 +612,11 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
     vx *= 0.1;
     vy *= 0.1;
     vz *= 0.1;
-    store4(vxp + n, vx);
-    store4(vyp + n, vy);
-    store4(vzp + n, vz);
+    store<L>(vxp + n, vx);
+    store<L>(vyp + n, vy);
+    store<L>(vzp + n, vz);
   };
-  vector_run(t, row, x0, x1, four, node);
+  vector_run<L>(t, row, x0, x1, lanes, node);
 }
 
 }  // namespace
