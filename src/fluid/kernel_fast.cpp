@@ -12,10 +12,10 @@
 //    the nodes at the periodic x ends take the same node functions one by one, their neighbours
 //    along x at the other end of the neighbour rows;
 //  * collide and stream computes each node's 30 populations once, into planes of a tile that stay
-//    in L2 (with columns beyond the row's ends for the periodic x boundary), and each node sums
-//    the 15 it pulls in registers; a row's populations are formed in 4 sweeps (f and g, of the
-//    faces and of the corners), in pairs of opposite directions from their parts even and odd
-//    in c, each sweep loading a node's fields once into registers.
+//    in L2 and L3 (with columns beyond the row's ends for the periodic x boundary), and each node
+//    sums the 15 it pulls in registers; a row's populations are formed in 2 sweeps (f and g of
+//    the faces, then of the corners), in pairs of opposite directions from their parts even and
+//    odd in c, each sweep loading a node's fields once into registers.
 // tests/app/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
 #include <algorithm>
 #include <array>
@@ -792,10 +792,11 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
 // The populations of the node row at `row` into base (Populations::at); only those along
 // c_y = Cy unless Cy = 0: a row next to the tile is pulled from by the tile's row beside it
 // alone, along the 5 directions that point from it into the tile.
-// In 4 sweeps along the row, f and g each of the faces and of the corners: one sweep for all 30
-// populations read 18 fields from memory and wrote 30 rows of the tile at once, more streams
-// than the core keeps going (the pass 15-20 % slower on Zen 3, docs/performance.md, part 5
-// (12)); the sweeps after the first read the row's fields from L1.
+// In 2 sweeps along the row, f and g of the faces (with the rest particle), then of the corners:
+// one sweep for all 30 populations read 18 fields from memory and wrote 30 rows of the tile at
+// once, more streams than the core keeps going (the pass 15-20 % slower on Zen 3,
+// docs/performance.md, part 5 (12)); 4 sweeps, f and g apart, took collide 5-10 % longer on
+// Zen 5 (part 5 (16)). The second sweep reads the row's fields from L1.
 // (Function templates, not lambdas, in the loops: a closure there would not vectorise.)
 // S: the stride of the components, when it is one of Populations::fixed_strides (0: `stride`).
 // With a stride the compiler does not know, each of the 30 components took a pointer of its
@@ -815,10 +816,8 @@ template <int Cy, int S>
 void compute_row(const Box& box, const StreamConstants& k, const In f,
                  const DerivedView<const real> d, std::size_t row, double* base,
                  std::size_t stride) {
-  sweep_row<Cy, S, kPartF | kPartFaces>(box, k, f, d, row, base, stride);
-  sweep_row<Cy, S, kPartF | kPartCorners>(box, k, f, d, row, base, stride);
-  sweep_row<Cy, S, kPartG | kPartFaces>(box, k, f, d, row, base, stride);
-  sweep_row<Cy, S, kPartG | kPartCorners>(box, k, f, d, row, base, stride);
+  sweep_row<Cy, S, kPartF | kPartG | kPartFaces>(box, k, f, d, row, base, stride);
+  sweep_row<Cy, S, kPartF | kPartG | kPartCorners>(box, k, f, d, row, base, stride);
 }
 template <int S>
 void compute_row(int cy, const Box& box, const StreamConstants& k, const In f,
