@@ -158,6 +158,8 @@ struct PipeTimes {
   double chunked_entries = 0;  // those, and the spread's entries
   double chunks = 0;           // the products' chunks of 4 (all iterations), and the spread's
   fluid::WallLoads wall_loads;
+  // The rows of A by how they are taken: in two stages, in octets of 8 rows and of 4, as rows.
+  std::size_t rows_two_stage = 0, octets_of_8 = 0, octets_of_4 = 0, rows_general = 0;
 };
 
 PipeTimes time_pipe(const BenchOptions& o) {
@@ -194,16 +196,24 @@ PipeTimes time_pipe(const BenchOptions& o) {
     const fluid::WallForcing& w = *sim.walls;
     // The rows of A still read, and the two stages of the others (RingRows): 4 band values or
     // 4 points' terms count as a chunk (a weight vector or none, and G or H by component).
-    // An entry of the rows taken 4 at a time (QuadRows) counts as a chunk too: a weight, and G
-    // by component for its 4 rows (108 bytes where a chunk has 132; the copy of G into the
-    // groups not counted).
+    // An entry of the rows taken 8 at a time (OctetRows) counts as 204 / 132 of a chunk: its
+    // offset, its weight, and G by component for its 8 rows (4 + 8 + 3 x 64 bytes; the copy of
+    // G into the groups not counted).
     const fluid::RingRows& rr = w.rings;
-    const double two_stage = double(rr.products()), quad_entries = double(w.quads.weight.size());
-    r.a_products = (double(rr.a_entries) + two_stage + 4 * quad_entries) * w.iterations;
+    const double two_stage = double(rr.products());
+    const double octet_entries = double(w.octets.weight.size());
+    r.a_products = (double(rr.a_entries) + two_stage + double(w.octets.products())) *
+                   w.iterations;
     r.chunked_entries = r.a_products + double(w.spread.entries);
-    r.chunks = (double(rr.a_chunks) + two_stage / 4 + quad_entries) * w.iterations +
+    r.chunks = (double(rr.a_chunks) + two_stage / 4 +
+                octet_entries * (4 + 8 + 3 * 64) / kWallBytesPerChunk) *
+                   w.iterations +
                double(w.spread.chunks);
     r.wall_loads = fluid::wall_forcing_loads(w);
+    r.rows_two_stage = rr.rows();
+    for (const fluid::OctetRows::Octet& oc : w.octets.octets)
+      ++(oc.half ? r.octets_of_4 : r.octets_of_8);
+    r.rows_general = rr.general.size();  // (a split box's shared points among them)
   }
   r.vertices = double(sim.membranes.cells.at(0).x.size());
   return r;
@@ -276,8 +286,10 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   }
   out << "\npipe + cell: D = " << fixed(std::min(o.ny, o.nz) - 6.4, 1) << ", "
       << std::size_t(pipe.weights) << " wall weights, "
-      << std::size_t(pipe.a_products) << " multiply-adds a component in the products with A, "
-      << std::size_t(pipe.vertices)
+      << std::size_t(pipe.a_products) << " multiply-adds a component in the products with A (its "
+      << "rows: " << pipe.rows_two_stage << " in two stages, " << pipe.octets_of_8 << " octets of 8 and "
+      << pipe.octets_of_4 << " of 4 by the section's symmetries, " << pipe.rows_general
+      << " read as rows), " << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
       << " % of the fluid-only rate (its own fluid part's), and would at "
       << fixed(100 * pipe.t.fluid / (pipe.total - pipe.t.walls + walls.bound_seconds(m)), 0)

@@ -335,11 +335,11 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     rr.h[c].assign(n, 0.0);
 }
 
-// WallForcing::quads from the rows of A that RingRows left general (see QuadRows); general then
+// WallForcing::octets from the rows of A that RingRows left general (see OctetRows); general then
 // keeps the others, and its counts of chunks and entries are taken again.
-void build_quad_rows(WallForcing& w, const geometry::WallPoints& p, const SparseRows& a) {
+void build_octet_rows(WallForcing& w, const geometry::WallPoints& p, const SparseRows& a) {
   RingRows& rr = w.rings;
-  QuadRows& qr = w.quads;
+  OctetRows& orows = w.octets;
   const std::size_t n = p.x.size();
   const std::vector<std::size_t> start = ring_starts(p);
   const std::size_t rings = start.size() - 1;
@@ -348,46 +348,61 @@ void build_quad_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     for (std::size_t k = start[i]; k < start[i + 1]; ++k)
       ring[k] = i;
   auto size_of = [&](std::size_t i) { return start[i + 1] - start[i]; };
-  auto turn = [&](std::size_t j, std::size_t q) {  // point j turned q quarters
+  // Point j turned q quarters (r^q), and mirrored (f: s to -s on its ring).
+  auto turn = [&](std::size_t j, std::size_t q) {
     const std::size_t i = ring[j], f = start[i], size = size_of(i);
     return f + (j - f + q * (size / 4)) % size;
   };
-  std::vector<unsigned char> general(rings, 0), shared(rings, 0), quad(rings, 0);
+  auto mirror = [&](std::size_t j) {
+    const std::size_t i = ring[j], f = start[i], size = size_of(i);
+    return f + (size - (j - f)) % size;
+  };
+  std::vector<unsigned char> general(rings, 0), shared(rings, 0), turns(rings, 0),
+      mirrors(rings, 0);
   for (std::uint32_t k : rr.general)
     general[ring[k]] = 1;
   for (std::size_t k : w.shared_local)
     shared[ring[k]] = 1;
   std::vector<double> row(n, 0.0);
+  // Row `from` mapped by `map` against row `to`, entry by entry, both ways (each entry of either
+  // found in the other, at its mapped column), to `tolerance`.
+  auto matches = [&](std::size_t from, std::size_t to, auto&& map, double tolerance) {
+    bool all = true;
+    for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
+      row[a.col[e]] = a.value[e];
+    for (std::size_t e = a.begin[from]; e < a.begin[from + 1] && all; ++e)
+      all = std::abs(row[map(a.col[e])] - a.value[e]) <= tolerance;
+    for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
+      row[a.col[e]] = 0.0;
+    return all;
+  };
   for (std::size_t i = 0; i < rings; ++i) {
     const std::size_t f = start[i], m = size_of(i) / 4;
     bool same = general[i] && !shared[i] && m > 0 && size_of(i) % 4 == 0;
-    for (std::size_t k = f; k < f + m && same; ++k) {
+    bool mirrored = same;
+    for (std::size_t k = f; k < f + size_of(i) && same; ++k) {
       double largest = 0;
       for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
         largest = std::max(largest, std::abs(a.value[e]));
         same = same && size_of(ring[a.col[e]]) % 4 == 0;
       }
-      // Row k turned against row k + q m, entry by entry, both ways (each entry of either found
-      // in the other, at its turned column).
-      auto matches = [&](std::size_t from, std::size_t to, std::size_t q) {
-        bool all = true;
-        for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
-          row[a.col[e]] = a.value[e];
-        for (std::size_t e = a.begin[from]; e < a.begin[from + 1] && all; ++e)
-          all = std::abs(row[turn(a.col[e], q)] - a.value[e]) <= 1e-13 * largest;
-        for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
-          row[a.col[e]] = 0.0;
-        return all;
-      };
-      for (std::size_t q = 1; q < 4 && same; ++q)
-        same = matches(k, k + q * m, q) && matches(k + q * m, k, 4 - q);
+      const double tolerance = 1e-13 * largest;
+      if (k < f + m)  // the quarter turns of the first quarter's rows: every row of the ring
+        for (std::size_t q = 1; q < 4 && same; ++q) {
+          auto turned = [&](std::size_t j) { return turn(j, q); };
+          auto back = [&](std::size_t j) { return turn(j, 4 - q); };
+          same = matches(k, k + q * m, turned, tolerance) &&
+                 matches(k + q * m, k, back, tolerance);
+        }
+      mirrored = mirrored && same && matches(k, mirror(k), mirror, tolerance);
     }
-    quad[i] = same ? 1 : 0;
+    turns[i] = same ? 1 : 0;
+    mirrors[i] = same && mirrored ? 1 : 0;
   }
-  // The rings the quads read, copied into gq in ring order: 8 values a group of 4 points.
+  // The rings the octets read, copied into gq in ring order: 8 values a group (OctetRows).
   std::vector<unsigned char> read(rings, 0);
   for (std::size_t i = 0; i < rings; ++i) {
-    if (!quad[i]) continue;
+    if (!turns[i]) continue;
     for (std::size_t k = start[i]; k < start[i] + size_of(i) / 4; ++k)
       for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e)
         read[ring[a.col[e]]] = 1;
@@ -397,33 +412,42 @@ void build_quad_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
   for (std::size_t i = 0; i < rings; ++i) {
     if (!read[i]) continue;
     at[i] = values;
-    qr.rings.push_back({std::uint32_t(start[i]), std::uint32_t(size_of(i) / 4), values});
+    orows.rings.push_back({std::uint32_t(start[i]), std::uint32_t(size_of(i) / 4), values});
     values += 2 * size_of(i);
   }
   for (int c = 0; c < 3; ++c)
-    qr.gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (QuadRows::groups)
+    orows.gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (groups)
   for (std::size_t i = 0; i < rings; ++i) {
-    if (!quad[i]) continue;
+    if (!turns[i]) continue;
     const std::size_t m = size_of(i) / 4;
-    for (std::size_t k = start[i]; k < start[i] + m; ++k) {
-      QuadRows::Quad qd{std::uint32_t(k), std::uint32_t(m), qr.offset.size(), 0};
-      for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
-        const std::size_t j = a.col[e], i2 = ring[j], m2 = size_of(i2) / 4, s2 = j - start[i2];
-        qr.offset.push_back(std::uint32_t(at[i2] + 8 * (s2 % m2) + s2 / m2));
-        qr.weight.push_back(a.value[e]);
+    // With the mirror, the places 0 .. m/2 (those beyond are the mirrored rows of these), else
+    // every place of the quarter, each a half octet.
+    const std::size_t last = mirrors[i] ? m / 2 : m - 1;
+    for (std::size_t t = 0; t <= last; ++t) {
+      const std::size_t k = start[i] + t;
+      OctetRows::Octet o{std::uint32_t(start[i]), std::uint32_t(m), std::uint32_t(t),
+                         !mirrors[i] || t == 0 || 2 * t == m, orows.offset.size(), {}};
+      for (std::size_t q = 0; q < 4; ++q) {
+        const std::size_t segment = orows.offset.size();
+        for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
+          const std::size_t j = a.col[e], i2 = ring[j], m2 = size_of(i2) / 4, s2 = j - start[i2];
+          if (s2 / m2 != q) continue;
+          orows.offset.push_back(std::uint32_t(at[i2] + 8 * (s2 % m2)));
+          orows.weight.push_back(a.value[e]);
+        }
+        if ((orows.offset.size() - segment) % 2 != 0) {  // padded with a zero: 2 entries a step
+          orows.offset.push_back(orows.offset.back());
+          orows.weight.push_back(0.0);
+        }
+        o.end[q] = orows.offset.size();
       }
-      while ((qr.offset.size() - qd.begin) % 4 != 0) {  // padded with zeros: 4 entries a step
-        qr.offset.push_back(qr.offset[qd.begin]);
-        qr.weight.push_back(0.0);
-      }
-      qd.end = qr.offset.size();
-      qr.quads.push_back(qd);
+      orows.octets.push_back(o);
     }
   }
   std::vector<std::uint32_t> rest;
   rr.a_chunks = rr.a_entries = 0;
   for (std::uint32_t k : rr.general) {
-    if (quad[ring[k]]) continue;
+    if (turns[ring[k]]) continue;
     rest.push_back(k);
     const std::uint32_t pattern = w.a.row_pattern[k];
     rr.a_entries += a.begin[k + 1] - a.begin[k];
@@ -477,7 +501,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
                 rows.begin[k + 1] - rows.begin[k], w.stencil.points, std::uint32_t(k));
   w.a.done();
   build_ring_rows(w, points, rows, box.slab.split() ? double(box.slab.period) : double(box.nx));
-  build_quad_rows(w, points, rows);
+  build_octet_rows(w, points, rows);
   build_spread(w);
   for (int a = 0; a < 3; ++a) {
     w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
@@ -663,45 +687,76 @@ void near_rings(const RingRows::Ring& r, const RingRows::Term* terms, const doub
   }
 }
 
-// QuadRows::gq from G on one ring: group t holds points t + (r mod 4) m at r = 0..7.
-void copy_quads(const QuadRows::Ring& r, const double* const g[3], double* const gq[3]) {
+// OctetRows::gq from G on one ring: group t holds G at points t + a m, then at -t + a m (a = 0..3):
+// at t = 0 the turned points again, else (m - t) + 3m, (m - t), (m - t) + m, (m - t) + 2m.
+void copy_octets(const OctetRows::Ring& r, const double* const g[3], double* const gq[3]) {
   const std::size_t m = r.m;
-  for (int a = 0; a < 3; ++a) {
-    const double* in = g[a] + r.first;
-    double* out = gq[a] + r.at;
-    for (std::size_t t = 0; t < m; ++t) {
-      const double v[4] = {in[t], in[t + m], in[t + 2 * m], in[t + 3 * m]};
-      for (int q = 0; q < 8; ++q)
-        out[8 * t + std::size_t(q)] = v[q % 4];
+  for (int c = 0; c < 3; ++c) {
+    const double* in = g[c] + r.first;
+    double* out = gq[c] + r.at;
+    for (std::size_t a = 0; a < 4; ++a)
+      out[a] = out[4 + a] = in[a * m];
+    for (std::size_t t = 1; t < m; ++t) {
+      double* o = out + 8 * t;
+      const double* turned = in + t;
+      const double* mirrored = in + (m - t);
+      o[0] = turned[0];
+      o[1] = turned[m];
+      o[2] = turned[2 * m];
+      o[3] = turned[3 * m];
+      o[4] = mirrored[3 * m];
+      o[5] = mirrored[0];
+      o[6] = mirrored[m];
+      o[7] = mirrored[2 * m];
     }
   }
 }
 
-// The 4 rows of a quad (QuadRows), lane q the row first + q m, and their update next = G -
-// (U_0 + A G): four partial sums by component, the entries taken in turn, then added
-// (0 + 1) + (2 + 3): a fixed order, so the same bits for any thread count.
-void quad_product(const QuadRows::Quad& qd, const std::uint32_t* offset, const double* weight,
-                  const double* const gq[3], const double* const g[3], const double* const u[3],
-                  double* const next[3]) {
-  const Packed zero = {0, 0, 0, 0};
-  Packed s[4][3] = {{zero, zero, zero}, {zero, zero, zero}, {zero, zero, zero}, {zero, zero, zero}};
-  auto entry = [&](Packed (&sum)[3], std::size_t e) __attribute__((always_inline)) {
-    const Packed w4 = {weight[e], weight[e], weight[e], weight[e]};
-    for (int a = 0; a < 3; ++a)
-      add_chunk(sum[a], w4, gq[a], offset[e]);
-  };
-  for (std::size_t e = qd.begin; e < qd.end; e += 4) {  // a multiple of 4 (zeros after)
-    entry(s[0], e);
-    entry(s[1], e + 1);
-    entry(s[2], e + 2);
-    entry(s[3], e + 3);
-  }
-  for (int a = 0; a < 3; ++a) {
-    const Packed ag = (s[0][a] + s[1][a]) + (s[2][a] + s[3][a]);
-    for (int q = 0; q < 4; ++q) {
-      const std::size_t k = qd.first + std::size_t(q) * qd.m;
-      next[a][k] = g[a][k] - (u[a][k] + ag[q]);
+using Octet8 = double __attribute__((vector_size(64)));
+// The sum of segment Q of an octet's entries permuted to the octet's lanes: lane a (< 4) takes
+// the group's value (a + Q) mod 4, lane 4 + a the value 4 + (a - Q) mod 4 (OctetRows).
+template <int Q>
+RBCFLOW_WALL_INLINE Octet8 permuted(const Octet8& v) {
+  return __builtin_shufflevector(v, v, (0 + Q) & 3, (1 + Q) & 3, (2 + Q) & 3, (3 + Q) & 3,
+                                 4 + ((0 - Q) & 3), 4 + ((1 - Q) & 3), 4 + ((2 - Q) & 3),
+                                 4 + ((3 - Q) & 3));
+}
+
+// The rows of an octet (OctetRows) and their update next = G - (U_0 + A G): per segment q two
+// partial sums by component, the entries taken in turn, added and permuted, the segments added
+// in order q = 0..3: a fixed order, so the same bits for any thread count.
+void octet_product(const OctetRows::Octet& o, const std::uint32_t* offset, const double* weight,
+                   const double* const gq[3], const double* const g[3], const double* const u[3],
+                   double* const next[3]) {
+  Octet8 total[3];
+  auto entry = [&](Octet8 (&sum)[3], std::size_t e) __attribute__((always_inline)) {
+    const double we = weight[e];
+    const Octet8 w8 = {we, we, we, we, we, we, we, we};  // (lane by lane, GCC built it on the stack)
+    for (int c = 0; c < 3; ++c) {
+      Octet8 x;
+      std::memcpy(&x, gq[c] + offset[e], sizeof x);
+      sum[c] += w8 * x;
     }
+  };
+  auto segment = [&](auto qc) __attribute__((always_inline)) {
+    constexpr int Q = decltype(qc)::value;
+    Octet8 s[2][3] = {};
+    for (std::size_t e = Q == 0 ? o.begin : o.end[Q - 1]; e < o.end[Q]; e += 2) {  // even
+      entry(s[0], e);
+      entry(s[1], e + 1);
+    }
+    for (int c = 0; c < 3; ++c)
+      total[c] = Q == 0 ? s[0][c] + s[1][c] : total[c] + permuted<Q>(s[0][c] + s[1][c]);
+  };
+  segment(std::integral_constant<int, 0>{});
+  segment(std::integral_constant<int, 1>{});
+  segment(std::integral_constant<int, 2>{});
+  segment(std::integral_constant<int, 3>{});
+  const int lanes = o.half ? 4 : 8;
+  for (int l = 0; l < lanes; ++l) {
+    const std::size_t k = OctetRows::row(o, l);
+    for (int c = 0; c < 3; ++c)
+      next[c][k] = g[c][k] - (u[c][k] + total[c][l]);
   }
 }
 
@@ -714,15 +769,15 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
       next[a][k] = g[a][k] - (w.u_points[a][k] + ag[a]);
   };
   RingRows& rr = w.rings;
-  QuadRows& qr = w.quads;
+  OctetRows& orows = w.octets;
   double* const h[3] = {rr.h[0].data(), rr.h[1].data(), rr.h[2].data()};
-  double* const gq[3] = {qr.groups(0), qr.groups(1), qr.groups(2)};
+  double* const gq[3] = {orows.groups(0), orows.groups(1), orows.groups(2)};
   const double* const u[3] = {w.u_points[0].data(), w.u_points[1].data(), w.u_points[2].data()};
 #pragma omp parallel
   {
 #pragma omp for schedule(static) nowait
-    for (std::size_t i = 0; i < qr.rings.size(); ++i)
-      copy_quads(qr.rings[i], g, gq);
+    for (std::size_t i = 0; i < orows.rings.size(); ++i)
+      copy_octets(orows.rings[i], g, gq);
 #pragma omp for schedule(static)  // its barrier: H and gq complete
     for (std::size_t b = 0; b < rr.bands.size(); ++b)
       band_product(rr.bands[b], rr.diagonal.data(), g, h);  // stage 1
@@ -730,8 +785,8 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
     for (std::size_t i = 0; i < rr.rings.size(); ++i)  // stage 2
       near_rings(rr.rings[i], rr.terms.data(), h, g, u, next);
 #pragma omp for schedule(static) nowait
-    for (std::size_t q = 0; q < qr.quads.size(); ++q)
-      quad_product(qr.quads[q], qr.offset.data(), qr.weight.data(), gq, g, u, next);
+    for (std::size_t o = 0; o < orows.octets.size(); ++o)
+      octet_product(orows.octets[o], orows.offset.data(), orows.weight.data(), gq, g, u, next);
 #pragma omp for schedule(static) nowait  // the region's end is the barrier
     for (std::size_t q = 0; q < rr.general.size(); ++q) {
       const std::size_t k = rr.general[q];
@@ -839,14 +894,15 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
     const double vector = 8 * std::floor(size / 8);
     stages += vector / 8 * (8 * terms + 12) + (size - vector) * (5 * terms + 6);
   }
-  // The rows 4 at a time: per entry its offset, weight and G by component; per quad G and U_0 of
-  // its 4 rows by component; and G copied into groups, 3 loads a point of the rings copied.
-  const QuadRows& qr = w.quads;
-  double quads = 5.0 * double(qr.weight.size()) + 24.0 * double(qr.quads.size());
-  for (const QuadRows::Ring& r : qr.rings)
-    quads += 3.0 * 4.0 * double(r.m);
+  // The rows 8 at a time: per entry its offset, weight and G by component; per row G and U_0 by
+  // component; and G copied into groups, 6 loads a point of the rings copied (3 components, each
+  // point in two groups).
+  const OctetRows& orows = w.octets;
+  double octets = 5.0 * double(orows.weight.size()) + 6.0 * double(orows.rows());
+  for (const OctetRows::Ring& r : orows.rings)
+    octets += 6.0 * 4.0 * double(r.m);
   l.iterations = double(w.iterations) *
-                 (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) + stages + quads);
+                 (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) + stages + octets);
   l.correction = 5.0 * double(w.spread.chunks) + 5.0 * double(w.stencil.nodes.size());
   return l;
 }

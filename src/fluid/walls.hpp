@@ -71,8 +71,8 @@ void extend_cyclic(double* const v[3], std::size_t n, int reach);
 // used, constriction or not. The other rows (general): the constriction's and those of rings
 // within reach of it (4 along x), rings closer than 0.5 apart, the rings of a shared point in a
 // split box and those within reach of them, and any ring of a period too short to tell its
-// neighbours from their periodic images. Where the section's quarter turns hold they are taken
-// 4 at a time (QuadRows); the rest stay rows of A.
+// neighbours from their periodic images. Where the section's quarter turns (and mirror) hold
+// they are taken 8 or 4 at a time (OctetRows); the rest stay rows of A.
 struct RingRows {
   // Stage 1 on one ring of `size` points from `first`: H_s = sum over d = -band .. band of
   // B_d[s] G_{(s + d) mod size}, B_d[s] = diagonal[values + (d + band) size + s] (the ring's
@@ -117,41 +117,66 @@ struct RingRows {
   }
 };
 
-// The rows of A that the section's quarter turns let be taken 4 at a time. A ring of n points
+// The rows of A that the section's symmetries let be taken 8 at a time. A ring of n = 4m points
 // (n a multiple of 4, as make_wall_points places them by the spacing; a points_per_ring that is
-// not refuses the quads) turned by a quarter about the pipe's axis
-// is itself, point s going to s + n/4; where the lattice, its walls and its dead nodes are
-// unchanged by that turn too (a section centred between nodes, the same faces in y and z), so
-// is A: A_{turn k, turn j} = A_kj. The 4 points s, s + m, s + 2m, s + 3m of a ring (m = n/4)
-// are a quad, and the 4 rows of a quad are one row's entries against G turned:
-//   (A G)_{k + q m} = sum over the entries (j, a) of row k of a G_{turn^q j}.
-// G is copied, ring by ring, into groups of the 4 turned points held twice (8 values: point
-// t' + (r mod 4) m' at r = 0..7), so that the 4 values a row's entry needs for the 4 rows are
-// one unaligned load at its place q' in its group: one weight and 3 loads an entry for 4 rows,
-// where a chunk of about 3.4 entries of one row took 5 loads, and a row's own work (its pattern,
-// its sums) done once for 4 (the groups at cache lines: a load never straddles two; straddling,
-// a quarter of them did, the rows took 35 % longer). A ring is taken this way only if each of
-// its rows turned equals row k entry by entry, both ways, to 1e-13 of the row's largest (A's
-// own round-off reaches 1.2e-14 there); its columns' rings must have a multiple of 4 points.
-// The constriction's rows are these (the straight rings take two stages, RingRows).
-struct QuadRows {
-  struct Quad {
-    std::uint32_t first, m;   // its first point (row), and a quarter of its ring
-    std::size_t begin, end;   // its entries: offset[e] (in gq, its column's place), weight[e];
-                              // a multiple of 4, the last padded with zero weights
+// not refuses them) is carried into itself by the section's quarter turn r (point s to s + m)
+// and by its mirror f (s to -s, mod n): the group D4 of 8 maps, r^a f^e (a = 0..3, e = 0, 1).
+// Where the lattice, its walls and its dead nodes are unchanged by them too (a section centred
+// between nodes or on one, the same faces in y and z), so is A: A_{sk, sj} = A_kj for each map
+// s. The rows s k of a point k at place t of its quarter (0 <= t <= m/2) are an octet, lane
+// l = a + 4 e the row r^a f^e k (t + a m, or -t + a m), and the 8 rows are one row's entries
+// against G mapped:
+//   (A G)_{s_l k} = sum over the entries (j, w) of row k of w G_{s_l j}.
+// G is copied, ring by ring, into groups of 8 values, one a place t' of a quarter, at cache
+// lines: G at t' + a m' (a = 0..3), then at -t' + a m'. An entry's column j = t' + q m' is
+// r^q t', and s_l r^q t' is the group's value (a + q) mod 4 for e = 0, 4 + (a - q) mod 4 for
+// e = 1: the group permuted by q. The entries of an octet are kept in 4 segments by q, each
+// summed against its groups unpermuted (one 64-byte load a component: one weight and 3 loads
+// an entry for 8 rows, where a quad of 4 rows by the quarter turns alone took as many for 4),
+// the segment's sum permuted once. At t = 0 and t = m/2 the mirrored rows are the turned ones
+// (f k = k, or r^{-1} k): a half octet of 4 rows. A ring whose rows are unchanged by the quarter
+// turns but not by the mirror is taken in half octets only. A ring is taken so only if each of
+// its rows mapped equals the row of the mapped point entry by entry, both ways, to 1e-13 of the
+// row's largest (A's own round-off reaches 1.2e-14 there); its columns' rings must have a
+// multiple of 4 points. The constriction's rows are these (the straight rings take two stages,
+// RingRows).
+struct OctetRows {
+  struct Octet {
+    std::uint32_t first, m, t;  // its ring's first point, a quarter of the ring, the place t
+    bool half;                  // 4 rows (lanes 0..3) only
+    std::size_t begin;          // its entries: offset[e] (its column's group in gq), weight[e],
+    std::size_t end[4];         // segment q from end[q - 1] (begin) to end[q], each of even
+                                // length, the last entry padded with a zero weight
   };
   struct Ring {
     std::uint32_t first, m;  // a ring whose G is copied into gq, at `at`
     std::size_t at;
   };
-  std::vector<Quad> quads;
+  // The row of lane l (< 4 for a half octet): t + a m, or -t + a m (mod 4m), a = l mod 4.
+  static std::size_t row(const Octet& o, int l) {
+    const std::size_t m = o.m, n = 4 * m, a = std::size_t(l % 4);
+    return o.first + (l < 4 ? o.t + a * m : (n - o.t + a * m) % n);
+  }
+  std::vector<Octet> octets;
   std::vector<std::uint32_t> offset;
   std::vector<double> weight;
   std::vector<Ring> rings;
   std::vector<double> gq[3];  // G by groups, per component (from groups(c))
-  std::size_t rows() const { return 4 * quads.size(); }
-  // Component c's first group, at a cache line boundary: a group's 4 values at any of its
-  // places then never straddle two lines.
+  std::size_t rows() const {
+    std::size_t n = 0;
+    for (const Octet& o : octets)
+      n += o.half ? 4 : 8;
+    return n;
+  }
+  // The multiply-adds a component of the rows' own entries (a lane of a half octet's other 4
+  // rows not counted).
+  std::size_t products() const {
+    std::size_t n = 0;
+    for (const Octet& o : octets)
+      n += (o.half ? 4 : 8) * (o.end[3] - o.begin);
+    return n;
+  }
+  // Component c's first group, at a cache line boundary: a group's 8 values are one line.
   double* groups(int c) {
     const auto p = reinterpret_cast<std::uintptr_t>(gq[c].data());
     return gq[c].data() + (64 - p % 64) % 64 / sizeof(double);
@@ -170,8 +195,8 @@ struct WallForcing {
   // The spread (Eq. 21): row m holds W(x_m - X_k) for the points k that reach the node
   // x_m = stencil.nodes[m] (the stencil's node-ordered weights; base column the first point).
   ChunkedRows spread;
-  RingRows rings;  // the rows of A taken in two stages (the others: QuadRows, or read from `a`)
-  QuadRows quads;  // the rows of A taken 4 at a time (RingRows::general holds the rest)
+  RingRows rings;  // the rows of A taken in two stages (the others: OctetRows, or read from `a`)
+  OctetRows octets;  // the rows of A taken 8 at a time (RingRows::general holds the rest)
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
@@ -222,8 +247,8 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 // (3 components and the line's mask, 16 lines; 3 a counted node for the others); per iteration,
 // 5 a chunk of A (offset, weights, G by component) and 8 a row (its base and pattern, the
 // update) for the rows of A still read, the two stages of RingRows as their loops issue them
-// (walls.cpp), and for QuadRows 5 an entry, 24 a quad (G and U_0 of its 4 rows) and 3 a point
-// of the rings copied into its groups; and 5 a chunk and 5 a node (base, pattern, u) for the
+// (walls.cpp), and for OctetRows 5 an entry, 6 a row (G and U_0 of its 8 or 4 rows) and 6 a
+// point of the rings copied into its groups; and 5 a chunk and 5 a node (base, pattern, u) for the
 // spread and correction (a build without AVX splits each 32-byte load in two: the count is
 // then low). rbcflow bench takes this count at the rate of loads from L1 as the bound of each
 // part.

@@ -71,6 +71,30 @@ double relative_difference(fluid::WallForcing& w, const fluid::Box& box, double*
   return worst / scale;
 }
 
+// The octets' rows: each row of A in at most one octet (a lane of a half octet's 4 beyond not
+// counted), the rows of an octet's lanes those its place t gives; returns the octets of 8.
+std::size_t expect_octets_cover_their_rows_once(const fluid::WallForcing& w) {
+  std::vector<int> seen(w.stencil.points, 0);
+  std::size_t full = 0;
+  for (const fluid::OctetRows::Octet& o : w.octets.octets) {
+    const int lanes = o.half ? 4 : 8;
+    full += o.half ? 0 : 1;
+    for (int l = 0; l < lanes; ++l)
+      ++seen[fluid::OctetRows::row(o, l)];
+    EXPECT_EQ(fluid::OctetRows::row(o, 1), o.first + o.t + o.m);  // a quarter turn on
+    if (!o.half) {
+      EXPECT_EQ(fluid::OctetRows::row(o, 5), o.first + o.m - o.t);  // mirrored, turned
+    }
+  }
+  std::size_t rows = 0;
+  for (int count : seen) {
+    EXPECT_LE(count, 1);
+    rows += std::size_t(count);
+  }
+  EXPECT_EQ(rows, w.octets.rows());
+  return full;
+}
+
 }  // namespace
 
 TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
@@ -84,11 +108,15 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
   EXPECT_GT(w.a.entries, 20 * w.stencil.points);  // each point overlaps many others
-  // The straight stretch's rings in two stages (RingRows), the constriction's rows from A, 4 at
-  // a time by the section's quarter turns (QuadRows: the pipe centred between nodes).
+  // The straight stretch's rings in two stages (RingRows), the constriction's rows from A, 8 at
+  // a time by the section's quarter turns and mirror (OctetRows: the pipe centred between
+  // nodes), 4 at a time where a point is its own mirror image or its quarter turn's.
   EXPECT_GT(w.rings.rows(), 0u);
-  EXPECT_GT(w.quads.rows(), w.stencil.points / 2);
-  EXPECT_EQ(w.rings.rows() + w.quads.rows() + w.rings.general.size(), w.stencil.points);
+  EXPECT_GT(w.octets.rows(), w.stencil.points / 2);
+  const std::size_t full = expect_octets_cover_their_rows_once(w);
+  EXPECT_GT(full, w.octets.octets.size() / 2);
+  EXPECT_LT(full, w.octets.octets.size());
+  EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
   double seconds = 0;
   const double difference = relative_difference(w, box, &seconds);
   EXPECT_LT(difference, 1e-13);
@@ -148,17 +176,43 @@ TEST(WallForcing, RingsThatDifferSlightlyStayRowsOfA) {
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
   ASSERT_EQ(points.rings, 16);
   EXPECT_GT(w.rings.rows(), 0u);
-  EXPECT_GT(w.rings.general.size() + w.quads.rows(), w.stencil.points / 3);
+  EXPECT_GT(w.rings.general.size() + w.octets.rows(), w.stencil.points / 3);
   double seconds = 0;
   EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
 }
 
-// The constriction's rows 4 at a time need A unchanged by the section's quarter turn. A square
-// constricted pipe centred between nodes has it (its perimeter's points turn into one another
-// too); off the centre (by 0.2, or by 1e-9 in z: the check's tolerance is 1e-13 of a row's
-// largest entry), or with rings of 30 points (not a multiple of 4), the rows stay rows of A.
-// Each gives the forcing of the lattice iterations.
-TEST(WallForcing, QuarterTurnsTakeTheConstrictionsRowsFourAtATimeWhereTheLatticeHasThem) {
+// Rings turned by 0.1 rad each keep the section's quarter turns (point s to s + n/4) but not its
+// mirror (s to -s): the constriction's rows are taken in half octets, 4 rows by the turns alone,
+// and give the forcing of the lattice iterations.
+TEST(WallForcing, RingsWithoutTheMirrorTakeTheirRowsFourAtATime) {
+  geometry::Pipe pipe;
+  pipe.size = 12;
+  pipe.cy = pipe.cz = 8.5;
+  pipe.period = 20;
+  pipe.constriction = geometry::Constriction{4.0, 5.0, 8.0};
+  fluid::Box box(20, 18, 18, fluid::Face::wall, fluid::Face::wall);
+  box.set_dead(fluid::dead_nodes(box, pipe));
+  geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
+  const double c = std::cos(0.1), s = std::sin(0.1);
+  for (std::size_t k = 0; k < points.x.size(); ++k) {
+    const double y = points.y[k] - pipe.cy, z = points.z[k] - pipe.cz;
+    points.y[k] = pipe.cy + c * y - s * z;
+    points.z[k] = pipe.cz + s * y + c * z;
+  }
+  fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+  EXPECT_GT(w.octets.rows(), w.stencil.points / 2);
+  EXPECT_EQ(expect_octets_cover_their_rows_once(w), 0u);  // no octet of 8
+  EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
+  double seconds = 0;
+  EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
+}
+
+// The constriction's rows 8 or 4 at a time need A unchanged by the section's quarter turn. A
+// square constricted pipe centred between nodes has it and the mirror (its perimeter's points
+// turn and mirror into one another too); off the centre (by 0.2, or by 1e-9 in z: the check's
+// tolerance is 1e-13 of a row's largest entry), or with rings of 30 points (not a multiple of
+// 4), the rows stay rows of A. Each gives the forcing of the lattice iterations.
+TEST(WallForcing, SectionsSymmetriesTakeTheConstrictionsRowsEightAtATimeWhereTheLatticeHasThem) {
   struct Case {
     geometry::PipeShape shape;
     double cy, cz;
@@ -180,9 +234,12 @@ TEST(WallForcing, QuarterTurnsTakeTheConstrictionsRowsFourAtATimeWhereTheLattice
     box.set_dead(fluid::dead_nodes(box, pipe));
     const geometry::WallPoints points = geometry::make_wall_points(pipe, c.points_per_ring, 1.0);
     fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
-    EXPECT_EQ(w.quads.rows() > 0, c.quads) << c.cy << " " << c.cz;
-    EXPECT_EQ(w.rings.rows() + w.quads.rows() + w.rings.general.size(), w.stencil.points);
-    EXPECT_GT(c.quads ? w.quads.rows() : w.rings.general.size(), w.stencil.points / 3);
+    EXPECT_EQ(w.octets.rows() > 0, c.quads) << c.cy << " " << c.cz;
+    if (c.quads) {
+      EXPECT_GT(expect_octets_cover_their_rows_once(w), 0u);
+    }
+    EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
+    EXPECT_GT(c.quads ? w.octets.rows() : w.rings.general.size(), w.stencil.points / 3);
     double seconds = 0;
     EXPECT_LT(relative_difference(w, box, &seconds), 1e-13) << c.cy << " " << c.cz;
   }
