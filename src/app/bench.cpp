@@ -160,6 +160,7 @@ struct PipeTimes {
   fluid::WallLoads wall_loads;
   // The rows of A by how they are taken: in two stages, in octets of 8 rows and of 4, as rows.
   std::size_t rows_two_stage = 0, octets_of_8 = 0, octets_of_4 = 0, rows_general = 0;
+  std::size_t spread_nodes = 0, node_octets = 0;  // the spread's nodes, and those in octets
 };
 
 PipeTimes time_pipe(const BenchOptions& o) {
@@ -197,7 +198,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
     // The rows of A still read, and the two stages of the others (RingRows): 4 band values or
     // 4 points' terms count as a chunk (a weight vector or none, and G or H by component).
     // An entry of the rows taken 8 at a time (OctetRows) counts as 204 / 132 of a chunk: its
-    // offset, its weight, and G by component for its 8 rows (4 + 8 + 3 x 64 bytes; the copy of
+    // offset, its weight, and G by component for its 8 rows (4 + 8 + 3 x 64 bytes; the copies of
     // G into the groups not counted).
     const fluid::RingRows& rr = w.rings;
     const double two_stage = double(rr.products());
@@ -205,15 +206,19 @@ PipeTimes time_pipe(const BenchOptions& o) {
     r.a_products = (double(rr.a_entries) + two_stage + double(w.octets.products())) *
                    w.iterations;
     r.chunked_entries = r.a_products + double(w.spread.entries);
-    r.chunks = (double(rr.a_chunks) + two_stage / 4 +
-                octet_entries * (4 + 8 + 3 * 64) / kWallBytesPerChunk) *
+    // The spread likewise: the plain nodes' chunks, and the node octets' entries.
+    constexpr double kOctetEntry = (4 + 8 + 3 * 64) / kWallBytesPerChunk;
+    r.chunks = (double(rr.a_chunks) + two_stage / 4 + octet_entries * kOctetEntry) *
                    w.iterations +
-               double(w.spread.chunks);
+               double(w.node_octets.plain_chunks) +
+               double(w.node_octets.weight.size()) * kOctetEntry;
     r.wall_loads = fluid::wall_forcing_loads(w);
     r.rows_two_stage = rr.rows();
     for (const fluid::OctetRows::Octet& oc : w.octets.octets)
       ++(oc.half ? r.octets_of_4 : r.octets_of_8);
-    r.rows_general = rr.general.size();  // (a split box's shared points among them)
+    r.rows_general = rr.general.size();
+    r.spread_nodes = w.stencil.nodes.size();
+    r.node_octets = w.node_octets.nodes();  // (a split box's shared points among them)
   }
   r.vertices = double(sim.membranes.cells.at(0).x.size());
   return r;
@@ -289,7 +294,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << std::size_t(pipe.a_products) << " multiply-adds a component in the products with A (its "
       << "rows: " << pipe.rows_two_stage << " in two stages, " << pipe.octets_of_8 << " octets of 8 and "
       << pipe.octets_of_4 << " of 4 by the section's symmetries, " << pipe.rows_general
-      << " read as rows), " << std::size_t(pipe.vertices)
+      << " read as rows), the spread onto " << pipe.spread_nodes << " nodes (" << pipe.node_octets
+      << " of them 8 or 4 at a time by the same symmetries), " << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)
       << " % of the fluid-only rate (its own fluid part's), and would at "
       << fixed(100 * pipe.t.fluid / (pipe.total - pipe.t.walls + walls.bound_seconds(m)), 0)

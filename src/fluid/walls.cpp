@@ -467,6 +467,170 @@ void build_spread(WallForcing& w) {
   w.spread.done();
 }
 
+// WallForcing::node_octets (see NodeOctets) from the stencil's node-ordered weights and the
+// spread's rows. The section's centre is the first ring's mean point; its quarter turn and
+// mirror, maps of the lattice's (y, z) about it, are those that carry that ring's point s to
+// s + m and to -s.
+void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoints& p) {
+  NodeOctets& no = w.node_octets;
+  const ibm::Stencil& st = w.stencil;
+  const std::size_t nodes = st.nodes.size();
+  std::vector<unsigned char> done(nodes, 0);
+  auto finish = [&] {  // the nodes left are plain
+    for (std::size_t m = 0; m < nodes; ++m) {
+      if (done[m]) continue;
+      no.plain.push_back(std::uint32_t(m));
+      const std::uint32_t pattern = w.spread.row_pattern[m];
+      no.plain_chunks += w.spread.pattern_begin[pattern + 1] - w.spread.pattern_begin[pattern];
+    }
+  };
+  const std::vector<std::size_t> start = ring_starts(p);
+  const std::size_t rings = start.size() - 1;
+  if (rings == 0 || nodes == 0) return finish();
+  std::vector<std::size_t> ring(p.x.size());
+  for (std::size_t i = 0; i < rings; ++i)
+    for (std::size_t k = start[i]; k < start[i + 1]; ++k)
+      ring[k] = i;
+  auto size_of = [&](std::size_t i) { return start[i + 1] - start[i]; };
+  // The centre, doubled (ty, tz: integers where the lattice can be symmetric about it), and the
+  // maps on coordinates doubled about it (Y = 2 y - ty, Z = 2 z - tz).
+  const std::size_t n0 = size_of(0), m0 = n0 / 4;
+  double cy = 0, cz = 0;
+  for (std::size_t k = 0; k < n0; ++k) {
+    cy += p.y[k];
+    cz += p.z[k];
+  }
+  cy /= double(n0);
+  cz /= double(n0);
+  const double ty = std::round(2 * cy), tz = std::round(2 * cz);
+  if (n0 % 4 != 0 || std::abs(2 * cy - ty) > 1e-9 || std::abs(2 * cz - tz) > 1e-9 ||
+      (std::int64_t(ty) - std::int64_t(tz)) % 2 != 0)
+    return finish();
+  using Map = std::array<int, 4>;  // (Y, Z) -> (m[0] Y + m[1] Z, m[2] Y + m[3] Z)
+  auto carries = [&](const Map& map, auto&& to) {  // map takes ring 0's point s to point to(s)
+    for (std::size_t k = 0; k < n0; ++k) {
+      const double y = p.y[k] - cy, z = p.z[k] - cz, j = double(to(k));
+      const std::size_t i = std::size_t(j);
+      if (std::abs(map[0] * y + map[1] * z - (p.y[i] - cy)) > 1e-9 ||
+          std::abs(map[2] * y + map[3] * z - (p.z[i] - cz)) > 1e-9)
+        return false;
+    }
+    return true;
+  };
+  const Map turn{0, -1, 1, 0};
+  if (!carries(turn, [&](std::size_t k) { return (k + m0) % n0; })) return finish();
+  Map mirror{};
+  bool mirrored = false;
+  for (const Map& candidate : {Map{1, 0, 0, -1}, Map{-1, 0, 0, 1}, Map{0, 1, 1, 0}, Map{0, -1, -1, 0}})
+    if (!mirrored && carries(candidate, [&](std::size_t k) { return (n0 - k) % n0; })) {
+      mirror = candidate;
+      mirrored = true;
+    }
+  // Lattice index -> the node's place in the stencil (-1: not reached).
+  std::vector<std::int32_t> place(box.size(), -1);
+  for (std::size_t m = 0; m < nodes; ++m)
+    place[st.nodes[m]] = std::int32_t(m);
+  const std::size_t nx = std::size_t(box.nx), ny = std::size_t(box.ny);
+  // The place of node m's image by r^a f^e, or -1.
+  auto image = [&](std::size_t m, int a, int e) -> std::int64_t {
+    const std::size_t n = st.nodes[m], x = n % nx, y = n / nx % ny, z = n / (nx * ny);
+    std::int64_t Y = 2 * std::int64_t(y) - std::int64_t(ty), Z = 2 * std::int64_t(z) - std::int64_t(tz);
+    auto apply = [&](const Map& map) {
+      const std::int64_t y2 = map[0] * Y + map[1] * Z, z2 = map[2] * Y + map[3] * Z;
+      Y = y2;
+      Z = z2;
+    };
+    if (e) apply(mirror);
+    for (int q = 0; q < a; ++q)
+      apply(turn);
+    const std::int64_t y2 = (Y + std::int64_t(ty)) / 2, z2 = (Z + std::int64_t(tz)) / 2;
+    if (y2 < 0 || z2 < 0 || y2 >= box.ny || z2 >= box.nz) return -1;
+    return place[box.index(int(x), int(y2), int(z2))];
+  };
+  // Point k mapped by r^a f^e.
+  auto map_point = [&](std::size_t k, int a, int e) {
+    const std::size_t i = ring[k], f = start[i], n = size_of(i), s2 = k - f;
+    return f + ((e ? (n - s2) % n : s2) + std::size_t(a) * (n / 4)) % n;
+  };
+  std::vector<double> row(st.points, 0.0);
+  // Row `to` against row m mapped by r^a f^e, entry by entry, both ways.
+  auto matches = [&](std::size_t m, std::size_t to, int a, int e) {
+    double largest = 0;
+    bool all = st.node_begin[m + 1] - st.node_begin[m] == st.node_begin[to + 1] - st.node_begin[to];
+    for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1]; ++j) {
+      largest = std::max(largest, std::abs(st.node_weight[j]));
+      all = all && size_of(ring[st.node_point[j]]) % 4 == 0;
+    }
+    for (std::size_t j = st.node_begin[to]; j < st.node_begin[to + 1]; ++j)
+      row[st.node_point[j]] = st.node_weight[j];
+    for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1] && all; ++j)
+      all = std::abs(row[map_point(st.node_point[j], a, e)] - st.node_weight[j]) <= 1e-13 * largest;
+    for (std::size_t j = st.node_begin[to]; j < st.node_begin[to + 1]; ++j)
+      row[st.node_point[j]] = 0.0;
+    return all;
+  };
+  // Node m's lanes, as an octet of 8 (lanes = 8) or half (4): distinct, reached, not taken,
+  // their rows m's mapped.
+  auto lanes_of = [&](std::size_t m, int lanes, std::uint32_t (&out)[8]) {
+    for (int l = 0; l < lanes; ++l) {
+      const std::int64_t j = image(m, l % 4, l / 4);
+      if (j < 0 || done[std::size_t(j)]) return false;
+      for (int k = 0; k < l; ++k)
+        if (out[k] == std::uint32_t(j)) return false;
+      out[l] = std::uint32_t(j);
+      if (!matches(m, std::size_t(j), l % 4, l / 4)) return false;
+    }
+    return true;
+  };
+  std::vector<std::size_t> from;  // each octet's node m (lane 0)
+  for (std::size_t m = 0; m < nodes; ++m) {
+    if (done[m]) continue;
+    NodeOctets::Octet o{};
+    o.half = !(mirrored && lanes_of(m, 8, o.node));
+    if (o.half && !lanes_of(m, 4, o.node)) continue;
+    for (int l = 0; l < (o.half ? 4 : 8); ++l)
+      done[o.node[l]] = 1;
+    no.octets.push_back(o);
+    from.push_back(m);
+  }
+  // The rings the octets read, copied into gq in ring order (OctetRows).
+  std::vector<unsigned char> read(rings, 0);
+  for (std::size_t m : from)
+    for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1]; ++j)
+      read[ring[st.node_point[j]]] = 1;
+  std::vector<std::size_t> at(rings, 0);
+  std::size_t values = 0;
+  for (std::size_t i = 0; i < rings; ++i) {
+    if (!read[i]) continue;
+    at[i] = values;
+    no.rings.push_back({std::uint32_t(start[i]), std::uint32_t(size_of(i) / 4), values});
+    values += 2 * size_of(i);
+  }
+  for (int c = 0; c < 3; ++c)
+    no.gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (groups)
+  for (std::size_t o = 0; o < no.octets.size(); ++o) {
+    NodeOctets::Octet& oc = no.octets[o];
+    const std::size_t m = from[o];
+    oc.begin = no.offset.size();
+    for (std::size_t q = 0; q < 4; ++q) {
+      const std::size_t segment = no.offset.size();
+      for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1]; ++j) {
+        const std::size_t k = st.node_point[j], i2 = ring[k], m2 = size_of(i2) / 4,
+                          s2 = k - start[i2];
+        if (s2 / m2 != q) continue;
+        no.offset.push_back(std::uint32_t(at[i2] + 8 * (s2 % m2)));
+        no.weight.push_back(st.node_weight[j]);
+      }
+      if ((no.offset.size() - segment) % 2 != 0) {  // padded with a zero: 2 entries a step
+        no.offset.push_back(no.offset.back());
+        no.weight.push_back(0.0);
+      }
+      oc.end[q] = no.offset.size();
+    }
+  }
+  finish();
+}
+
 }  // namespace
 
 WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_points,
@@ -491,7 +655,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   w.separable = ibm::build_separable_stencil(grid, points.x, points.y, points.z);
   w.iterations = iterations;
   for (int a = 0; a < 3; ++a) {
-    if (correct_pressure) w.g_nodes[a].resize(w.stencil.nodes.size());
+    w.g_nodes[a].resize(w.stencil.nodes.size());
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
   }
@@ -503,6 +667,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   build_ring_rows(w, points, rows, box.slab.split() ? double(box.slab.period) : double(box.nx));
   build_octet_rows(w, points, rows);
   build_spread(w);
+  build_node_octets(w, box, points);
   for (int a = 0; a < 3; ++a) {
     w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
     w.g_next[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
@@ -722,13 +887,12 @@ RBCFLOW_WALL_INLINE Octet8 permuted(const Octet8& v) {
                                  4 + ((3 - Q) & 3));
 }
 
-// The rows of an octet (OctetRows) and their update next = G - (U_0 + A G): per segment q two
-// partial sums by component, the entries taken in turn, added and permuted, the segments added
-// in order q = 0..3: a fixed order, so the same bits for any thread count.
-void octet_product(const OctetRows::Octet& o, const std::uint32_t* offset, const double* weight,
-                   const double* const gq[3], const double* const g[3], const double* const u[3],
-                   double* const next[3]) {
-  Octet8 total[3];
+// The sums of an octet's entries (OctetRows, NodeOctets) against G by groups, in its lanes: per
+// segment q two partial sums by component, the entries taken in turn, added and permuted, the
+// segments added in order q = 0..3: a fixed order, so the same bits for any thread count.
+RBCFLOW_WALL_INLINE void octet_sum(std::size_t begin, const std::size_t (&end)[4],
+                                   const std::uint32_t* offset, const double* weight,
+                                   const double* const gq[3], Octet8 (&total)[3]) {
   auto entry = [&](Octet8 (&sum)[3], std::size_t e) __attribute__((always_inline)) {
     const double we = weight[e];
     const Octet8 w8 = {we, we, we, we, we, we, we, we};  // (lane by lane, GCC built it on the stack)
@@ -741,7 +905,7 @@ void octet_product(const OctetRows::Octet& o, const std::uint32_t* offset, const
   auto segment = [&](auto qc) __attribute__((always_inline)) {
     constexpr int Q = decltype(qc)::value;
     Octet8 s[2][3] = {};
-    for (std::size_t e = Q == 0 ? o.begin : o.end[Q - 1]; e < o.end[Q]; e += 2) {  // even
+    for (std::size_t e = Q == 0 ? begin : end[Q - 1]; e < end[Q]; e += 2) {  // even
       entry(s[0], e);
       entry(s[1], e + 1);
     }
@@ -752,6 +916,14 @@ void octet_product(const OctetRows::Octet& o, const std::uint32_t* offset, const
   segment(std::integral_constant<int, 1>{});
   segment(std::integral_constant<int, 2>{});
   segment(std::integral_constant<int, 3>{});
+}
+
+// The rows of an octet (OctetRows) and their update next = G - (U_0 + A G).
+void octet_product(const OctetRows::Octet& o, const std::uint32_t* offset, const double* weight,
+                   const double* const gq[3], const double* const g[3], const double* const u[3],
+                   double* const next[3]) {
+  Octet8 total[3];
+  octet_sum(o.begin, o.end, offset, weight, gq, total);
   const int lanes = o.half ? 4 : 8;
   for (int l = 0; l < lanes; ++l) {
     const std::size_t k = OctetRows::row(o, l);
@@ -809,22 +981,45 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
   }
 }
 
-// u = u* + G at the reached nodes, G spread from the points' G (Eqs. 21-22; u still holds u*).
-// With the flux correction G stays at the nodes too (g_nodes).
+// u = u* + G at the reached nodes, G spread from the points' G (Eqs. 21-22; u still holds u*):
+// G at the nodes (g_nodes) from the node octets' lanes and the plain nodes' rows, then added to u
+// in the nodes' order. (Added from the octets' lanes at once, u's lines were taken in 24
+// streams, 8 nodes apart: the spread 0.42 ms a step at the paper's size, where its sums took
+// 0.11.)
 void correct(WallForcing& w, const double* const g[3], Fields& f) {
   real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
-  const bool keep = w.correct_pressure;
   const std::vector<std::size_t>& nodes = w.stencil.nodes;
-#pragma omp parallel for schedule(static)
-  for (std::size_t m = 0; m < nodes.size(); ++m) {
-    double sum[3];
-    chunk_row(w.spread, m, g, sum);
-    const std::size_t n = nodes[m];
-    for (int a = 0; a < 3; ++a)
-      u[a][n] = real(u[a][n] + sum[a]);
-    if (keep)
-      for (int a = 0; a < 3; ++a)
-        w.g_nodes[a][m] = sum[a];
+  NodeOctets& no = w.node_octets;
+  double* const gq[3] = {no.groups(0), no.groups(1), no.groups(2)};
+  double* const gn[3] = {w.g_nodes[0].data(), w.g_nodes[1].data(), w.g_nodes[2].data()};
+#pragma omp parallel
+  {
+#pragma omp for schedule(static)  // its barrier: gq complete
+    for (std::size_t i = 0; i < no.rings.size(); ++i)
+      copy_octets(no.rings[i], g, gq);
+#pragma omp for schedule(static) nowait
+    for (std::size_t o = 0; o < no.octets.size(); ++o) {
+      const NodeOctets::Octet& oc = no.octets[o];
+      Octet8 total[3];
+      octet_sum(oc.begin, oc.end, no.offset.data(), no.weight.data(), gq, total);
+      const int lanes = oc.half ? 4 : 8;
+      for (int l = 0; l < lanes; ++l)
+        for (int c = 0; c < 3; ++c)
+          gn[c][oc.node[l]] = total[c][l];
+    }
+#pragma omp for schedule(static)  // its barrier: G at every node
+    for (std::size_t j = 0; j < no.plain.size(); ++j) {
+      double sum[3];
+      chunk_row(w.spread, no.plain[j], g, sum);
+      for (int c = 0; c < 3; ++c)
+        gn[c][no.plain[j]] = sum[c];
+    }
+#pragma omp for schedule(static) nowait
+    for (std::size_t m = 0; m < nodes.size(); ++m) {
+      const std::size_t n = nodes[m];
+      for (int c = 0; c < 3; ++c)
+        u[c][n] = real(u[c][n] + gn[c][m]);
+    }
   }
 }
 
@@ -903,7 +1098,11 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
     octets += 6.0 * 4.0 * double(r.m);
   l.iterations = double(w.iterations) *
                  (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) + stages + octets);
-  l.correction = 5.0 * double(w.spread.chunks) + 5.0 * double(w.stencil.nodes.size());
+  const NodeOctets& no = w.node_octets;
+  l.correction = 5.0 * double(no.plain_chunks) + 5.0 * double(no.plain.size()) +
+                 5.0 * double(no.weight.size()) + 6.0 * double(no.nodes());
+  for (const OctetRows::Ring& r : no.rings)
+    l.correction += 6.0 * 4.0 * double(r.m);
   return l;
 }
 

@@ -177,10 +177,42 @@ struct OctetRows {
     return n;
   }
   // Component c's first group, at a cache line boundary: a group's 8 values are one line.
-  double* groups(int c) {
-    const auto p = reinterpret_cast<std::uintptr_t>(gq[c].data());
-    return gq[c].data() + (64 - p % 64) % 64 / sizeof(double);
+  double* groups(int c) { return line_aligned(gq[c]); }
+  static double* line_aligned(std::vector<double>& v) {
+    const auto p = reinterpret_cast<std::uintptr_t>(v.data());
+    return v.data() + (64 - p % 64) % 64 / sizeof(double);
   }
+};
+
+// The spread of G onto the reached nodes (Eq. 21) 8 nodes at a time, by the same symmetries as
+// OctetRows: where the lattice and the wall's points are unchanged by the section's quarter turn
+// r and mirror f (of the points: s to s + m, s to -s), node x's 8 images s x (lane a + 4 e:
+// r^a f^e x, x's plane) take W(s x - X_{s k}) = W(x - X_k), so that their rows of the spread
+// are x's entries (k, w) against G mapped, G by groups as OctetRows holds it (the points' rings
+// copied whole). Half octets (lanes 0..3: the 4 turns) where the mirror images are the turned
+// ones (a node on a mirror line) or the mirror does not hold. The rows are taken so only if each
+// image's row equals x's row mapped, entry by entry, both ways, to 1e-13 of its largest; the
+// other nodes (plain) stay rows of WallForcing::spread.
+struct NodeOctets {
+  struct Octet {
+    std::uint32_t node[8];  // lane l's node (its place in the stencil's nodes)
+    bool half;              // lanes 0..3 only
+    std::size_t begin, end[4];  // the entries by segment, as OctetRows::Octet
+  };
+  std::vector<Octet> octets;
+  std::vector<std::uint32_t> offset;
+  std::vector<double> weight;
+  std::vector<OctetRows::Ring> rings;  // the rings copied into gq (OctetRows::Ring)
+  std::vector<double> gq[3];
+  std::vector<std::uint32_t> plain;  // the nodes spread one by one
+  std::size_t plain_chunks = 0;      // their rows' chunks in WallForcing::spread
+  std::size_t nodes() const {
+    std::size_t n = 0;
+    for (const Octet& o : octets)
+      n += o.half ? 4 : 8;
+    return n;
+  }
+  double* groups(int c) { return OctetRows::line_aligned(gq[c]); }
 };
 
 struct WallForcing {
@@ -197,7 +229,8 @@ struct WallForcing {
   ChunkedRows spread;
   RingRows rings;  // the rows of A taken in two stages (the others: OctetRows, or read from `a`)
   OctetRows octets;  // the rows of A taken 8 at a time (RingRows::general holds the rest)
-  // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
+  NodeOctets node_octets;  // the spread 8 nodes at a time (and the nodes it leaves to `spread`)
+  // Work arrays: the force spread onto the reached nodes (and kept for the flux correction),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
   // G_l and G_{l+1} of the iterations by component, from reach() values before the first point
@@ -248,10 +281,11 @@ void apply_wall_forcing(WallForcing& w, Fields& f);
 // 5 a chunk of A (offset, weights, G by component) and 8 a row (its base and pattern, the
 // update) for the rows of A still read, the two stages of RingRows as their loops issue them
 // (walls.cpp), and for OctetRows 5 an entry, 6 a row (G and U_0 of its 8 or 4 rows) and 6 a
-// point of the rings copied into its groups; and 5 a chunk and 5 a node (base, pattern, u) for the
-// spread and correction (a build without AVX splits each 32-byte load in two: the count is
-// then low). rbcflow bench takes this count at the rate of loads from L1 as the bound of each
-// part.
+// point of the rings copied into its groups; and for the spread and correction, 5 a chunk and 5 a
+// node (base, pattern, u) of the plain nodes, 5 an entry and 6 a node (u and the update) of the
+// node octets, and 6 a point of their rings copied (a build without AVX splits each 32-byte
+// load in two: the count is then low). rbcflow bench takes this count at the rate of loads from
+// L1 as the bound of each part.
 struct WallLoads {
   double interpolation = 0, iterations = 0, correction = 0;
   double total() const { return interpolation + iterations + correction; }

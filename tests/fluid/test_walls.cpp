@@ -95,6 +95,30 @@ std::size_t expect_octets_cover_their_rows_once(const fluid::WallForcing& w) {
   return full;
 }
 
+// The spread's nodes: each in one node octet's lanes or among the plain nodes, once; lane l of
+// an octet the image of its lane 0 (the same plane); returns the nodes in octets of 8.
+std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
+                                                    const fluid::Box& box) {
+  const fluid::NodeOctets& no = w.node_octets;
+  std::vector<int> seen(w.stencil.nodes.size(), 0);
+  std::size_t full = 0;
+  for (const fluid::NodeOctets::Octet& o : no.octets) {
+    const int lanes = o.half ? 4 : 8;
+    full += o.half ? 0 : 8;
+    for (int l = 0; l < lanes; ++l) {
+      ++seen[o.node[l]];
+      EXPECT_EQ(w.stencil.nodes[o.node[l]] % std::size_t(box.nx),
+                w.stencil.nodes[o.node[0]] % std::size_t(box.nx));  // the same x
+    }
+  }
+  for (std::uint32_t m : no.plain)
+    ++seen[m];
+  for (int count : seen)
+    EXPECT_EQ(count, 1);
+  EXPECT_EQ(no.nodes() + no.plain.size(), w.stencil.nodes.size());
+  return full;
+}
+
 }  // namespace
 
 TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
@@ -116,6 +140,10 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   const std::size_t full = expect_octets_cover_their_rows_once(w);
   EXPECT_GT(full, w.octets.octets.size() / 2);
   EXPECT_LT(full, w.octets.octets.size());
+  // The spread too: its nodes' images (those on the mirror lines 4 at a time).
+  const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box);
+  EXPECT_GT(full_nodes, w.stencil.nodes.size() * 3 / 4);
+  EXPECT_LT(full_nodes, w.node_octets.nodes());
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
   double seconds = 0;
   const double difference = relative_difference(w, box, &seconds);
@@ -203,6 +231,8 @@ TEST(WallForcing, RingsWithoutTheMirrorTakeTheirRowsFourAtATime) {
   EXPECT_GT(w.octets.rows(), w.stencil.points / 2);
   EXPECT_EQ(expect_octets_cover_their_rows_once(w), 0u);  // no octet of 8
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
+  EXPECT_EQ(expect_node_octets_cover_the_nodes_once(w, box), 0u);  // the spread's nodes too
+  EXPECT_GT(w.node_octets.nodes(), w.stencil.nodes.size() / 2);
   double seconds = 0;
   EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
 }
@@ -237,6 +267,14 @@ TEST(WallForcing, SectionsSymmetriesTakeTheConstrictionsRowsEightAtATimeWhereThe
     EXPECT_EQ(w.octets.rows() > 0, c.quads) << c.cy << " " << c.cz;
     if (c.quads) {
       EXPECT_GT(expect_octets_cover_their_rows_once(w), 0u);
+    }
+    // The spread's nodes by the same symmetries, or (off the centre by 0.2) every one plain.
+    const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box);
+    if (c.cy == 8.3) {
+      EXPECT_EQ(w.node_octets.nodes(), 0u);
+    }
+    if (c.quads) {
+      EXPECT_GT(full_nodes, w.stencil.nodes.size() / 2);
     }
     EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
     EXPECT_GT(c.quads ? w.octets.rows() : w.rings.general.size(), w.stencil.points / 3);
