@@ -476,6 +476,7 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
   const ibm::Stencil& st = w.stencil;
   const std::size_t nodes = st.nodes.size();
   std::vector<unsigned char> done(nodes, 0);
+  no.sums.assign(3 * nodes, 0.0);
   auto finish = [&] {  // the nodes left are plain
     for (std::size_t m = 0; m < nodes; ++m) {
       if (done[m]) continue;
@@ -655,7 +656,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   w.separable = ibm::build_separable_stencil(grid, points.x, points.y, points.z);
   w.iterations = iterations;
   for (int a = 0; a < 3; ++a) {
-    w.g_nodes[a].resize(w.stencil.nodes.size());
+    if (correct_pressure) w.g_nodes[a].resize(w.stencil.nodes.size());
     w.u_points[a].resize(w.stencil.points);
     w.a_g[a].resize(w.stencil.points);
   }
@@ -982,16 +983,18 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
 }
 
 // u = u* + G at the reached nodes, G spread from the points' G (Eqs. 21-22; u still holds u*):
-// G at the nodes (g_nodes) from the node octets' lanes and the plain nodes' rows, then added to u
+// G at the nodes (NodeOctets::sums, a node's 3 components side by side: an octet's lanes store
+// in 8 streams, not 24) from the node octets' lanes and the plain nodes' rows, then added to u
 // in the nodes' order. (Added from the octets' lanes at once, u's lines were taken in 24
-// streams, 8 nodes apart: the spread 0.42 ms a step at the paper's size, where its sums took
-// 0.11.)
+// streams, 8 nodes apart, and the spread was no faster.) With the flux correction G stays at
+// the nodes too (g_nodes).
 void correct(WallForcing& w, const double* const g[3], Fields& f) {
   real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
   const std::vector<std::size_t>& nodes = w.stencil.nodes;
+  const bool keep = w.correct_pressure;
   NodeOctets& no = w.node_octets;
   double* const gq[3] = {no.groups(0), no.groups(1), no.groups(2)};
-  double* const gn[3] = {w.g_nodes[0].data(), w.g_nodes[1].data(), w.g_nodes[2].data()};
+  double* const sums = no.sums.data();
 #pragma omp parallel
   {
 #pragma omp for schedule(static)  // its barrier: gq complete
@@ -1005,20 +1008,19 @@ void correct(WallForcing& w, const double* const g[3], Fields& f) {
       const int lanes = oc.half ? 4 : 8;
       for (int l = 0; l < lanes; ++l)
         for (int c = 0; c < 3; ++c)
-          gn[c][oc.node[l]] = total[c][l];
+          sums[3 * std::size_t(oc.node[l]) + std::size_t(c)] = total[c][l];
     }
 #pragma omp for schedule(static)  // its barrier: G at every node
-    for (std::size_t j = 0; j < no.plain.size(); ++j) {
-      double sum[3];
-      chunk_row(w.spread, no.plain[j], g, sum);
-      for (int c = 0; c < 3; ++c)
-        gn[c][no.plain[j]] = sum[c];
-    }
+    for (std::size_t j = 0; j < no.plain.size(); ++j)
+      chunk_row(w.spread, no.plain[j], g, sums + 3 * std::size_t(no.plain[j]));
 #pragma omp for schedule(static) nowait
     for (std::size_t m = 0; m < nodes.size(); ++m) {
       const std::size_t n = nodes[m];
       for (int c = 0; c < 3; ++c)
-        u[c][n] = real(u[c][n] + gn[c][m]);
+        u[c][n] = real(u[c][n] + sums[3 * m + std::size_t(c)]);
+      if (keep)
+        for (int c = 0; c < 3; ++c)
+          w.g_nodes[c][m] = sums[3 * m + std::size_t(c)];
     }
   }
 }

@@ -206,6 +206,7 @@ struct NodeOctets {
   std::vector<double> gq[3];
   std::vector<std::uint32_t> plain;  // the nodes spread one by one
   std::size_t plain_chunks = 0;      // their rows' chunks in WallForcing::spread
+  std::vector<double> sums;          // G at node m at 3 m, by component
   std::size_t nodes() const {
     std::size_t n = 0;
     for (const Octet& o : octets)
@@ -230,7 +231,7 @@ struct WallForcing {
   RingRows rings;  // the rows of A taken in two stages (the others: OctetRows, or read from `a`)
   OctetRows octets;  // the rows of A taken 8 at a time (RingRows::general holds the rest)
   NodeOctets node_octets;  // the spread 8 nodes at a time (and the nodes it leaves to `spread`)
-  // Work arrays: the force spread onto the reached nodes (and kept for the flux correction),
+  // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
   std::vector<double> g_nodes[3], u_points[3], a_g[3];
   // G_l and G_{l+1} of the iterations by component, from reach() values before the first point
