@@ -335,19 +335,71 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     rr.h[c].assign(n, 0.0);
 }
 
+// The wall's points by ring: each ring's first point (ring_starts) and each point's ring.
+struct PointRings {
+  std::vector<std::size_t> start, ring;
+  explicit PointRings(const geometry::WallPoints& p) : start(ring_starts(p)), ring(p.x.size()) {
+    for (std::size_t i = 0; i + 1 < start.size(); ++i)
+      for (std::size_t k = start[i]; k < start[i + 1]; ++k)
+        ring[k] = i;
+  }
+  std::size_t count() const { return start.size() - 1; }
+  std::size_t size(std::size_t i) const { return start[i + 1] - start[i]; }
+};
+
+// The rings marked in `read`, in ring order, given their groups in gq (2 n values a ring of n
+// points: OctetRows): returns each ring's first value (0 for those not read).
+std::vector<std::size_t> place_groups(const PointRings& pr, const std::vector<unsigned char>& read,
+                                      std::vector<OctetRows::Ring>& rings,
+                                      std::vector<double> (&gq)[3]) {
+  std::vector<std::size_t> at(pr.count(), 0);
+  std::size_t values = 0;
+  for (std::size_t i = 0; i < pr.count(); ++i) {
+    if (!read[i]) continue;
+    at[i] = values;
+    rings.push_back({std::uint32_t(pr.start[i]), std::uint32_t(pr.size(i) / 4), values});
+    values += 2 * pr.size(i);
+  }
+  for (int c = 0; c < 3; ++c)
+    gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (groups)
+  return at;
+}
+
+// An octet's entries, the points col[0 .. count) with their weights, by the turn q of their
+// point (q = s / m at place s of its ring) into 4 segments, each padded to an even length with a
+// zero (2 entries a step): appended to offset (the point's group, at its ring's first value `at`)
+// and weight; end[q] is segment q's end.
+void add_segments(const PointRings& pr, const std::vector<std::size_t>& at,
+                  const std::uint32_t* col, const double* value, std::size_t count,
+                  std::vector<std::uint32_t>& offset, std::vector<double>& weight,
+                  std::size_t (&end)[4]) {
+  for (std::size_t q = 0; q < 4; ++q) {
+    const std::size_t segment = offset.size();
+    for (std::size_t e = 0; e < count; ++e) {
+      const std::size_t i = pr.ring[col[e]], m = pr.size(i) / 4, s = col[e] - pr.start[i];
+      if (s / m != q) continue;
+      offset.push_back(std::uint32_t(at[i] + 8 * (s % m)));
+      weight.push_back(value[e]);
+    }
+    if ((offset.size() - segment) % 2 != 0) {
+      offset.push_back(offset.back());
+      weight.push_back(0.0);
+    }
+    end[q] = offset.size();
+  }
+}
+
 // WallForcing::octets from the rows of A that RingRows left general (see OctetRows); general then
 // keeps the others, and its counts of chunks and entries are taken again.
 void build_octet_rows(WallForcing& w, const geometry::WallPoints& p, const SparseRows& a) {
   RingRows& rr = w.rings;
   OctetRows& orows = w.octets;
   const std::size_t n = p.x.size();
-  const std::vector<std::size_t> start = ring_starts(p);
-  const std::size_t rings = start.size() - 1;
-  std::vector<std::size_t> ring(n);
-  for (std::size_t i = 0; i < rings; ++i)
-    for (std::size_t k = start[i]; k < start[i + 1]; ++k)
-      ring[k] = i;
-  auto size_of = [&](std::size_t i) { return start[i + 1] - start[i]; };
+  const PointRings pr(p);
+  const std::vector<std::size_t>& start = pr.start;
+  const std::vector<std::size_t>& ring = pr.ring;
+  const std::size_t rings = pr.count();
+  auto size_of = [&](std::size_t i) { return pr.size(i); };
   // Point j turned q quarters (r^q), and mirrored (f: s to -s on its ring).
   auto turn = [&](std::size_t j, std::size_t q) {
     const std::size_t i = ring[j], f = start[i], size = size_of(i);
@@ -407,16 +459,7 @@ void build_octet_rows(WallForcing& w, const geometry::WallPoints& p, const Spars
       for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e)
         read[ring[a.col[e]]] = 1;
   }
-  std::vector<std::size_t> at(rings, 0);
-  std::size_t values = 0;
-  for (std::size_t i = 0; i < rings; ++i) {
-    if (!read[i]) continue;
-    at[i] = values;
-    orows.rings.push_back({std::uint32_t(start[i]), std::uint32_t(size_of(i) / 4), values});
-    values += 2 * size_of(i);
-  }
-  for (int c = 0; c < 3; ++c)
-    orows.gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (groups)
+  const std::vector<std::size_t> at = place_groups(pr, read, orows.rings, orows.gq);
   for (std::size_t i = 0; i < rings; ++i) {
     if (!turns[i]) continue;
     const std::size_t m = size_of(i) / 4;
@@ -427,20 +470,8 @@ void build_octet_rows(WallForcing& w, const geometry::WallPoints& p, const Spars
       const std::size_t k = start[i] + t;
       OctetRows::Octet o{std::uint32_t(start[i]), std::uint32_t(m), std::uint32_t(t),
                          !mirrors[i] || t == 0 || 2 * t == m, orows.offset.size(), {}};
-      for (std::size_t q = 0; q < 4; ++q) {
-        const std::size_t segment = orows.offset.size();
-        for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e) {
-          const std::size_t j = a.col[e], i2 = ring[j], m2 = size_of(i2) / 4, s2 = j - start[i2];
-          if (s2 / m2 != q) continue;
-          orows.offset.push_back(std::uint32_t(at[i2] + 8 * (s2 % m2)));
-          orows.weight.push_back(a.value[e]);
-        }
-        if ((orows.offset.size() - segment) % 2 != 0) {  // padded with a zero: 2 entries a step
-          orows.offset.push_back(orows.offset.back());
-          orows.weight.push_back(0.0);
-        }
-        o.end[q] = orows.offset.size();
-      }
+      add_segments(pr, at, &a.col[a.begin[k]], &a.value[a.begin[k]], a.begin[k + 1] - a.begin[k],
+                   orows.offset, orows.weight, o.end);
       orows.octets.push_back(o);
     }
   }
@@ -485,14 +516,12 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
       no.plain_chunks += w.spread.pattern_begin[pattern + 1] - w.spread.pattern_begin[pattern];
     }
   };
-  const std::vector<std::size_t> start = ring_starts(p);
-  const std::size_t rings = start.size() - 1;
+  const PointRings pr(p);
+  const std::vector<std::size_t>& start = pr.start;
+  const std::vector<std::size_t>& ring = pr.ring;
+  const std::size_t rings = pr.count();
   if (rings == 0 || nodes == 0) return finish();
-  std::vector<std::size_t> ring(p.x.size());
-  for (std::size_t i = 0; i < rings; ++i)
-    for (std::size_t k = start[i]; k < start[i + 1]; ++k)
-      ring[k] = i;
-  auto size_of = [&](std::size_t i) { return start[i + 1] - start[i]; };
+  auto size_of = [&](std::size_t i) { return pr.size(i); };
   // The centre, doubled (ty, tz: integers where the lattice can be symmetric about it), and the
   // maps on coordinates doubled about it (Y = 2 y - ty, Z = 2 z - tz).
   const std::size_t n0 = size_of(0), m0 = n0 / 4;
@@ -599,35 +628,13 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
   for (std::size_t m : from)
     for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1]; ++j)
       read[ring[st.node_point[j]]] = 1;
-  std::vector<std::size_t> at(rings, 0);
-  std::size_t values = 0;
-  for (std::size_t i = 0; i < rings; ++i) {
-    if (!read[i]) continue;
-    at[i] = values;
-    no.rings.push_back({std::uint32_t(start[i]), std::uint32_t(size_of(i) / 4), values});
-    values += 2 * size_of(i);
-  }
-  for (int c = 0; c < 3; ++c)
-    no.gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (groups)
+  const std::vector<std::size_t> at = place_groups(pr, read, no.rings, no.gq);
   for (std::size_t o = 0; o < no.octets.size(); ++o) {
     NodeOctets::Octet& oc = no.octets[o];
-    const std::size_t m = from[o];
+    const std::size_t m = from[o], e = st.node_begin[m];
     oc.begin = no.offset.size();
-    for (std::size_t q = 0; q < 4; ++q) {
-      const std::size_t segment = no.offset.size();
-      for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1]; ++j) {
-        const std::size_t k = st.node_point[j], i2 = ring[k], m2 = size_of(i2) / 4,
-                          s2 = k - start[i2];
-        if (s2 / m2 != q) continue;
-        no.offset.push_back(std::uint32_t(at[i2] + 8 * (s2 % m2)));
-        no.weight.push_back(st.node_weight[j]);
-      }
-      if ((no.offset.size() - segment) % 2 != 0) {  // padded with a zero: 2 entries a step
-        no.offset.push_back(no.offset.back());
-        no.weight.push_back(0.0);
-      }
-      oc.end[q] = no.offset.size();
-    }
+    add_segments(pr, at, &st.node_point[e], &st.node_weight[e], st.node_begin[m + 1] - e,
+                 no.offset, no.weight, oc.end);
   }
   finish();
 }

@@ -71,6 +71,24 @@ double relative_difference(fluid::WallForcing& w, const fluid::Box& box, double*
   return worst / scale;
 }
 
+// A constricted circular pipe 12 across in a box of 20 x 18 x 18 nodes, centred between nodes.
+struct SmallPipe {
+  geometry::Pipe pipe;
+  fluid::Box box;
+  geometry::WallPoints points;
+};
+SmallPipe small_constricted_pipe() {
+  SmallPipe c;
+  c.pipe.size = 12;
+  c.pipe.cy = c.pipe.cz = 8.5;
+  c.pipe.period = 20;
+  c.pipe.constriction = geometry::Constriction{4.0, 5.0, 8.0};
+  c.box = fluid::Box(20, 18, 18, fluid::Face::wall, fluid::Face::wall);
+  c.box.set_dead(fluid::dead_nodes(c.box, c.pipe));
+  c.points = geometry::make_wall_points(c.pipe, 0, 1.0);
+  return c;
+}
+
 // The octets' rows: each row of A in at most one octet (a lane of a half octet's 4 beyond not
 // counted), the rows of an octet's lanes those its place t gives; returns the octets of 8.
 std::size_t expect_octets_cover_their_rows_once(const fluid::WallForcing& w) {
@@ -122,15 +140,9 @@ std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
 }  // namespace
 
 TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
-  geometry::Pipe pipe;
-  pipe.size = 12;
-  pipe.cy = pipe.cz = 8.5;
-  pipe.period = 20;
-  pipe.constriction = geometry::Constriction{4.0, 5.0, 8.0};
-  fluid::Box box(20, 18, 18, fluid::Face::wall, fluid::Face::wall);
-  box.set_dead(fluid::dead_nodes(box, pipe));
-  const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
-  fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+  const SmallPipe c = small_constricted_pipe();
+  const fluid::Box& box = c.box;
+  fluid::WallForcing w = fluid::make_wall_forcing(box, c.points, 6);
   EXPECT_GT(w.a.entries, 20 * w.stencil.points);  // each point overlaps many others
   // The straight stretch's rings in two stages (RingRows), the constriction's rows from A, 8 at
   // a time by the section's quarter turns and mirror (OctetRows: the pipe centred between
@@ -213,19 +225,14 @@ TEST(WallForcing, RingsThatDifferSlightlyStayRowsOfA) {
 // mirror (s to -s): the constriction's rows are taken in half octets, 4 rows by the turns alone,
 // and give the forcing of the lattice iterations.
 TEST(WallForcing, RingsWithoutTheMirrorTakeTheirRowsFourAtATime) {
-  geometry::Pipe pipe;
-  pipe.size = 12;
-  pipe.cy = pipe.cz = 8.5;
-  pipe.period = 20;
-  pipe.constriction = geometry::Constriction{4.0, 5.0, 8.0};
-  fluid::Box box(20, 18, 18, fluid::Face::wall, fluid::Face::wall);
-  box.set_dead(fluid::dead_nodes(box, pipe));
-  geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
+  SmallPipe p = small_constricted_pipe();
+  const fluid::Box& box = p.box;
+  geometry::WallPoints& points = p.points;
   const double c = std::cos(0.1), s = std::sin(0.1);
   for (std::size_t k = 0; k < points.x.size(); ++k) {
-    const double y = points.y[k] - pipe.cy, z = points.z[k] - pipe.cz;
-    points.y[k] = pipe.cy + c * y - s * z;
-    points.z[k] = pipe.cz + s * y + c * z;
+    const double y = points.y[k] - p.pipe.cy, z = points.z[k] - p.pipe.cz;
+    points.y[k] = p.pipe.cy + c * y - s * z;
+    points.z[k] = p.pipe.cz + s * y + c * z;
   }
   fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
   EXPECT_GT(w.octets.rows(), w.stencil.points / 2);
