@@ -47,31 +47,41 @@ int wrap(int j, int n) {
   return ((j % n) + n) % n;
 }
 
-// m.stencil and m.flagged from the vertices at xyz. The two are each a sort, independent: one
-// thread each. An error in either (a vertex beyond a wall face makes build_stencil throw) is
-// thrown again after the sections, the stencil's first.
-void build_stencil_and_flags(Membranes& m, const fluid::Box& box,
-                             const std::vector<double> (&xyz)[3]) {
-  ++m.stencil_builds;
+// a() and b() side by side, one thread each (in turn on one thread). An error in either is
+// thrown again after both, a's first.
+template <class A, class B>
+void side_by_side(A&& a, B&& b) {
   std::exception_ptr error[2];
 #pragma omp parallel sections
   {
 #pragma omp section
     try {
-      ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
-                         m.stencil);
+      a();
     } catch (...) {
       error[0] = std::current_exception();
     }
 #pragma omp section
     try {
-      flagged_nodes(m, box, m.flagged);
+      b();
     } catch (...) {
       error[1] = std::current_exception();
     }
   }
   for (const std::exception_ptr& e : error)
     if (e) std::rethrow_exception(e);
+}
+
+// m.stencil and m.flagged from the vertices at xyz. The two are each a sort, independent: one
+// thread each (a vertex beyond a wall face makes build_stencil throw).
+void build_stencil_and_flags(Membranes& m, const fluid::Box& box,
+                             const std::vector<double> (&xyz)[3]) {
+  ++m.stencil_builds;
+  side_by_side(
+      [&] {
+        ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
+                           m.stencil);
+      },
+      [&] { flagged_nodes(m, box, m.flagged); });
 }
 
 }  // namespace
@@ -81,24 +91,32 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   std::vector<double>(&xyz)[3] = m.work_x;
   std::vector<double>(&f)[3] = m.work_f;
   gather(m, xyz);
-  for (std::vector<double>& v : f)
-    v.clear();
-  for (Cell& c : m.cells) {
-    membrane::compute_forces(c.mesh, c.elasticity, c.x, c.force);  // Eq. 3
-    for (const Vec3& F : c.force) {
-      f[0].push_back(F.x);
-      f[1].push_back(F.y);
-      f[2].push_back(F.z);
-    }
-  }
+  // The forces (Eq. 3) and the stencil's weights side by side (19 and 16 us a step of the paper's
+  // cell, one after the other). Where every vertex reaches the nodes it reached at the last
+  // step, with a nonzero weight on each (it has stayed in its lattice cell), only the weights
+  // change: the flagged nodes are those cells' corners still, and the stencil needs no sort (the
+  // two sorts took about 90 us a step of the paper's cell on 2 threads: docs/performance.md,
+  // part 5 (15)); else it is built after.
+  bool updated = false;
+  side_by_side(
+      [&] {
+        for (std::vector<double>& v : f)
+          v.clear();
+        for (Cell& c : m.cells) {
+          membrane::compute_forces(c.mesh, c.elasticity, c.x, c.force);  // Eq. 3
+          for (const Vec3& F : c.force) {
+            f[0].push_back(F.x);
+            f[1].push_back(F.y);
+            f[2].push_back(F.z);
+          }
+        }
+      },
+      [&] {
+        updated = ibm::update_stencil_weights(grid_of(box), xyz[0], xyz[1], xyz[2],
+                                              ibm::Kernel::trilinear, m.stencil);
+      });
+  if (!updated) build_stencil_and_flags(m, box, xyz);
   fluid::NodeForces& out = fluid.membrane;
-  // Where every vertex reaches the nodes it reached at the last step, with a nonzero weight on
-  // each (it has stayed in its lattice cell), only the weights change: the flagged nodes are
-  // those cells' corners still, and the stencil needs no sort (the two sorts took about 90 us a
-  // step of the paper's cell on 2 threads: docs/performance.md, part 5 (15)).
-  if (!ibm::update_stencil_weights(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
-                                   m.stencil))
-    build_stencil_and_flags(m, box, xyz);
   out.flagged = m.flagged;
   out.nodes = m.stencil.nodes;
   out.fx.resize(out.nodes.size());
