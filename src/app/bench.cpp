@@ -156,7 +156,8 @@ struct PipeTimes {
   long stencil_builds = 0;  // timed steps that built the cell's stencil (not updated it)
   double a_products = 0;   // the products' multiply-adds per component, all iterations
   double chunked_entries = 0;  // those, and the spread's entries
-  double chunks = 0;           // the products' chunks of 4 (all iterations), and the spread's
+  double chunks = 0;           // the products' chunks of 4 (all iterations), and the spread's,
+                               // an octet's entry counted as 204 / 132 of one
   fluid::WallLoads wall_loads;
   // The rows of A by how they are taken: in two stages, in octets of 8 rows and of 4, as rows.
   std::size_t rows_two_stage = 0, octets_of_8 = 0, octets_of_4 = 0, rows_general = 0;

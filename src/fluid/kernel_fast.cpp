@@ -941,9 +941,10 @@ void pull_run(const Box& box, const StreamConstants& k, const Out next, std::siz
 
 }  // namespace
 
-// Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node) in
-// about 2.5 MB, more than a core's L2 (1 MiB on Zen 5, 512 KiB on Zen 3), so that they are in
-// L2 and L3: tiles of about 20 rows. Where the 3 planes fitted L2 (tiles of 7 rows at
+// Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node, the
+// tile's rows and the 2 beside it) in at most 2.5 MB, more than a core's L2 (1 MiB on Zen 5,
+// 512 KiB on Zen 3), so that they are in L2 and L3: tiles of up to 22 rows at nx <= 128, 14 and
+// 16 at the paper's size and the bench's (1.7 and 1.9 MB). Where the 3 planes fitted L2 (tiles of 7 rows at
 // nx = 105 and 128 with 1 MB) collide took 14-20 % longer on Zen 5 (docs/performance.md,
 // part 5 (16)): each tile also computes the 2 rows beside it, a third more rows at 7.
 // The tiles do not depend on the number of threads: the rows beside a tile are computed by

@@ -1,6 +1,7 @@
 #pragma once
 // The ny rows of a plane in tiles of consecutive rows along y, each tile taken by one thread (the
-// fast kernel's passes, kernel_fast.cpp): of at most `most` rows, as many tiles as a multiple of
+// fast kernel's passes, kernel_fast.cpp; collide's tiles in chunks of planes, plane_chunks, each
+// chunk by one thread): of at most `most` rows, as many tiles as a multiple of
 // `multiple` (but no more than the rows), their sizes differing by one row at most, so that the
 // threads' shares are equal where the rows cost the same and the threads divide `multiple`.
 // (Tiles of at most 16 rows cut the paper's ny = 56 into 16, 16, 16 and 8: one of 2 threads took

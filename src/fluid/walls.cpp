@@ -345,23 +345,27 @@ struct PointRings {
   }
   std::size_t count() const { return start.size() - 1; }
   std::size_t size(std::size_t i) const { return start[i + 1] - start[i]; }
+  // Point k mapped by r^a f^e (f: place s to -s on k's ring, then r: s to s + n/4, a times).
+  std::size_t map(std::size_t k, std::size_t a, int e) const {
+    const std::size_t i = ring[k], f = start[i], n = size(i), s = k - f;
+    return f + ((e ? (n - s) % n : s) + a * (n / 4)) % n;
+  }
 };
 
 // The rings marked in `read`, in ring order, given their groups in gq (2 n values a ring of n
 // points: OctetRows): returns each ring's first value (0 for those not read).
 std::vector<std::size_t> place_groups(const PointRings& pr, const std::vector<unsigned char>& read,
-                                      std::vector<OctetRows::Ring>& rings,
-                                      std::vector<double> (&gq)[3]) {
+                                      PointGroups& groups) {
   std::vector<std::size_t> at(pr.count(), 0);
   std::size_t values = 0;
   for (std::size_t i = 0; i < pr.count(); ++i) {
     if (!read[i]) continue;
     at[i] = values;
-    rings.push_back({std::uint32_t(pr.start[i]), std::uint32_t(pr.size(i) / 4), values});
+    groups.rings.push_back({std::uint32_t(pr.start[i]), std::uint32_t(pr.size(i) / 4), values});
     values += 2 * pr.size(i);
   }
   for (int c = 0; c < 3; ++c)
-    gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (groups)
+    groups.gq[c].assign(values + 8, 0.0);  // + 8: room to begin at a cache line (line)
   return at;
 }
 
@@ -401,14 +405,8 @@ void build_octet_rows(WallForcing& w, const geometry::WallPoints& p, const Spars
   const std::size_t rings = pr.count();
   auto size_of = [&](std::size_t i) { return pr.size(i); };
   // Point j turned q quarters (r^q), and mirrored (f: s to -s on its ring).
-  auto turn = [&](std::size_t j, std::size_t q) {
-    const std::size_t i = ring[j], f = start[i], size = size_of(i);
-    return f + (j - f + q * (size / 4)) % size;
-  };
-  auto mirror = [&](std::size_t j) {
-    const std::size_t i = ring[j], f = start[i], size = size_of(i);
-    return f + (size - (j - f)) % size;
-  };
+  auto turn = [&](std::size_t j, std::size_t q) { return pr.map(j, q, 0); };
+  auto mirror = [&](std::size_t j) { return pr.map(j, 0, 1); };
   std::vector<unsigned char> general(rings, 0), shared(rings, 0), turns(rings, 0),
       mirrors(rings, 0);
   for (std::uint32_t k : rr.general)
@@ -459,7 +457,7 @@ void build_octet_rows(WallForcing& w, const geometry::WallPoints& p, const Spars
       for (std::size_t e = a.begin[k]; e < a.begin[k + 1]; ++e)
         read[ring[a.col[e]]] = 1;
   }
-  const std::vector<std::size_t> at = place_groups(pr, read, orows.rings, orows.gq);
+  const std::vector<std::size_t> at = place_groups(pr, read, orows.groups);
   for (std::size_t i = 0; i < rings; ++i) {
     if (!turns[i]) continue;
     const std::size_t m = size_of(i) / 4;
@@ -517,7 +515,6 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
     }
   };
   const PointRings pr(p);
-  const std::vector<std::size_t>& start = pr.start;
   const std::vector<std::size_t>& ring = pr.ring;
   const std::size_t rings = pr.count();
   if (rings == 0 || nodes == 0) return finish();
@@ -547,11 +544,18 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
     }
     return true;
   };
-  const Map turn{0, -1, 1, 0};
-  if (!carries(turn, [&](std::size_t k) { return (k + m0) % n0; })) return finish();
-  Map mirror{};
-  bool mirrored = false;
-  for (const Map& candidate : {Map{1, 0, 0, -1}, Map{-1, 0, 0, 1}, Map{0, 1, 1, 0}, Map{0, -1, -1, 0}})
+  // The quarter turn anticlockwise (as make_wall_points places them) or clockwise; the mirror
+  // in one of the 4 lines of the lattice's symmetry through the centre.
+  Map turn{}, mirror{};
+  bool turned = false, mirrored = false;
+  for (const Map& candidate : {Map{0, -1, 1, 0}, Map{0, 1, -1, 0}})
+    if (!turned && carries(candidate, [&](std::size_t k) { return (k + m0) % n0; })) {
+      turn = candidate;
+      turned = true;
+    }
+  if (!turned) return finish();
+  for (const Map& candidate :
+       {Map{1, 0, 0, -1}, Map{-1, 0, 0, 1}, Map{0, 1, 1, 0}, Map{0, -1, -1, 0}})
     if (!mirrored && carries(candidate, [&](std::size_t k) { return (n0 - k) % n0; })) {
       mirror = candidate;
       mirrored = true;
@@ -577,11 +581,6 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
     if (y2 < 0 || z2 < 0 || y2 >= box.ny || z2 >= box.nz) return -1;
     return place[box.index(int(x), int(y2), int(z2))];
   };
-  // Point k mapped by r^a f^e.
-  auto map_point = [&](std::size_t k, int a, int e) {
-    const std::size_t i = ring[k], f = start[i], n = size_of(i), s2 = k - f;
-    return f + ((e ? (n - s2) % n : s2) + std::size_t(a) * (n / 4)) % n;
-  };
   std::vector<double> row(st.points, 0.0);
   // Row `to` against row m mapped by r^a f^e, entry by entry, both ways.
   auto matches = [&](std::size_t m, std::size_t to, int a, int e) {
@@ -594,7 +593,8 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
     for (std::size_t j = st.node_begin[to]; j < st.node_begin[to + 1]; ++j)
       row[st.node_point[j]] = st.node_weight[j];
     for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1] && all; ++j)
-      all = std::abs(row[map_point(st.node_point[j], a, e)] - st.node_weight[j]) <= 1e-13 * largest;
+      all = std::abs(row[pr.map(st.node_point[j], std::size_t(a), e)] - st.node_weight[j]) <=
+            1e-13 * largest;
     for (std::size_t j = st.node_begin[to]; j < st.node_begin[to + 1]; ++j)
       row[st.node_point[j]] = 0.0;
     return all;
@@ -618,6 +618,7 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
     NodeOctets::Octet o{};
     o.half = !(mirrored && lanes_of(m, 8, o.node));
     if (o.half && !lanes_of(m, 4, o.node)) continue;
+    if (o.half) std::fill(o.node + 4, o.node + 8, o.node[0]);  // (not read: lanes 0..3 only)
     for (int l = 0; l < (o.half ? 4 : 8); ++l)
       done[o.node[l]] = 1;
     no.octets.push_back(o);
@@ -628,7 +629,7 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
   for (std::size_t m : from)
     for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1]; ++j)
       read[ring[st.node_point[j]]] = 1;
-  const std::vector<std::size_t> at = place_groups(pr, read, no.rings, no.gq);
+  const std::vector<std::size_t> at = place_groups(pr, read, no.groups);
   for (std::size_t o = 0; o < no.octets.size(); ++o) {
     NodeOctets::Octet& oc = no.octets[o];
     const std::size_t m = from[o], e = st.node_begin[m];
@@ -862,7 +863,7 @@ void near_rings(const RingRows::Ring& r, const RingRows::Term* terms, const doub
 
 // OctetRows::gq from G on one ring: group t holds G at points t + a m, then at -t + a m (a = 0..3):
 // at t = 0 the turned points again, else (m - t) + 3m, (m - t), (m - t) + m, (m - t) + 2m.
-void copy_octets(const OctetRows::Ring& r, const double* const g[3], double* const gq[3]) {
+void copy_octets(const PointGroups::Ring& r, const double* const g[3], double* const gq[3]) {
   const std::size_t m = r.m;
   for (int c = 0; c < 3; ++c) {
     const double* in = g[c] + r.first;
@@ -886,13 +887,14 @@ void copy_octets(const OctetRows::Ring& r, const double* const g[3], double* con
 }
 
 using Octet8 = double __attribute__((vector_size(64)));
-// The sum of segment Q of an octet's entries permuted to the octet's lanes: lane a (< 4) takes
-// the group's value (a + Q) mod 4, lane 4 + a the value 4 + (a - Q) mod 4 (OctetRows).
+// total += the sum v of segment Q of an octet's entries permuted to the octet's lanes: lane a
+// (< 4) takes the group's value (a + Q) mod 4, lane 4 + a the value 4 + (a - Q) mod 4
+// (OctetRows). (Vectors by reference: by value, a build without AVX-512 warns of an ABI change.)
 template <int Q>
-RBCFLOW_WALL_INLINE Octet8 permuted(const Octet8& v) {
-  return __builtin_shufflevector(v, v, (0 + Q) & 3, (1 + Q) & 3, (2 + Q) & 3, (3 + Q) & 3,
-                                 4 + ((0 - Q) & 3), 4 + ((1 - Q) & 3), 4 + ((2 - Q) & 3),
-                                 4 + ((3 - Q) & 3));
+RBCFLOW_WALL_INLINE void add_permuted(Octet8& total, const Octet8& v) {
+  total += __builtin_shufflevector(v, v, (0 + Q) & 3, (1 + Q) & 3, (2 + Q) & 3, (3 + Q) & 3,
+                                   4 + ((0 - Q) & 3), 4 + ((1 - Q) & 3), 4 + ((2 - Q) & 3),
+                                   4 + ((3 - Q) & 3));
 }
 
 // The sums of an octet's entries (OctetRows, NodeOctets) against G by groups, in its lanes: per
@@ -917,8 +919,12 @@ RBCFLOW_WALL_INLINE void octet_sum(std::size_t begin, const std::size_t (&end)[4
       entry(s[0], e);
       entry(s[1], e + 1);
     }
-    for (int c = 0; c < 3; ++c)
-      total[c] = Q == 0 ? s[0][c] + s[1][c] : total[c] + permuted<Q>(s[0][c] + s[1][c]);
+    for (int c = 0; c < 3; ++c) {
+      if constexpr (Q == 0)
+        total[c] = s[0][c] + s[1][c];
+      else
+        add_permuted<Q>(total[c], s[0][c] + s[1][c]);
+    }
   };
   segment(std::integral_constant<int, 0>{});
   segment(std::integral_constant<int, 1>{});
@@ -951,13 +957,13 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
   RingRows& rr = w.rings;
   OctetRows& orows = w.octets;
   double* const h[3] = {rr.h[0].data(), rr.h[1].data(), rr.h[2].data()};
-  double* const gq[3] = {orows.groups(0), orows.groups(1), orows.groups(2)};
+  double* const gq[3] = {orows.groups.line(0), orows.groups.line(1), orows.groups.line(2)};
   const double* const u[3] = {w.u_points[0].data(), w.u_points[1].data(), w.u_points[2].data()};
 #pragma omp parallel
   {
 #pragma omp for schedule(static) nowait
-    for (std::size_t i = 0; i < orows.rings.size(); ++i)
-      copy_octets(orows.rings[i], g, gq);
+    for (std::size_t i = 0; i < orows.groups.rings.size(); ++i)
+      copy_octets(orows.groups.rings[i], g, gq);
 #pragma omp for schedule(static)  // its barrier: H and gq complete
     for (std::size_t b = 0; b < rr.bands.size(); ++b)
       band_product(rr.bands[b], rr.diagonal.data(), g, h);  // stage 1
@@ -1000,13 +1006,13 @@ void correct(WallForcing& w, const double* const g[3], Fields& f) {
   const std::vector<std::size_t>& nodes = w.stencil.nodes;
   const bool keep = w.correct_pressure;
   NodeOctets& no = w.node_octets;
-  double* const gq[3] = {no.groups(0), no.groups(1), no.groups(2)};
+  double* const gq[3] = {no.groups.line(0), no.groups.line(1), no.groups.line(2)};
   double* const sums = no.sums.data();
 #pragma omp parallel
   {
 #pragma omp for schedule(static)  // its barrier: gq complete
-    for (std::size_t i = 0; i < no.rings.size(); ++i)
-      copy_octets(no.rings[i], g, gq);
+    for (std::size_t i = 0; i < no.groups.rings.size(); ++i)
+      copy_octets(no.groups.rings[i], g, gq);
 #pragma omp for schedule(static) nowait
     for (std::size_t o = 0; o < no.octets.size(); ++o) {
       const NodeOctets::Octet& oc = no.octets[o];
@@ -1103,14 +1109,14 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   // point in two groups).
   const OctetRows& orows = w.octets;
   double octets = 5.0 * double(orows.weight.size()) + 6.0 * double(orows.rows());
-  for (const OctetRows::Ring& r : orows.rings)
+  for (const PointGroups::Ring& r : orows.groups.rings)
     octets += 6.0 * 4.0 * double(r.m);
   l.iterations = double(w.iterations) *
                  (5.0 * double(rr.a_chunks) + 8.0 * double(rr.general.size()) + stages + octets);
   const NodeOctets& no = w.node_octets;
   l.correction = 5.0 * double(no.plain_chunks) + 5.0 * double(no.plain.size()) +
                  5.0 * double(no.weight.size()) + 6.0 * double(no.nodes());
-  for (const OctetRows::Ring& r : no.rings)
+  for (const PointGroups::Ring& r : no.groups.rings)
     l.correction += 6.0 * 4.0 * double(r.m);
   return l;
 }

@@ -117,6 +117,24 @@ struct RingRows {
   }
 };
 
+// G by groups (OctetRows, NodeOctets): for each ring copied, group t of its quarter (t = 0 ..
+// m - 1, from the ring's first value `at`) holds G at its points t + a m, then at -t + a m
+// (a = 0..3), the 8 images of point t by the section's quarter turns and mirror: one cache line
+// a component.
+struct PointGroups {
+  struct Ring {
+    std::uint32_t first, m;  // the ring's first point, a quarter of its points
+    std::size_t at;
+  };
+  std::vector<Ring> rings;
+  std::vector<double> gq[3];  // by component, from line(c)
+  // Component c's first group, at a cache line boundary: a group's 8 values are one line.
+  double* line(int c) {
+    const auto p = reinterpret_cast<std::uintptr_t>(gq[c].data());
+    return gq[c].data() + (64 - p % 64) % 64 / sizeof(double);
+  }
+};
+
 // The rows of A that the section's symmetries let be taken 8 at a time. A ring of n = 4m points
 // (n a multiple of 4, as make_wall_points places them by the spacing; a points_per_ring that is
 // not refuses them) is carried into itself by the section's quarter turn r (point s to s + m)
@@ -148,10 +166,6 @@ struct OctetRows {
     std::size_t end[4];         // segment q from end[q - 1] (begin) to end[q], each of even
                                 // length, the last entry padded with a zero weight
   };
-  struct Ring {
-    std::uint32_t first, m;  // a ring whose G is copied into gq, at `at`
-    std::size_t at;
-  };
   // The row of lane l (< 4 for a half octet): t + a m, or -t + a m (mod 4m), a = l mod 4.
   static std::size_t row(const Octet& o, int l) {
     const std::size_t m = o.m, n = 4 * m, a = std::size_t(l % 4);
@@ -160,27 +174,21 @@ struct OctetRows {
   std::vector<Octet> octets;
   std::vector<std::uint32_t> offset;
   std::vector<double> weight;
-  std::vector<Ring> rings;
-  std::vector<double> gq[3];  // G by groups, per component (from groups(c))
+  PointGroups groups;  // G by groups, of the rings the entries read
   std::size_t rows() const {
     std::size_t n = 0;
     for (const Octet& o : octets)
       n += o.half ? 4 : 8;
     return n;
   }
-  // The multiply-adds a component of the rows' own entries (a lane of a half octet's other 4
-  // rows not counted).
+  // The multiply-adds a component of the rows' own entries (not the padding's zeros, nor a half
+  // octet's other 4 lanes).
   std::size_t products() const {
     std::size_t n = 0;
     for (const Octet& o : octets)
-      n += (o.half ? 4 : 8) * (o.end[3] - o.begin);
+      for (std::size_t e = o.begin; e < o.end[3]; ++e)
+        n += weight[e] != 0.0 ? (o.half ? 4 : 8) : 0;
     return n;
-  }
-  // Component c's first group, at a cache line boundary: a group's 8 values are one line.
-  double* groups(int c) { return line_aligned(gq[c]); }
-  static double* line_aligned(std::vector<double>& v) {
-    const auto p = reinterpret_cast<std::uintptr_t>(v.data());
-    return v.data() + (64 - p % 64) % 64 / sizeof(double);
   }
 };
 
@@ -202,8 +210,7 @@ struct NodeOctets {
   std::vector<Octet> octets;
   std::vector<std::uint32_t> offset;
   std::vector<double> weight;
-  std::vector<OctetRows::Ring> rings;  // the rings copied into gq (OctetRows::Ring)
-  std::vector<double> gq[3];
+  PointGroups groups;  // G by groups, of the rings the entries read
   std::vector<std::uint32_t> plain;  // the nodes spread one by one
   std::size_t plain_chunks = 0;      // their rows' chunks in WallForcing::spread
   std::vector<double> sums;          // G at node m at 3 m, by component
@@ -213,7 +220,6 @@ struct NodeOctets {
       n += o.half ? 4 : 8;
     return n;
   }
-  double* groups(int c) { return OctetRows::line_aligned(gq[c]); }
 };
 
 struct WallForcing {

@@ -115,6 +115,14 @@ fluid::Fluid drop_in_channel(int nx = 20, int ny = 12, int nz = 10,
   return fl;
 }
 
+// A channel of periodic y and walls in z whose collide takes 4 tiles of rows (their edge rows
+// pull from the next tile's; the tile at y = 0 from y = ny - 1).
+fluid::Fluid four_tile_channel() {
+  fluid::Fluid fl = drop_in_channel(120, 50, 6, fluid::Face::periodic, fluid::Face::wall);
+  EXPECT_EQ(fluid::fast::collide_tiles(fl.box).count, 4);
+  return fl;
+}
+
 // The same fluid stepped `steps` times by the reference kernel and by the fast one.
 std::pair<fluid::Fluid, fluid::Fluid> step_both(const fluid::Fluid& start, int steps) {
   fluid::Fluid a = start, b = start;
@@ -144,8 +152,7 @@ std::pair<app::Simulation, app::Simulation> simulate_both(const io::Case& c, int
 // Rows enough for several tiles of the collide pass (their edge rows pull from the next tile's),
 // periodic y (the tile at y = 0 pulls from y = ny - 1) and walls in z.
 TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
-  const fluid::Fluid start = drop_in_channel(120, 50, 6, fluid::Face::periodic, fluid::Face::wall);
-  ASSERT_EQ(fluid::fast::collide_tiles(start.box).count, 4);
+  const fluid::Fluid start = four_tile_channel();
   const auto [a, b] = step_both(start, 20);
   EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);  // the steps changed the flow
@@ -402,8 +409,8 @@ TEST(FastKernel, DeadNodesHoldTheirStateInBothBuffers) {
 }
 
 // Collide's tiles of rows at the paper's size and at the bench's: 4 of 14 and 16 rows (3 planes of
-// a tile's populations, 2.2 and 2.4 MB), 2 for each of 2 threads.
-TEST(FastKernel, CollideTilesAreOfAbout20Rows) {
+// a tile's populations and the rows beside it, 1.7 and 1.9 MB), 2 for each of 2 threads.
+TEST(FastKernel, CollideTilesAtThePapersSizeAndTheBenchsHold14And16Rows) {
   const fluid::Tiles paper =
       fluid::fast::collide_tiles(fluid::Box(105, 56, 56, fluid::Face::wall, fluid::Face::wall));
   EXPECT_EQ(paper.count, 4);
@@ -421,8 +428,9 @@ TEST(FastKernel, ResultsAreTheSameForAnyNumberOfThreads) {
   const int threads = omp_get_max_threads();
   std::vector<app::Simulation> sims;
   std::vector<fluid::Fluid> channels;
-  const fluid::Fluid channel = drop_in_channel(120, 50, 6, fluid::Face::periodic, fluid::Face::wall);
-  ASSERT_EQ(fluid::fast::collide_tiles(channel.box).count, 4);
+  const fluid::Fluid channel = four_tile_channel();
+  sims.reserve(3);
+  channels.reserve(3);
   for (int t = 1; t <= 3; ++t) {
     omp_set_num_threads(t);
     sims.push_back(app::make_simulation(c));

@@ -89,10 +89,15 @@ SmallPipe small_constricted_pipe() {
   return c;
 }
 
-// The octets' rows: each row of A in at most one octet (a lane of a half octet's 4 beyond not
-// counted), the rows of an octet's lanes those its place t gives; returns the octets of 8.
+// The rows of A: each taken once, in two stages, as a row or in an octet's lane (a half octet's
+// 4 beyond not counted); lanes 1 and 5 the rows their place gives. Returns the octets of 8.
 std::size_t expect_octets_cover_their_rows_once(const fluid::WallForcing& w) {
   std::vector<int> seen(w.stencil.points, 0);
+  for (const fluid::RingRows::Ring& r : w.rings.rings)
+    for (std::size_t k = r.first; k < r.first + r.size; ++k)
+      ++seen[k];
+  for (std::uint32_t k : w.rings.general)
+    ++seen[k];
   std::size_t full = 0;
   for (const fluid::OctetRows::Octet& o : w.octets.octets) {
     const int lanes = o.half ? 4 : 8;
@@ -104,36 +109,53 @@ std::size_t expect_octets_cover_their_rows_once(const fluid::WallForcing& w) {
       EXPECT_EQ(fluid::OctetRows::row(o, 5), o.first + o.m - o.t);  // mirrored, turned
     }
   }
-  std::size_t rows = 0;
-  for (int count : seen) {
-    EXPECT_LE(count, 1);
-    rows += std::size_t(count);
-  }
-  EXPECT_EQ(rows, w.octets.rows());
+  for (int count : seen)
+    EXPECT_EQ(count, 1);
   return full;
 }
 
-// The spread's nodes: each in one node octet's lanes or among the plain nodes, once; lane l of
-// an octet the image of its lane 0 (the same plane); returns the nodes in octets of 8.
+// The spread's nodes: each in one node octet's lanes or among the plain nodes, once; lane a + 4 e
+// of an octet the image of lane 0 by r^a f^e in its plane (r the quarter turn anticlockwise
+// about the centre, twice_centre = 2 cy = 2 cz; f a mirror of the lattice through it). Returns
+// the nodes in octets of 8.
 std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
-                                                    const fluid::Box& box) {
+                                                    const fluid::Box& box, int twice_centre) {
   const fluid::NodeOctets& no = w.node_octets;
   std::vector<int> seen(w.stencil.nodes.size(), 0);
+  const std::size_t nx = std::size_t(box.nx), ny = std::size_t(box.ny);
+  struct P {
+    long x, y, z;  // x, and 2 y and 2 z about the centre
+  };
+  auto at = [&](std::uint32_t m) {
+    const std::size_t n = w.stencil.nodes[m];
+    return P{long(n % nx), 2 * long(n / nx % ny) - twice_centre, 2 * long(n / (nx * ny)) - twice_centre};
+  };
+  auto turned = [](P p, int a) {
+    for (int q = 0; q < a; ++q)
+      p = P{p.x, -p.z, p.y};
+    return p;
+  };
+  auto same = [](P p, P q) { return p.x == q.x && p.y == q.y && p.z == q.z; };
   std::size_t full = 0;
   for (const fluid::NodeOctets::Octet& o : no.octets) {
     const int lanes = o.half ? 4 : 8;
     full += o.half ? 0 : 8;
-    for (int l = 0; l < lanes; ++l) {
+    for (int l = 0; l < lanes; ++l)
       ++seen[o.node[l]];
-      EXPECT_EQ(w.stencil.nodes[o.node[l]] % std::size_t(box.nx),
-                w.stencil.nodes[o.node[0]] % std::size_t(box.nx));  // the same x
-    }
+    const P p0 = at(o.node[0]);
+    for (int a = 1; a < 4; ++a)
+      EXPECT_TRUE(same(at(o.node[a]), turned(p0, a)));
+    if (o.half) continue;
+    const P p4 = at(o.node[4]);
+    EXPECT_TRUE(same(p4, P{p0.x, p0.y, -p0.z}) || same(p4, P{p0.x, -p0.y, p0.z}) ||
+                same(p4, P{p0.x, p0.z, p0.y}) || same(p4, P{p0.x, -p0.z, -p0.y}));
+    for (int a = 1; a < 4; ++a)
+      EXPECT_TRUE(same(at(o.node[4 + a]), turned(p4, a)));
   }
   for (std::uint32_t m : no.plain)
     ++seen[m];
   for (int count : seen)
     EXPECT_EQ(count, 1);
-  EXPECT_EQ(no.nodes() + no.plain.size(), w.stencil.nodes.size());
   return full;
 }
 
@@ -153,7 +175,7 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   EXPECT_GT(full, w.octets.octets.size() / 2);
   EXPECT_LT(full, w.octets.octets.size());
   // The spread too: its nodes' images (those on the mirror lines 4 at a time).
-  const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box);
+  const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box, 17);
   EXPECT_GT(full_nodes, w.stencil.nodes.size() * 3 / 4);
   EXPECT_LT(full_nodes, w.node_octets.nodes());
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
@@ -238,7 +260,7 @@ TEST(WallForcing, RingsWithoutTheMirrorTakeTheirRowsFourAtATime) {
   EXPECT_GT(w.octets.rows(), w.stencil.points / 2);
   EXPECT_EQ(expect_octets_cover_their_rows_once(w), 0u);  // no octet of 8
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
-  EXPECT_EQ(expect_node_octets_cover_the_nodes_once(w, box), 0u);  // the spread's nodes too
+  EXPECT_EQ(expect_node_octets_cover_the_nodes_once(w, box, 17), 0u);  // the spread's nodes too
   EXPECT_GT(w.node_octets.nodes(), w.stencil.nodes.size() / 2);
   double seconds = 0;
   EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
@@ -276,7 +298,7 @@ TEST(WallForcing, SectionsSymmetriesTakeTheConstrictionsRowsEightAtATimeWhereThe
       EXPECT_GT(expect_octets_cover_their_rows_once(w), 0u);
     }
     // The spread's nodes by the same symmetries, or (off the centre by 0.2) every one plain.
-    const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box);
+    const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box, 17);
     if (c.cy == 8.3) {
       EXPECT_EQ(w.node_octets.nodes(), 0u);
     }
