@@ -293,8 +293,9 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   out << "\npipe + cell: D = " << fixed(std::min(o.ny, o.nz) - 6.4, 1) << ", "
       << std::size_t(pipe.weights) << " wall weights, "
       << std::size_t(pipe.a_products) << " multiply-adds a component in the products with A (its "
-      << "rows: " << pipe.rows_two_stage << " in two stages, " << pipe.octets_of_8 << " octets of 8 and "
-      << pipe.octets_of_4 << " of 4 by the section's symmetries, " << pipe.rows_general
+      << "rows: " << pipe.rows_two_stage << " in two stages, " << pipe.octets_of_8
+      << " octets of 8 and " << pipe.octets_of_4 << " of 4 by the section's symmetries, "
+      << pipe.rows_general
       << " read as rows), the spread onto " << pipe.spread_nodes << " nodes (" << pipe.node_octets
       << " of them 8 or 4 at a time by the same symmetries), " << std::size_t(pipe.vertices)
       << " vertices; the whole step runs at " << fixed(100 * pipe.t.fluid / pipe.total, 0)

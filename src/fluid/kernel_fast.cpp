@@ -437,7 +437,7 @@ void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too,
 // induction variable of its own (42 for u, 98 for mu and S) and reloads them from the stack,
 // as in the plain loop; and a loop with an asm in it is not vectorised, hence the vectors.
 // L = 4 (256 bits of doubles), or 8 (512 bits) for the derivatives where the core has AVX-512:
-// on Zen 5 8 lanes took the derivatives 7 % faster and the viscous force 12-18 % slower
+// on Zen 5 8 lanes took the derivatives 8-9 % faster and the viscous force 12-18 % slower
 // (docs/performance.md, part 5 (16)); GCC 12 takes the machine's -march=native as preferring
 // 256 bits, so that only the explicit vectors are 512 bits wide.
 template <int L>
@@ -943,10 +943,11 @@ void pull_run(const Box& box, const StreamConstants& k, const Out next, std::siz
 
 // Tiles of rows along y, swept along z: 3 planes of a tile's populations (240 bytes a node, the
 // tile's rows and the 2 beside it) in at most 2.5 MB, more than a core's L2 (1 MiB on Zen 5,
-// 512 KiB on Zen 3), so that they are in L2 and L3: tiles of up to 22 rows at nx <= 128, 14 and
-// 16 at the paper's size and the bench's (1.7 and 1.9 MB). Where the 3 planes fitted L2 (tiles of 7 rows at
-// nx = 105 and 128 with 1 MB) collide took 14-20 % longer on Zen 5 (docs/performance.md,
-// part 5 (16)): each tile also computes the 2 rows beside it, a third more rows at 7.
+// 512 KiB on Zen 3), so that they are in L2 and L3: tiles of up to 22 rows at nx <= 128, 14
+// and 16 at the paper's size and the bench's (1.7 and 1.9 MB). Where the 3 planes fitted L2
+// (tiles of 7 rows at nx = 105 and 128 with 1 MB) collide took 14-20 % longer on Zen 5
+// (docs/performance.md, part 5 (16)): each tile also computes the 2 rows beside it, a third
+// more rows at 7.
 // The tiles do not depend on the number of threads: the rows beside a tile are computed by
 // compute_row's 5-direction form, whose rounding may differ from the whole row's (FMAs
 // contracted otherwise), so that their places must not move with the threads. Where one tile

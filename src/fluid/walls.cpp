@@ -352,6 +352,23 @@ struct PointRings {
   }
 };
 
+// Whether row `from` of a matrix by rows (begin, col, value), its columns mapped by `map`, is
+// row `to`: each of its entries found at its mapped column in `to`, to `tolerance` (with the
+// two rows' entry counts equal, both ways). row: zeros, one a column, left so.
+template <class Map>
+bool row_maps_onto(const std::size_t* begin, const std::uint32_t* col, const double* value,
+                   std::size_t from, std::size_t to, Map&& map, double tolerance,
+                   std::vector<double>& row) {
+  bool all = true;
+  for (std::size_t e = begin[to]; e < begin[to + 1]; ++e)
+    row[col[e]] = value[e];
+  for (std::size_t e = begin[from]; e < begin[from + 1] && all; ++e)
+    all = std::abs(row[map(col[e])] - value[e]) <= tolerance;
+  for (std::size_t e = begin[to]; e < begin[to + 1]; ++e)
+    row[col[e]] = 0.0;
+  return all;
+}
+
 // The rings marked in `read`, in ring order, given their groups in gq (2 n values a ring of n
 // points: OctetRows): returns each ring's first value (0 for those not read).
 std::vector<std::size_t> place_groups(const PointRings& pr, const std::vector<unsigned char>& read,
@@ -414,17 +431,11 @@ void build_octet_rows(WallForcing& w, const geometry::WallPoints& p, const Spars
   for (std::size_t k : w.shared_local)
     shared[ring[k]] = 1;
   std::vector<double> row(n, 0.0);
-  // Row `from` mapped by `map` against row `to`, entry by entry, both ways (each entry of either
-  // found in the other, at its mapped column), to `tolerance`.
+  // Row `from` mapped by `map` against row `to`, entry by entry (both ways where called both
+  // ways, or for every row of a ring), to `tolerance`.
   auto matches = [&](std::size_t from, std::size_t to, auto&& map, double tolerance) {
-    bool all = true;
-    for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
-      row[a.col[e]] = a.value[e];
-    for (std::size_t e = a.begin[from]; e < a.begin[from + 1] && all; ++e)
-      all = std::abs(row[map(a.col[e])] - a.value[e]) <= tolerance;
-    for (std::size_t e = a.begin[to]; e < a.begin[to + 1]; ++e)
-      row[a.col[e]] = 0.0;
-    return all;
+    return row_maps_onto(a.begin.data(), a.col.data(), a.value.data(), from, to, map, tolerance,
+                         row);
   };
   for (std::size_t i = 0; i < rings; ++i) {
     const std::size_t f = start[i], m = size_of(i) / 4;
@@ -568,7 +579,8 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
   // The place of node m's image by r^a f^e, or -1.
   auto image = [&](std::size_t m, int a, int e) -> std::int64_t {
     const std::size_t n = st.nodes[m], x = n % nx, y = n / nx % ny, z = n / (nx * ny);
-    std::int64_t Y = 2 * std::int64_t(y) - std::int64_t(ty), Z = 2 * std::int64_t(z) - std::int64_t(tz);
+    std::int64_t Y = 2 * std::int64_t(y) - std::int64_t(ty);
+    std::int64_t Z = 2 * std::int64_t(z) - std::int64_t(tz);
     auto apply = [&](const Map& map) {
       const std::int64_t y2 = map[0] * Y + map[1] * Z, z2 = map[2] * Y + map[3] * Z;
       Y = y2;
@@ -582,7 +594,7 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
     return place[box.index(int(x), int(y2), int(z2))];
   };
   std::vector<double> row(st.points, 0.0);
-  // Row `to` against row m mapped by r^a f^e, entry by entry, both ways.
+  // Row `to` against row m mapped by r^a f^e, entry by entry, both ways (the counts equal).
   auto matches = [&](std::size_t m, std::size_t to, int a, int e) {
     double largest = 0;
     bool all = st.node_begin[m + 1] - st.node_begin[m] == st.node_begin[to + 1] - st.node_begin[to];
@@ -590,14 +602,9 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
       largest = std::max(largest, std::abs(st.node_weight[j]));
       all = all && size_of(ring[st.node_point[j]]) % 4 == 0;
     }
-    for (std::size_t j = st.node_begin[to]; j < st.node_begin[to + 1]; ++j)
-      row[st.node_point[j]] = st.node_weight[j];
-    for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1] && all; ++j)
-      all = std::abs(row[pr.map(st.node_point[j], std::size_t(a), e)] - st.node_weight[j]) <=
-            1e-13 * largest;
-    for (std::size_t j = st.node_begin[to]; j < st.node_begin[to + 1]; ++j)
-      row[st.node_point[j]] = 0.0;
-    return all;
+    auto mapped = [&](std::size_t k) { return pr.map(k, std::size_t(a), e); };
+    return all && row_maps_onto(st.node_begin.data(), st.node_point.data(), st.node_weight.data(),
+                                m, to, mapped, 1e-13 * largest, row);
   };
   // Node m's lanes, as an octet of 8 (lanes = 8) or half (4): distinct, reached, not taken,
   // their rows m's mapped.
@@ -905,7 +912,7 @@ RBCFLOW_WALL_INLINE void octet_sum(std::size_t begin, const std::size_t (&end)[4
                                    const double* const gq[3], Octet8 (&total)[3]) {
   auto entry = [&](Octet8 (&sum)[3], std::size_t e) __attribute__((always_inline)) {
     const double we = weight[e];
-    const Octet8 w8 = {we, we, we, we, we, we, we, we};  // (lane by lane, GCC built it on the stack)
+    const Octet8 w8 = {we, we, we, we, we, we, we, we};  // (set lane by lane, it went by the stack)
     for (int c = 0; c < 3; ++c) {
       Octet8 x;
       std::memcpy(&x, gq[c] + offset[e], sizeof x);
