@@ -359,31 +359,35 @@ RBCFLOW_INLINE void over_row(const Row& r, Bulk&& bulk) {
     bulk(e.begin, e.end, e.dead);
 }
 
-// fn(y, z) for every row of the box, in tiles of rows along y that are swept along z, each tile by
-// one thread: the planes z - 1, z, z + 1 of a tile stay in the core's L2 cache while the stencils
-// read them (without tiles a plane of 64 rows of 128 nodes already fills it). Each node is
-// computed on its own, so the order changes no result.
+// fn(y, z) for every row of the box, in the blocks of fd_blocks (tiles.hpp): tiles of rows along y
+// swept along z, each tile by one thread, so that the planes z - 1, z, z + 1 of a tile stay in the
+// core's L2 cache while the stencils read them (without tiles a plane of 64 rows of 128 nodes of
+// 22 fields already fills it); or, where 3 whole planes of the fields the stencil reads
+// (stencil_bytes a node) fit in a quarter of it, whole planes in chunks along z, whose fields
+// stream from memory in runs of whole planes, not of a tile's rows (phi's pass 1.87 -> 1.45 ns a
+// node at 128 x 64 x 64 on 2 threads, docs/performance.md, part 5 (17)). Each node is computed on
+// its own, so neither the blocks nor the order change a result.
 template <class Fn>
-void for_rows(const Box& box, Fn&& fn) {
-  constexpr double cache = 1.0e6;        // bytes of L2 for one tile's three planes
-  constexpr double bytes_per_node = 22 * 8;  // the fields one pass touches per node, at most
-  const Tiles tiles(box.ny, std::max(int(cache / (3 * bytes_per_node * box.nx)) - 2, 2),
-                    omp_get_max_threads());
+void for_rows(const Box& box, double stencil_bytes, Fn&& fn) {
+  const FdBlocks blocks(box.nx, box.ny, box.nz, stencil_bytes, omp_get_max_threads());
 #pragma omp parallel for schedule(dynamic, 1)
-  for (int t = 0; t < tiles.count; ++t)
-    for (int z = 0; z < box.nz; ++z)
-      for (int y = tiles.begin(t); y < tiles.end(t); ++y)
+  for (int b = 0; b < blocks.count(); ++b) {
+    const int t = b / blocks.chunks.count, c = b % blocks.chunks.count;
+    for (int z = blocks.chunks.begin(c); z < blocks.chunks.end(c); ++z)
+      for (int y = blocks.tiles.begin(t); y < blocks.tiles.end(t); ++y)
         fn(y, z);
+  }
 }
 
 // node(n, nb) at every live node n of the box, nb(I) its finite-difference neighbours; dead(n)
-// at the dead nodes if dead_too. The bulk of each row is one vectorised loop.
+// at the dead nodes if dead_too. The bulk of each row is one vectorised loop. stencil_bytes:
+// the bytes a node of the fields whose neighbours node reads (for_rows' blocks).
 // With bulk0 given, bulk0(row, t, x0, x1) takes the runs of nodes with no dead neighbour (away
 // from the periodic x ends) instead (t: the row's FdRow, row: the index of its x = 0).
 template <class Node, class Dead, class Bulk0 = std::nullptr_t>
-void for_fd_nodes(const Box& box, Node&& node, Dead&& dead, bool dead_too,
+void for_fd_nodes(const Box& box, double stencil_bytes, Node&& node, Dead&& dead, bool dead_too,
                   Bulk0&& bulk0 = nullptr) {
-  for_rows(box, [&](int y, int z) {
+  for_rows(box, stencil_bytes, [&](int y, int z) {
     const FdRow t(box, y, z);
     const std::size_t row = box.index(0, y, z);
     const Row& r = box.row(y, z);
@@ -632,7 +636,7 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
     velocity_derivatives_at(f, d, n, nb);
   };
   for_fd_nodes(
-      box, phi_node,
+      box, 1 * sizeof(real), phi_node,
       [&](std::size_t n) {  // as the reference leaves them: no neighbours summed
         const double phi = f.phi[n];
         d.gx[n] = d.gy[n] = d.gz[n] = 0.0;
@@ -644,7 +648,7 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
         phi_block_run(p, f, d, t, row, x0, x1, phi_node);
       });
   for_fd_nodes(
-      box, velocity_node,
+      box, 3 * sizeof(real), velocity_node,
       [&](std::size_t n) {
         d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0;
       },
@@ -666,14 +670,14 @@ void compute_viscous_force(const Box& box, Derived& derived) {
   auto dead = [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; };
   if (derived.viscous_in.stride() == kBlockStride) {
     const real* block = derived.viscous_in.field(0);
-    for_fd_nodes(box, node, dead, !derived.dead_viscous,
+    for_fd_nodes(box, 7 * sizeof(real), node, dead, !derived.dead_viscous,
                  [&](std::size_t row, const FdRow& t, int x0, int x1)
                      __attribute__((always_inline)) {
                        viscous_block_run<kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x0, x1,
                                                        node);
                      });
   } else {  // the block packed (fields too large for kBlockStride, or the reservation refused)
-    for_fd_nodes(box, node, dead, !derived.dead_viscous);
+    for_fd_nodes(box, 7 * sizeof(real), node, dead, !derived.dead_viscous);
   }
   derived.dead_viscous = true;
 }

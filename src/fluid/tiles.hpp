@@ -31,4 +31,24 @@ inline Tiles plane_chunks(int nz, int tiles, int threads) {
   return Tiles(nz, nz, threads / std::gcd(tiles, threads));
 }
 
+// The blocks of a finite-difference pass (kernel_fast.cpp, for_rows): tiles of rows x chunks of
+// planes, each block taken by one thread. Where 3 whole planes of the fields whose neighbours the
+// pass reads (stencil_bytes a node) take at most plane_window bytes, a quarter of a 1 MiB L2, one
+// tile of all the rows and `threads` chunks of planes: each thread's fields stream as one run of
+// whole planes. Otherwise tiles whose 3 planes of the 22 fields a pass touches at most take
+// about 1 MB, as many as a multiple of the threads, and one chunk of all the planes.
+struct FdBlocks {
+  static constexpr double plane_window = 256.0 * 1024, tile_window = 1.0e6, tile_bytes = 22 * 8;
+  Tiles tiles, chunks;
+  FdBlocks(int nx, int ny, int nz, double stencil_bytes, int threads)
+      : tiles(whole_planes(nx, ny, stencil_bytes)
+                  ? Tiles(ny, ny, 1)
+                  : Tiles(ny, std::max(int(tile_window / (3 * tile_bytes * nx)) - 2, 2), threads)),
+        chunks(whole_planes(nx, ny, stencil_bytes) ? Tiles(nz, nz, threads) : Tiles(nz, nz, 1)) {}
+  static bool whole_planes(int nx, int ny, double stencil_bytes) {
+    return 3.0 * nx * ny * stencil_bytes <= plane_window;
+  }
+  int count() const { return tiles.count * chunks.count; }
+};
+
 }  // namespace fluid

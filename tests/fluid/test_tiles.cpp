@@ -56,4 +56,30 @@ TEST(Tiles, ChunksOfPlanesMakeTheBlocksAMultipleOfTheThreads) {
   EXPECT_LE(c.largest, 19);
 }
 
+// The finite-difference passes' blocks: phi's stencil (8 bytes a node) over whole planes, in a
+// chunk of planes a thread; u's (24) and mu and S's (56) in tiles of rows, as before, at the
+// paper's size and the bench's.
+TEST(Tiles, PhisPassTakesWholePlanesAndTheOthersTilesOfRows) {
+  for (int threads : {1, 2, 3}) {
+    const fluid::FdBlocks phi(105, 56, 56, 8, threads);
+    EXPECT_EQ(phi.tiles.count, 1);
+    EXPECT_EQ(phi.tiles.largest, 56);
+    EXPECT_EQ(phi.chunks.count, threads);
+    EXPECT_EQ(phi.chunks.end(threads - 1), 56);
+    EXPECT_EQ(phi.count(), threads);
+    EXPECT_EQ(fluid::FdBlocks(128, 64, 64, 8, threads).chunks.count, threads);
+  }
+  const fluid::FdBlocks u(105, 56, 56, 24, 2), viscous(105, 56, 56, 56, 2);
+  EXPECT_EQ(u.tiles.count, 4);  // 14 rows each
+  EXPECT_EQ(u.chunks.count, 1);
+  EXPECT_EQ(viscous.tiles.count, 4);
+  const fluid::FdBlocks bench(128, 64, 64, 24, 2);
+  EXPECT_EQ(bench.tiles.count, 6);  // 10 or 11 rows
+  EXPECT_EQ(bench.chunks.count, 1);
+  EXPECT_EQ(bench.count(), 6);
+  // 3 planes of 8 bytes a node in a quarter of a MiB: up to 10 922 nodes a plane.
+  EXPECT_TRUE(fluid::FdBlocks::whole_planes(128, 85, 8));
+  EXPECT_FALSE(fluid::FdBlocks::whole_planes(128, 86, 8));
+}
+
 }  // namespace
