@@ -108,7 +108,7 @@ std::vector<Phase> time_fluid(const BenchOptions& o) {
     t[2].push_back(seconds_since(t0));
     std::swap(fl.now, fl.next);
   }
-  const double n = double(fl.box.size());
+  const double n = double(fl.box.nodes());
   return {{"fluid: derivatives (Eqs. 13-16)", perf::median(t[0]), n, n * kDerivativesBytes,
            n * kDerivativesFlops},
           {"fluid: viscous force", perf::median(t[1]), n, n * kViscousBytes, n * kViscousFlops},
@@ -126,7 +126,7 @@ Phase time_reference(const BenchOptions& o) {
     fluid::step(fl);
     t.push_back(seconds_since(t0));
   }
-  const double n = double(fl.box.size());
+  const double n = double(fl.box.nodes());
   return {"fluid step, reference kernel", perf::median(t), n,
           n * (kDerivativesBytes + kViscousBytes + kCollideBytes), 0.0};
 }
@@ -192,7 +192,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
     r.walls = {perf::median(wall_parts[0]), perf::median(wall_parts[1]),
                perf::median(wall_parts[2])};
   }
-  r.nodes = double(sim.fluid.box.size());
+  r.nodes = double(sim.fluid.box.nodes());
   r.weights = sim.walls ? double(sim.walls->stencil.point_weight.size()) : 0.0;
   if (sim.walls) {
     const fluid::WallForcing& w = *sim.walls;

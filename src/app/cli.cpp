@@ -107,7 +107,7 @@ double calibrate_mlups(Simulation& sim) {
   for (int i = 0; i < steps; ++i)
     time_step(sim);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return double(sim.fluid.box.size()) * steps / s / 1e6;
+  return double(sim.fluid.box.nodes()) * steps / s / 1e6;
 }
 
 std::string pipe_lines(const io::Case& c, const Derived& d) {

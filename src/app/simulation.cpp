@@ -82,7 +82,7 @@ Derived derive(const io::Case& given, const fluid::Box& box) {
   Derived d{};
   d.coexistence = fluid::maxwell_construction(phase_params(c));
   d.pressure_gradient = c.fluid.pressure_drop / c.lattice.nx + c.fluid.body_force[0];
-  d.nodes = double(box.size());
+  d.nodes = double(box.nodes());
   d.fluid_nodes = double(box.live_nodes());
   if (c.pipe) {
     const geometry::Pipe pipe = io::make_pipe(c);
@@ -94,8 +94,9 @@ Derived derive(const io::Case& given, const fluid::Box& box) {
     d.width = fluid::channel_width(box);
   }
   d.length = c.cells.empty() ? d.width : c.cells[0].diameter;
-  // The IBM stencil: 64 (node, weight) pairs per point, stored both ways.
-  d.memory_bytes = d.nodes * memory_per_node() + double(d.wall.x.size()) * 64 * 2 * 16;
+  // Per value of a field (its rows' padding included); the IBM stencil: 64 (node, weight) pairs
+  // per point, stored both ways.
+  d.memory_bytes = double(box.size()) * memory_per_node() + double(d.wall.x.size()) * 64 * 2 * 16;
   return d;
 }
 
@@ -261,7 +262,7 @@ void save_state(const Simulation& s, const fluid::Box& whole, const fluid::Field
   cp.integers["nz"] = whole.nz;
   cp.integers["cells"] = std::int64_t(s.membranes.cells.size());
   for (int k = 0; k < 5; ++k)
-    cp.arrays[field_names[k]].assign(field(now, k)->begin(), field(now, k)->end());
+    cp.arrays[field_names[k]] = fluid::nodes_of(whole, *field(now, k));
   for (std::size_t k = 0; k < s.membranes.cells.size(); ++k) {
     const coupling::Cell& c = s.membranes.cells[k];
     cp.arrays["cell" + std::to_string(k) + ".x"] = flatten(c.x);
@@ -287,7 +288,7 @@ void restore_state(const io::Checkpoint& cp, Simulation& s) {
     if (a.size() != whole) throw io::CheckpointError(where + "field sizes do not match");
     fluid::Field& f = *field(s.fluid.now, k);
     if (!b.slab.split()) {
-      f.assign(a.begin(), a.end());
+      fluid::set_nodes(b, a, f);
       continue;
     }
     for (int z = 0; z < b.nz; ++z)  // this slab's planes, ghosts included
@@ -653,7 +654,7 @@ io::Checkpoint Runner::checkpoint() const {
 void Runner::log_start() const {
   const fluid::Box& box = whole_box();
   log_ << "rbcflow " << version << ": " << opt_.case_label << "\n"
-       << "  box " << box.nx << " x " << box.ny << " x " << box.nz << " (" << box.size()
+       << "  box " << box.nx << " x " << box.ny << " x " << box.nz << " (" << box.nodes()
        << " nodes, " << box.live_nodes() << " carry flow), " << c_.run.steps << " steps, "
        << omp_get_max_threads() << " threads";
   if (ex_) log_ << " on each of " << ex_->ranks() << " MPI ranks (slabs along x)";
@@ -696,11 +697,11 @@ void Runner::write_summary(const std::string& status, const std::string& failure
   s["steps_done"] = sim_.step;
   if (opt_.restart) s["restarted_from_step"] = opt_.restart->integer("step");
   s["wall_time_s"] = wall;
-  s["mlups"] = wall > 0 ? double(box.size()) * double(done) / wall / 1e6 : 0.0;
+  s["mlups"] = wall > 0 ? double(box.nodes()) * double(done) / wall / 1e6 : 0.0;
   s["threads"] = omp_get_max_threads();
   s["ranks"] = ex_ ? ex_->ranks() : 1;
   s["precision"] = sizeof(lattice::real) == sizeof(double) ? "double" : "single";
-  s["nodes"] = box.size();
+  s["nodes"] = box.nodes();
   s["fluid_nodes"] = box.live_nodes();
   s["phi_min"] = der_.coexistence.phi_min;
   s["phi_max"] = der_.coexistence.phi_max;
@@ -812,7 +813,7 @@ int Runner::run() {
 
   io::Checkpoint last_good = checkpoint();
   Progress progress(opt_.progress && !opt_.quiet && root_, sim_.step, c_.run.steps,
-                    double(box.size()));
+                    double(box.nodes()));
   std::string failure, status = "completed";
   const auto start = std::chrono::steady_clock::now();
   const long first = sim_.step;
@@ -889,7 +890,8 @@ int Runner::run() {
     io::write_file_atomic(opt_.out_dir / "profile_z.csv", io::profile_csv(box, now, 'z', xm, cy, cz));
   }
   if (!opt_.quiet) {
-    const double mlups = wall > 0 ? double(box.size()) * double(sim_.step - first) / wall / 1e6 : 0;
+    const double mlups =
+        wall > 0 ? double(box.nodes()) * double(sim_.step - first) / wall / 1e6 : 0;
     log_ << "  done: " << sim_.step << " steps in "
          << io::format_number(std::round(wall * 100) / 100) << " s ("
          << io::format_number(std::round(mlups * 100) / 100) << " MLUPS), centreline u = "

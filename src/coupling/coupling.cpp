@@ -21,6 +21,7 @@ Cell make_cell(membrane::Mesh mesh, std::vector<Vec3> x0, const membrane::Moduli
 ibm::Grid grid_of(const fluid::Box& box) {
   ibm::Grid g;
   g.nx = box.nx;
+  g.px = box.px;
   g.ny = box.ny;
   g.nz = box.nz;
   g.periodic[1] = box.y.face == fluid::Face::periodic;

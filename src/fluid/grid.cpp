@@ -90,12 +90,18 @@ Axis::Axis(int n_nodes, Face f)
 }
 
 Box::Box(int nx_, int ny_, int nz_, Face fy, Face fz)
-    : nx(nx_), ny(ny_), nz(nz_), y(ny_, fy), z(nz_, fz) {
+    : nx(nx_), ny(ny_), nz(nz_), px(row_pitch(nx_)), y(ny_, fy), z(nz_, fz) {
   set_dead({});
 }
 
 Box::Box(const lattice::Slab& s, int ny_, int nz_, Face fy, Face fz)
-    : nx(s.count + 2 * s.halo), ny(ny_), nz(nz_), y(ny_, fy), z(nz_, fz), slab(s) {
+    : nx(s.count + 2 * s.halo),
+      ny(ny_),
+      nz(nz_),
+      px(row_pitch(s.count + 2 * s.halo)),
+      y(ny_, fy),
+      z(nz_, fz),
+      slab(s) {
   set_dead({});
 }
 

@@ -1,5 +1,6 @@
 #pragma once
 // The lattice box, its neighbour tables and the macroscopic fields (structure of arrays).
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <new>
@@ -49,11 +50,25 @@ struct Row {
   std::vector<EdgeRun> edge_runs, edge_wrap;
 };
 
+// The row pitch of the fields: nx rounded up to a cache line of values (8 doubles, 16 floats), so
+// that every row of every field begins on a cache line boundary. With rows of 105 doubles (the
+// paper's box) most vector loads and stores of the passes straddled two lines, and the fluid step
+// took 14 % longer than at 104; padded to 112, 5 % less (docs/performance.md, part 5 (17)).
+inline constexpr int kRowAlign = int(64 / sizeof(lattice::real));
+constexpr int row_pitch(int nx) {
+  return (nx + kRowAlign - 1) / kRowAlign * kRowAlign;
+}
+
 // The whole box, or one slab of it along x (lattice::Slab): then nx counts the owned planes and
 // a ghost plane on each side, which the passes read but do not compute (the neighbouring slabs
 // fill them, fluid::Exchange), and x wraps nowhere. Indices are local; slab maps x to global.
+// A field holds size() values: rows of px = row_pitch(nx), the nodes x < nx of each followed by
+// padding that is no node (never a neighbour, never computed, zero unless a loop over all of
+// size() writes it); nodes() counts the nodes. Outputs and checkpoints hold the nodes alone, in
+// the order (x, y, z) (nodes_of, set_nodes).
 struct Box {
   int nx = 1, ny = 1, nz = 1;
+  int px = kRowAlign;               // the row pitch: row_pitch(nx)
   Axis y, z;                        // x is always periodic (with the pressure jump)
   std::vector<unsigned char> dead;  // empty, or 1 for nodes that carry no flow (model.md §3)
   std::vector<Row> rows;            // per (y, z), index y + ny z: the owned nodes only
@@ -71,9 +86,15 @@ struct Box {
   bool is_dead(std::size_t n) const { return !dead.empty() && dead[n]; }
   const Row& row(int yy, int zz) const { return rows[std::size_t(yy) + std::size_t(ny) * zz]; }
   std::size_t live_nodes() const;  // owned nodes that carry flow
-  std::size_t size() const { return std::size_t(nx) * ny * nz; }
+  std::size_t size() const { return std::size_t(px) * ny * nz; }  // values a field holds
+  std::size_t nodes() const { return std::size_t(nx) * ny * nz; }
   std::size_t index(int x, int yy, int zz) const {
-    return std::size_t(x) + std::size_t(nx) * (std::size_t(yy) + std::size_t(ny) * zz);
+    return std::size_t(x) + std::size_t(px) * (std::size_t(yy) + std::size_t(ny) * zz);
+  }
+  // The (x, y, z) of index n.
+  std::array<int, 3> coordinates(std::size_t n) const {
+    return {int(n % std::size_t(px)), int(n / std::size_t(px) % std::size_t(ny)),
+            int(n / std::size_t(px) / std::size_t(ny))};
   }
   int wrap_x(int x) const { return x < 0 ? x + nx : (x >= nx ? x - nx : x); }
   // The local x of the owned node at global x (any integer: x is periodic), -1 if not owned.
@@ -81,6 +102,26 @@ struct Box {
     return slab.split() ? slab.local(gx) : ((gx % nx) + nx) % nx;
   }
 };
+
+// A field's values at the nodes, in the order (x, y, z) (without the rows' padding), and back.
+template <class F>
+std::vector<double> nodes_of(const Box& b, const F& f) {
+  std::vector<double> v;
+  v.reserve(b.nodes());
+  for (int z = 0; z < b.nz; ++z)
+    for (int y = 0; y < b.ny; ++y)
+      for (int x = 0; x < b.nx; ++x)
+        v.push_back(double(f[b.index(x, y, z)]));
+  return v;
+}
+template <class F>
+void set_nodes(const Box& b, const std::vector<double>& v, F& f) {
+  std::size_t k = 0;
+  for (int z = 0; z < b.nz; ++z)
+    for (int y = 0; y < b.ny; ++y)
+      for (int x = 0; x < b.nx; ++x)
+        f[b.index(x, y, z)] = lattice::real(v[k++]);
+}
 
 // The neighbour of (x, y, z) along c_i for a finite difference, and the sign u takes there:
 // beyond a box wall the mirror node, at a dead node this node itself, with u odd (no slip) and

@@ -17,7 +17,10 @@ using lattice::Q;
 
 Fluid::Fluid(const Box& b, const FluidParams& p)
     : box(b), params(p), now(b.size()), next(b.size()), d(b.size()) {
-  std::fill(now.phi.begin(), now.phi.end(), p.coexistence.phi_min);
+  for (int z = 0; z < b.nz; ++z)  // the nodes; the rows' padding (Box::px) stays 0
+    for (int y = 0; y < b.ny; ++y)
+      std::fill_n(now.phi.begin() + std::ptrdiff_t(b.index(0, y, z)), b.nx,
+                  real(p.coexistence.phi_min));
 }
 
 namespace {
@@ -285,7 +288,7 @@ void add_pressure_jump(Fluid& fl) {
   if (!b.slab.split() || dp == 0.0) return;
   const bool inlet = b.slab.first == 0, outlet = b.slab.first + b.slab.count == b.slab.period;
   for (std::size_t yz = 0; yz < std::size_t(b.ny) * b.nz; ++yz) {
-    real* row = fl.now.p.data() + std::size_t(b.nx) * yz;
+    real* row = fl.now.p.data() + std::size_t(b.px) * yz;
     if (inlet) row[0] = real(row[0] + dp);
     if (outlet) row[b.nx - 1] = real(row[b.nx - 1] - dp);
   }
@@ -336,14 +339,17 @@ void copy_dead_state(const Box& box, Fields& f, Fields& next) {
 }
 
 double total_phi(const Box& b, const Fields& f) {
-  // One partial sum per plane z, then the planes in order: the same bits for any thread count.
-  const std::size_t plane = std::size_t(b.nx) * b.ny;
+  // One partial sum per plane z (its nodes in order, not the rows' padding), then the planes in
+  // order: the same bits for any thread count.
   std::vector<double> partial(std::size_t(b.nz), 0.0);
 #pragma omp parallel for schedule(static)
   for (int z = 0; z < b.nz; ++z) {
     double s = 0;
-    for (std::size_t n = plane * z; n < plane * (z + 1); ++n)
-      s += f.phi[n];
+    for (int y = 0; y < b.ny; ++y) {
+      const std::size_t row = b.index(0, y, z);
+      for (std::size_t n = row; n < row + std::size_t(b.nx); ++n)
+        s += f.phi[n];
+    }
     partial[std::size_t(z)] = s;
   }
   double s = 0;

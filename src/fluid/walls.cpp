@@ -88,7 +88,7 @@ void build_divergence(const Box& box, WallForcing& w) {
     reached[nodes[k]] = k;
   std::vector<unsigned char> near(box.size(), 0);
   for (std::size_t n : nodes) {
-    const int x = int(n % box.nx), y = int(n / box.nx % box.ny), z = int(n / box.nx / box.ny);
+    const auto [x, y, z] = box.coordinates(n);
     for (int i = 0; i < lattice::Q; ++i) {
       const std::size_t m = fd_neighbour(box, x, y, z, i).m;
       near[m] = !box.is_dead(m);
@@ -575,10 +575,9 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
   std::vector<std::int32_t> place(box.size(), -1);
   for (std::size_t m = 0; m < nodes; ++m)
     place[st.nodes[m]] = std::int32_t(m);
-  const std::size_t nx = std::size_t(box.nx), ny = std::size_t(box.ny);
   // The place of node m's image by r^a f^e, or -1.
   auto image = [&](std::size_t m, int a, int e) -> std::int64_t {
-    const std::size_t n = st.nodes[m], x = n % nx, y = n / nx % ny, z = n / (nx * ny);
+    const auto [x, y, z] = box.coordinates(st.nodes[m]);
     std::int64_t Y = 2 * std::int64_t(y) - std::int64_t(ty);
     std::int64_t Z = 2 * std::int64_t(z) - std::int64_t(tz);
     auto apply = [&](const Map& map) {
@@ -661,6 +660,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   w.shared_sum.resize(3 * w.shared_count);
   ibm::Grid grid;
   grid.nx = box.nx;
+  grid.px = box.px;
   grid.ny = box.ny;
   grid.nz = box.nz;
   grid.periodic[1] = box.y.face == Face::periodic;

@@ -113,7 +113,7 @@ void build_stencil(const Grid& grid, const std::vector<double>& x, const std::ve
   // The transpose, grouped by node in increasing node order, each node's entries in their order:
   // (node, entry) pairs sorted as one 64-bit key each (the box's nodes and the entries fit 32
   // bits: checked).
-  if ((std::size_t(grid.nx) * std::size_t(grid.ny) * std::size_t(grid.nz)) >> 32 ||
+  if ((std::size_t(grid.pitch()) * std::size_t(grid.ny) * std::size_t(grid.nz)) >> 32 ||
       s.point_node.size() >> 32 || s.points >> 32)
     throw std::invalid_argument("a stencil of 2^32 or more nodes, entries or points");
   s.work.resize(s.point_node.size());
@@ -202,8 +202,8 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
     }
     for (int q = 0; q < 4; ++q) {
       p.x[q] = std::uint32_t(std::max(j[0][q], 0));
-      p.y[q] = std::uint64_t(grid.nx) * std::uint64_t(j[1][q]);
-      p.z[q] = std::uint64_t(grid.nx) * std::uint64_t(grid.ny) * std::uint64_t(j[2][q]);
+      p.y[q] = std::uint64_t(grid.pitch()) * std::uint64_t(j[1][q]);
+      p.z[q] = std::uint64_t(grid.pitch()) * std::uint64_t(grid.ny) * std::uint64_t(j[2][q]);
       p.wx[q] = a[0].w[q];
       p.wy[q] = a[1].w[q];
       p.wz[q] = a[2].w[q];

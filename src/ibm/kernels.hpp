@@ -20,14 +20,16 @@ enum class Kernel { peskin4, trilinear };
 // The lattice as the IBM sees it: sizes, which axes wrap, and which nodes may take a force.
 struct Grid {
   int nx = 1, ny = 1, nz = 1;
+  int px = 0;  // the fields' row pitch (fluid::Box::px); 0: nx, rows without padding
   bool periodic[3] = {true, false, false};
   const unsigned char* dead = nullptr;  // optional: nodes that carry no flow (skipped)
   // A slab of a box split along x: nx is the slab's with its ghosts, x wraps with the whole
   // box's period, and nodes that another slab owns are skipped (their weights are that slab's
   // share of the sums; Exchange::sum adds the shares).
   lattice::Slab slab;
+  int pitch() const { return px > 0 ? px : nx; }
   std::size_t index(int x, int y, int z) const {
-    return std::size_t(x) + std::size_t(nx) * (std::size_t(y) + std::size_t(ny) * z);
+    return std::size_t(x) + std::size_t(pitch()) * (std::size_t(y) + std::size_t(ny) * z);
   }
 };
 

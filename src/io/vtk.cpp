@@ -10,12 +10,15 @@ namespace io {
 
 std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f,
                            std::span<const std::size_t> membrane_nodes) {
-  const std::size_t n = box.size();
+  // The nodes in the order (x, y, z), without the rows' padding (fluid::Box).
+  const std::size_t n = box.nodes();
+  const std::vector<double> ux = fluid::nodes_of(box, f.ux), uy = fluid::nodes_of(box, f.uy),
+                            uz = fluid::nodes_of(box, f.uz);
   std::vector<double> u(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
-    u[3 * i] = f.ux[i];
-    u[3 * i + 1] = f.uy[i];
-    u[3 * i + 2] = f.uz[i];
+    u[3 * i] = ux[i];
+    u[3 * i + 1] = uy[i];
+    u[3 * i + 2] = uz[i];
   }
   std::string data;
   std::ostringstream arrays;
@@ -24,14 +27,14 @@ std::string image_data_vti(const fluid::Box& box, const fluid::Fields& f,
            << components << "\" format=\"appended\" offset=\"" << data.size() << "\"/>\n";
     append_block(data, values);
   };
-  array("phi", 1, std::vector<double>(f.phi.begin(), f.phi.end()));  // Float64 in any build
-  array("p", 1, std::vector<double>(f.p.begin(), f.p.end()));
+  array("phi", 1, fluid::nodes_of(box, f.phi));  // Float64 in any build
+  array("p", 1, fluid::nodes_of(box, f.p));
   array("u", 3, u);
   if (!membrane_nodes.empty()) {
-    std::vector<double> flag(n, 0.0);
+    std::vector<double> flag(box.size(), 0.0);
     for (std::size_t m : membrane_nodes)
       flag[m] = 1.0;
-    array("membrane", 1, flag);
+    array("membrane", 1, fluid::nodes_of(box, flag));
   }
   std::ostringstream s;
   const std::string extent = "0 " + std::to_string(box.nx - 1) + " 0 " +

@@ -31,7 +31,7 @@ void pack(const fluid::Box& b, std::span<lattice::real* const> fields, int x,
     const lattice::real* f = fields[k];
 #pragma omp parallel for schedule(static)
     for (std::size_t yz = 0; yz < plane; ++yz)
-      buf[k * plane + yz] = f[std::size_t(x) + std::size_t(b.nx) * yz];
+      buf[k * plane + yz] = f[std::size_t(x) + std::size_t(b.px) * yz];
   }
 }
 void unpack(const fluid::Box& b, std::span<lattice::real* const> fields, int x,
@@ -41,7 +41,7 @@ void unpack(const fluid::Box& b, std::span<lattice::real* const> fields, int x,
     lattice::real* f = fields[k];
 #pragma omp parallel for schedule(static)
     for (std::size_t yz = 0; yz < plane; ++yz)
-      f[std::size_t(x) + std::size_t(b.nx) * yz] = buf[k * plane + yz];
+      f[std::size_t(x) + std::size_t(b.px) * yz] = buf[k * plane + yz];
   }
 }
 
@@ -94,7 +94,7 @@ void MpiExchange::gather(const fluid::Box& box, std::span<const fluid::Field* co
   for (const fluid::Field* f : local)
     for (std::size_t yz = 0; yz < plane; ++yz)
       for (int x = box.x_begin(); x < box.x_end(); ++x)
-        send_[k++] = (*f)[std::size_t(x) + std::size_t(box.nx) * yz];
+        send_[k++] = (*f)[std::size_t(x) + std::size_t(box.px) * yz];
   std::vector<int> counts, offsets;
   if (rank_ == 0) {
     for (int r = 0; r < ranks_; ++r) {
@@ -106,7 +106,7 @@ void MpiExchange::gather(const fluid::Box& box, std::span<const fluid::Field* co
   MPI_Gatherv(send_.data(), int(send_.size()), mpi_real, recv_.data(), counts.data(),
               offsets.data(), mpi_real, 0, MPI_COMM_WORLD);
   if (rank_ != 0) return;
-  const std::size_t nxw = std::size_t(s.period);
+  const std::size_t nxw = std::size_t(fluid::row_pitch(s.period));  // the whole box's pitch
   for (int r = 0; r < ranks_; ++r) {
     const int x0 = s.begin[std::size_t(r)], width = s.begin[std::size_t(r) + 1] - x0;
     const lattice::real* in = recv_.data() + offsets[std::size_t(r)];

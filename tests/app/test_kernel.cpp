@@ -6,7 +6,9 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <string>
@@ -207,10 +209,13 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   }
   // The fast collide leaves dead nodes alone: its output holds their state already, as in
   // fluid::step (copy_dead_state); every other node of it starts as NaN, which the pass must
-  // replace.
+  // replace (the rows' padding, no node, is neither pass's: zero in both).
   fluid::Fields ra(box.size()), rb(box.size());
   for (fluid::Field* c : {&rb.phi, &rb.p, &rb.ux, &rb.uy, &rb.uz})
-    std::fill(c->begin(), c->end(), std::numeric_limits<fluid::real>::quiet_NaN());
+    for (int z = 0; z < box.nz; ++z)
+      for (int y = 0; y < box.ny; ++y)
+        std::fill_n(c->begin() + std::ptrdiff_t(box.index(0, y, z)), box.nx,
+                    std::numeric_limits<fluid::real>::quiet_NaN());
   fluid::Fields now = fl.now;
   fluid::copy_dead_state(box, now, rb);
   fluid::reference::collide_and_stream(box, fl.params, fl.now, a, ra);
@@ -224,6 +229,55 @@ void expect_passes_agree(const fluid::Fluid& fl) {
 }
 
 }  // namespace
+
+// The fields' rows padded to a cache line (fluid::Box::px): every row of every field begins on a
+// line, the padding is no node (the passes and a step leave it at 0, Σφ and the outputs leave it
+// out), and indices and coordinates map one to one.
+TEST(FastKernel, RowsBeginOnACacheLineAndTheirPaddingIsNoNode) {
+  fluid::Fluid fl = drop_in_channel(105, 6, 5, fluid::Face::wall, fluid::Face::periodic);
+  const fluid::Box& box = fl.box;
+  EXPECT_EQ(box.px, 112);  // 7 lines of 8 doubles, or 16 floats
+  EXPECT_EQ(box.size(), 112u * 6 * 5);
+  EXPECT_EQ(box.nodes(), 105u * 6 * 5);
+  EXPECT_EQ(fluid::row_pitch(106), 112);
+  EXPECT_EQ(fluid::row_pitch(fluid::kRowAlign), fluid::kRowAlign);
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y) {
+      EXPECT_EQ(reinterpret_cast<std::uintptr_t>(fl.now.phi.data() + box.index(0, y, z)) % 64, 0u);
+      EXPECT_EQ(reinterpret_cast<std::uintptr_t>(fl.d.sxy.data() + box.index(0, y, z)) % 64, 0u);
+      for (int x = 0; x < box.nx; x += 13) {
+        const std::array<int, 3> at{x, y, z};
+        EXPECT_EQ(box.coordinates(box.index(x, y, z)), at);
+      }
+    }
+  for (int s = 0; s < 4; ++s)
+    fluid::step(fl);
+  std::size_t padding = 0;
+  double sum = 0;  // by planes, as total_phi sums
+  for (int z = 0; z < box.nz; ++z) {
+    double plane = 0;
+    for (int y = 0; y < box.ny; ++y) {
+      for (int x = 0; x < box.nx; ++x)
+        plane += fl.now.phi[box.index(x, y, z)];
+      for (std::size_t n = box.index(box.nx, y, z); n < box.index(box.px, y, z); ++n, ++padding) {
+        const fluid::Field* fields[] = {&fl.now.phi, &fl.now.p,  &fl.now.ux, &fl.next.phi,
+                                        &fl.next.uz, &fl.d.chem, &fl.d.gx,   &fl.d.vz};
+        for (int k = 0; k < 8; ++k)
+          ASSERT_EQ((*fields[k])[n], 0.0) << "padding at " << n << ", field " << k;
+      }
+    }
+    sum += plane;
+  }
+  EXPECT_EQ(padding, box.size() - box.nodes());
+  EXPECT_EQ(fluid::total_phi(box, fl.now), sum);  // the nodes alone, in the same order
+  // The nodes' values in the order (x, y, z), and back.
+  const std::vector<double> v = fluid::nodes_of(box, fl.now.ux);
+  ASSERT_EQ(v.size(), box.nodes());
+  EXPECT_EQ(v[1 + 105 * (2 + 6 * 3)], fl.now.ux[box.index(1, 2, 3)]);
+  fluid::Field back(box.size());
+  fluid::set_nodes(box, v, back);
+  EXPECT_EQ(back, fl.now.ux);
+}
 
 TEST(FastKernel, EachPassAgreesWithTheReference) { expect_passes_agree(drop_in_channel()); }
 
@@ -309,7 +363,7 @@ TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
             differ += (ends.*field)[m] != (bulk.*field)[n];
         }
   }
-  EXPECT_EQ(compared, box.size());  // every node, the bulk's among them
+  EXPECT_EQ(compared, box.nodes());  // every node, the bulk's among them
   EXPECT_EQ(differ, 0u);
   EXPECT_GT(relative_difference(bulk.sxy, fluid::Derived(box.size()).sxy), 0.0);  // not all 0
 }

@@ -258,7 +258,7 @@ TEST(Coupling, MembraneFlagsAreTheCornersOfTheCellsHoldingAVertex) {
   EXPECT_TRUE(std::includes(expected.begin(), expected.end(), fl.membrane.nodes.begin(),
                             fl.membrane.nodes.end()));
   const auto wrapped = std::count_if(expected.begin(), expected.end(),
-                                     [&](std::size_t n) { return n % box.nx >= 20; });
+                                     [&](std::size_t n) { return box.coordinates(n)[0] >= 20; });
   EXPECT_GT(wrapped, 0);  // the sphere's corners at x = -3..-1 are nodes 21..23
   EXPECT_EQ(fl.membrane.viscosity, m.viscosity);
 
@@ -266,12 +266,15 @@ TEST(Coupling, MembraneFlagsAreTheCornersOfTheCellsHoldingAVertex) {
   for (std::size_t n : expected)
     ASSERT_EQ(fl.d.mu[n], m.viscosity) << n;
   std::size_t others = 0;
-  for (std::size_t n = 0; n < box.size(); ++n)
-    if (!std::binary_search(expected.begin(), expected.end(), n)) {
-      ASSERT_EQ(fl.d.mu[n], p.mu_outer) << n;  // phi = phi_min everywhere before the step
-      ++others;
-    }
-  EXPECT_EQ(others + expected.size(), box.size());
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)
+      for (int x = 0; x < box.nx; ++x)
+        if (const std::size_t n = box.index(x, y, z);
+            !std::binary_search(expected.begin(), expected.end(), n)) {
+          ASSERT_EQ(fl.d.mu[n], p.mu_outer) << n;  // phi = phi_min everywhere before the step
+          ++others;
+        }
+  EXPECT_EQ(others + expected.size(), box.nodes());
 }
 
 // A periodic box of 24 x 20 x 20 with one biconcave cell (D0 = 10 at (12.3, 9.7, 10.1)), its
@@ -480,7 +483,7 @@ TEST(Coupling, MembraneFlagsDoNotWrapAcrossAWall) {
   coupling::spread_membrane_forces(m, fl);
   int at_y0 = 0;
   for (std::size_t n : fl.membrane.flagged)
-    at_y0 += (n / box.nx) % box.ny == 0;
+    at_y0 += box.coordinates(n)[1] == 0;
   EXPECT_EQ(at_y0, 0);
 }
 

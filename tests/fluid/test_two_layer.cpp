@@ -111,6 +111,8 @@ TEST(TwoPhase, FluidAtRestStaysExactlyAtRest) {
       ASSERT_EQ(f->now.p[n], 0.0);
     }
   }
-  for (std::size_t n = 0; n < box.size(); ++n)
-    ASSERT_EQ(uniform.now.phi[n], uniform.params.coexistence.phi_min);
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)
+      for (int x = 0; x < box.nx; ++x)
+        ASSERT_EQ(uniform.now.phi[box.index(x, y, z)], uniform.params.coexistence.phi_min);
 }

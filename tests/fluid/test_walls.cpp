@@ -122,13 +122,12 @@ std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
                                                     const fluid::Box& box, int twice_centre) {
   const fluid::NodeOctets& no = w.node_octets;
   std::vector<int> seen(w.stencil.nodes.size(), 0);
-  const std::size_t nx = std::size_t(box.nx), ny = std::size_t(box.ny);
   struct P {
     long x, y, z;  // x, and 2 y and 2 z about the centre
   };
   auto at = [&](std::uint32_t m) {
-    const std::size_t n = w.stencil.nodes[m];
-    return P{long(n % nx), 2 * long(n / nx % ny) - twice_centre, 2 * long(n / (nx * ny)) - twice_centre};
+    const auto [x, y, z] = box.coordinates(w.stencil.nodes[m]);
+    return P{long(x), 2 * long(y) - twice_centre, 2 * long(z) - twice_centre};
   };
   auto turned = [](P p, int a) {
     for (int q = 0; q < a; ++q)

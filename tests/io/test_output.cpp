@@ -31,10 +31,15 @@ TEST(Csv, NumbersRoundTripADouble) {
 TEST(Vtk, ImageDataHasTheFieldsAsAppendedBinary) {
   const fluid::Box box(3, 2, 2, fluid::Face::wall, fluid::Face::periodic);
   fluid::Fields f(box.size());
-  for (std::size_t n = 0; n < box.size(); ++n) {
-    f.phi[n] = 0.5 + double(n);
-    f.ux[n] = -double(n);
-  }
+  for (std::size_t n = 0; n < box.size(); ++n)
+    f.phi[n] = 1e9;  // the rows' padding (no node): not written
+  double k = 0;      // the nodes' values their place in the order (x, y, z)
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)
+      for (int x = 0; x < box.nx; ++x, ++k) {
+        f.phi[box.index(x, y, z)] = 0.5 + k;
+        f.ux[box.index(x, y, z)] = -k;
+      }
   const std::string doc = io::image_data_vti(box, f);
   EXPECT_NE(doc.find("WholeExtent=\"0 2 0 1 0 1\""), std::string::npos);
   EXPECT_NE(doc.find("Name=\"phi\""), std::string::npos);
@@ -45,10 +50,12 @@ TEST(Vtk, ImageDataHasTheFieldsAsAppendedBinary) {
   const std::size_t data = doc.find('_', start) + 1;
   std::uint64_t bytes = 0;
   std::memcpy(&bytes, doc.data() + data, sizeof bytes);
-  EXPECT_EQ(bytes, box.size() * sizeof(double));
-  double phi5 = 0;
-  std::memcpy(&phi5, doc.data() + data + sizeof bytes + 5 * sizeof(double), sizeof phi5);
-  EXPECT_EQ(phi5, 5.5);
+  EXPECT_EQ(bytes, box.nodes() * sizeof(double));
+  for (std::size_t n = 0; n < box.nodes(); ++n) {  // the nodes alone, in order
+    double phi = 0;
+    std::memcpy(&phi, doc.data() + data + sizeof bytes + n * sizeof(double), sizeof phi);
+    EXPECT_EQ(phi, 0.5 + double(n));
+  }
   // The offset of u: two blocks of (8 + 12 * 8) bytes.
   EXPECT_NE(doc.find("Name=\"u\" NumberOfComponents=\"3\" format=\"appended\" offset=\"208\""),
             std::string::npos);
