@@ -22,7 +22,7 @@ fluid::Fluid make(const benchmark::State& state) {
 
 void report(benchmark::State& state, const fluid::Fluid& fl) {
   state.counters["MLUPS"] = benchmark::Counter(
-      double(fl.box.size()) * double(state.iterations()) / 1e6, benchmark::Counter::kIsRate);
+      double(fl.box.nodes()) * double(state.iterations()) / 1e6, benchmark::Counter::kIsRate);
 }
 
 void BM_FluidStep(benchmark::State& state) {

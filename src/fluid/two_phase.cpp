@@ -369,12 +369,14 @@ double flow_rate(const Box& box, const Fields& f, int x) {
 double max_speed(const Box& box, const Fields& f) {
   double m = 0;
   bool finite = true;
-#pragma omp parallel for reduction(max : m) reduction(&& : finite) schedule(static)
-  for (std::size_t n = 0; n < box.size(); ++n) {
-    const double u2 = f.ux[n] * f.ux[n] + f.uy[n] * f.uy[n] + f.uz[n] * f.uz[n];
-    finite = finite && std::isfinite(u2) && std::isfinite(f.phi[n]) && std::isfinite(f.p[n]);
-    m = std::max(m, u2);
-  }
+#pragma omp parallel for collapse(2) reduction(max : m) reduction(&& : finite) schedule(static)
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)  // the nodes, not the rows' padding
+      for (std::size_t n = box.index(0, y, z); n < box.index(box.nx, y, z); ++n) {
+        const double u2 = f.ux[n] * f.ux[n] + f.uy[n] * f.uy[n] + f.uz[n] * f.uz[n];
+        finite = finite && std::isfinite(u2) && std::isfinite(f.phi[n]) && std::isfinite(f.p[n]);
+        m = std::max(m, u2);
+      }
   return finite ? std::sqrt(m) : std::numeric_limits<double>::quiet_NaN();
 }
 

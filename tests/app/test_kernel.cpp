@@ -270,6 +270,10 @@ TEST(FastKernel, RowsBeginOnACacheLineAndTheirPaddingIsNoNode) {
   }
   EXPECT_EQ(padding, box.size() - box.nodes());
   EXPECT_EQ(fluid::total_phi(box, fl.now), sum);  // the nodes alone, in the same order
+  const double fastest = fluid::max_speed(box, fl.now);
+  fl.now.ux[box.index(box.nx, 2, 3)] = std::numeric_limits<fluid::real>::quiet_NaN();
+  EXPECT_EQ(fluid::max_speed(box, fl.now), fastest);  // the padding is not looked at
+  fl.now.ux[box.index(box.nx, 2, 3)] = 0;
   // The nodes' values in the order (x, y, z), and back.
   const std::vector<double> v = fluid::nodes_of(box, fl.now.ux);
   ASSERT_EQ(v.size(), box.nodes());

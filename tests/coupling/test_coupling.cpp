@@ -76,11 +76,11 @@ std::vector<Vec3> spread_on_box(const fluid::Fluid& fl) {
   return g;
 }
 
-// Sum over the box of (phi - phi_min) / (phi_max - phi_min).
+// Sum over the box's nodes of (phi - phi_min) / (phi_max - phi_min).
 double inside_volume(const fluid::Fluid& fl) {
   const fluid::Coexistence co = fl.params.coexistence;
   double s = 0;
-  for (double phi : fl.now.phi)
+  for (double phi : fluid::nodes_of(fl.box, fl.now.phi))
     s += (phi - co.phi_min) / (co.phi_max - co.phi_min);
   return s;
 }
