@@ -52,8 +52,9 @@ struct Row {
 
 // The row pitch of the fields: nx rounded up to a cache line of values (8 doubles, 16 floats), so
 // that every row of every field begins on a cache line boundary. With rows of 105 doubles (the
-// paper's box) most vector loads and stores of the passes straddled two lines, and the fluid step
-// took 14 % longer than at 104; padded to 112, 5 % less (docs/performance.md, part 5 (17)).
+// paper's box) most vector loads and stores of a node's own fields straddled two lines, and the
+// fluid step took 14 % longer than at 104; padded to 112, 5 % less (docs/performance.md, part 5
+// (17)).
 inline constexpr int kRowAlign = int(64 / sizeof(lattice::real));
 constexpr int row_pitch(int nx) {
   return (nx + kRowAlign - 1) / kRowAlign * kRowAlign;

@@ -359,7 +359,7 @@ RBCFLOW_INLINE void over_row(const Row& r, Bulk&& bulk) {
     bulk(e.begin, e.end, e.dead);
 }
 
-// fn(y, z) for every row of the box, in the blocks of fd_blocks (tiles.hpp): tiles of rows along y
+// fn(y, z) for every row of the box, in the blocks of FdBlocks (tiles.hpp): tiles of rows along y
 // swept along z, each tile by one thread, so that the planes z - 1, z, z + 1 of a tile stay in the
 // core's L2 cache while the stencils read them (without tiles a plane of 64 rows of 128 nodes of
 // 22 fields already fills it); or, where 3 whole planes of the fields the stencil reads
