@@ -4,6 +4,7 @@
 #include <cmath>
 #include <exception>
 
+#include "fluid/walls.hpp"
 #include "membrane/shape.hpp"
 
 namespace coupling {
@@ -16,18 +17,6 @@ Cell make_cell(membrane::Mesh mesh, std::vector<Vec3> x0, const membrane::Moduli
   c.mesh = std::move(mesh);
   c.x = std::move(x0);
   return c;
-}
-
-ibm::Grid grid_of(const fluid::Box& box) {
-  ibm::Grid g;
-  g.nx = box.nx;
-  g.px = box.px;
-  g.ny = box.ny;
-  g.nz = box.nz;
-  g.periodic[1] = box.y.face == fluid::Face::periodic;
-  g.periodic[2] = box.z.face == fluid::Face::periodic;
-  g.slab = box.slab;
-  return g;
 }
 
 namespace {
@@ -79,7 +68,7 @@ void build_stencil_and_flags(Membranes& m, const fluid::Box& box,
   ++m.stencil_builds;
   side_by_side(
       [&] {
-        ibm::build_stencil(grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
+        ibm::build_stencil(fluid::ibm_grid(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
                            m.stencil);
       },
       [&] { flagged_nodes(m, box, m.flagged); });
@@ -113,7 +102,7 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
         }
       },
       [&] {
-        updated = ibm::update_stencil_weights(grid_of(box), xyz[0], xyz[1], xyz[2],
+        updated = ibm::update_stencil_weights(fluid::ibm_grid(box), xyz[0], xyz[1], xyz[2],
                                               ibm::Kernel::trilinear, m.stencil);
       });
   if (!updated) build_stencil_and_flags(m, box, xyz);

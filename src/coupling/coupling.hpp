@@ -47,9 +47,6 @@ struct Membranes {
   std::vector<Vec3> work_moved, work_gradient, work_change;
 };
 
-// The lattice as the trilinear kernel sees it: x periodic, y and z periodic as the box.
-ibm::Grid grid_of(const fluid::Box& box);
-
 // Step 1 of model.md §5: F_j(t) at X(t) for every cell, spread to the 8 corners of the lattice
 // cell holding each vertex (fluid.membrane: the force conserved exactly), and those corners
 // flagged with mu_M. Builds m.stencil for step 2.

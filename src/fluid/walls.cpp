@@ -648,6 +648,18 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
 
 }  // namespace
 
+ibm::Grid ibm_grid(const Box& box) {
+  ibm::Grid g;
+  g.nx = box.nx;
+  g.px = box.px;
+  g.ny = box.ny;
+  g.nz = box.nz;
+  g.periodic[1] = box.y.face == Face::periodic;
+  g.periodic[2] = box.z.face == Face::periodic;
+  g.slab = box.slab;
+  return g;
+}
+
 WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_points,
                               int iterations, bool correct_pressure) {
   WallForcing w;
@@ -658,15 +670,8 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   const geometry::WallPoints points =
       box.slab.split() ? points_of_slab(box.slab, all_points, w) : all_points;
   w.shared_sum.resize(3 * w.shared_count);
-  ibm::Grid grid;
-  grid.nx = box.nx;
-  grid.px = box.px;
-  grid.ny = box.ny;
-  grid.nz = box.nz;
-  grid.periodic[1] = box.y.face == Face::periodic;
-  grid.periodic[2] = box.z.face == Face::periodic;
+  ibm::Grid grid = ibm_grid(box);
   grid.dead = box.dead.empty() ? nullptr : box.dead.data();
-  grid.slab = box.slab;
   w.stencil = ibm::build_stencil(grid, points.x, points.y, points.z, ibm::Kernel::peskin4);
   w.separable = ibm::build_separable_stencil(grid, points.x, points.y, points.z);
   w.iterations = iterations;

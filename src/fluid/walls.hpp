@@ -222,6 +222,10 @@ struct NodeOctets {
   }
 };
 
+// The lattice as the IBM's kernels see it (the wall's and the cells'): its sizes and row pitch, x
+// periodic, y and z periodic as the box, its slab; no dead nodes (the wall sets them).
+ibm::Grid ibm_grid(const Box& box);
+
 struct WallForcing {
   ibm::Stencil stencil;  // Peskin weights of every wall point, computed once (the wall is fixed)
   ibm::SeparableStencil separable;  // the same weights for the interpolations (less to read)

@@ -16,6 +16,7 @@
 #include "fluid/grid.hpp"
 #include "fluid/phase_field.hpp"
 #include "fluid/two_phase.hpp"
+#include "fluid/walls.hpp"
 #include "membrane/mesh.hpp"
 #include "membrane/shape.hpp"
 
@@ -306,8 +307,7 @@ TEST(Coupling, StencilIsBuiltAgainOnlyWhereAVertexLeavesItsCell) {
       xyz[1].push_back(v.y);
       xyz[2].push_back(v.z);
     }
-    ibm::build_stencil(coupling::grid_of(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear,
-                       fresh);
+    ibm::build_stencil(fluid::ibm_grid(box), xyz[0], xyz[1], xyz[2], ibm::Kernel::trilinear, fresh);
     EXPECT_EQ(m.stencil.point_weight, fresh.point_weight);
     EXPECT_EQ(m.stencil.node_weight, fresh.node_weight);
     EXPECT_EQ(f.membrane.nodes, fresh.nodes);
@@ -417,8 +417,8 @@ TEST(Coupling, InitialPhaseAcrossThePeriodicXBoundary) {
   }
 }
 
-// grid_of makes y and z periodic as the box is, and the stencil and flags wrap there; phi from
-// the meshes should wrap the same way for a cell across a periodic y (or z) boundary.
+// fluid::ibm_grid makes y and z periodic as the box is, and the stencil and flags wrap there; phi
+// from the meshes should wrap the same way for a cell across a periodic y (or z) boundary.
 TEST(Coupling, InitialPhaseAcrossThePeriodicYBoundary) {
   const fluid::Box box(24, 20, 20, fluid::Face::periodic, fluid::Face::periodic);
   const fluid::FluidParams p = phase_params();
