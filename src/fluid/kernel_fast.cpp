@@ -27,6 +27,9 @@
 #include <vector>
 
 #include <omp.h>
+#ifdef __FMA__
+#include <immintrin.h>
+#endif
 
 #include "fluid/tiles.hpp"
 #include "fluid/two_phase.hpp"
@@ -199,21 +202,128 @@ RBCFLOW_INLINE void velocity_derivatives_at(const In f, const DerivedView<real> 
   d.syz[n] = syz * 0.1;
 }
 
-// V_a = d_b (mu S_ab) by Eq. 15 at node n from its 14 neighbours nb(I).
+// a b + c, one FMA where the core has them. Where a sum's two terms are both products, GCC
+// fuses one of them, and which one it chose differed between the node-by-node code and the
+// bulk's vectors (different bits); written so, every product is fused by choice, not by
+// GCC's. T: double, or a short vector of doubles (Lanes).
+template <class T>
+RBCFLOW_INLINE T mul_add(T a, T b, T c) {
+#ifdef __FMA__
+  if constexpr (std::is_same_v<T, double>) {
+    return __builtin_fma(a, b, c);
+#ifdef __AVX512F__
+  } else if constexpr (sizeof(T) == 64) {
+    return T(_mm512_fmadd_pd(__m512d(a), __m512d(b), __m512d(c)));
+#endif
+  } else {
+    static_assert(sizeof(T) == 32);
+    return T(_mm256_fmadd_pd(__m256d(a), __m256d(b), __m256d(c)));
+  }
+#else
+  return a * b + c;  // no FMA: nothing for GCC to fuse
+#endif
+}
+
+// V_a = d_b (mu S_ab) by Eq. 15, its 14 terms grouped by columns along x. A column is the
+// nodes at one x of a row and of its 4 corner rows, (c_y, c_z) = (1, 1), (-1, 1), (1, -1),
+// (-1, -1) in this order; for the node at x,
+//   10 V_a = P_a(x + 1) - P_a(x - 1) + Q_a(x + 1) + Q_a(x - 1) + F_a,
+// P_a the sum of mu S_ax over a column's 5 nodes, Q_a that of mu (c_y S_ay + c_z S_az) over its
+// 4 corners, F_a the 4 faces along y and z. The bulk computes each column once, for the nodes
+// on both sides of it (viscous_block_run); the node-by-node code (viscous_force_at) sums the
+// same products in the same order, so that both give the same bits.
+template <class T>
+struct ViscousColumn {
+  T px, py, pz, qx, qy, qz;
+};
+inline constexpr int kCornerCy[4] = {1, -1, 1, -1};
+inline constexpr int kCornerCz[4] = {1, 1, -1, -1};
+// The field Derived::kMu, kSxx, ... of the view.
+template <class T>
+RBCFLOW_INLINE T* viscous_field(const DerivedView<T> d, int field) {
+  T* const fields[] = {d.mu, d.sxx, d.syy, d.szz, d.sxy, d.sxz, d.syz};
+  return fields[field];
+}
+// A column's sums from at(k, field): the field at its node k (0: the row's own, 1 + j: corner j).
+template <class T, class At>
+RBCFLOW_INLINE ViscousColumn<T> viscous_column(At&& at) {
+  const T mu = at(0, Derived::kMu);
+  ViscousColumn<T> c{mu * at(0, Derived::kSxx),
+                     mu * at(0, Derived::kSxy),
+                     mu * at(0, Derived::kSxz),
+                     T{},
+                     T{},
+                     T{}};
+  unroll_impl<0>(
+      [&](auto jc) __attribute__((always_inline)) {
+        constexpr int J = decltype(jc)::value, cy = kCornerCy[J], cz = kCornerCz[J];
+        const T m = at(1 + J, Derived::kMu);
+        const T sxx = at(1 + J, Derived::kSxx), syy = at(1 + J, Derived::kSyy),
+                szz = at(1 + J, Derived::kSzz), sxy = at(1 + J, Derived::kSxy),
+                sxz = at(1 + J, Derived::kSxz), syz = at(1 + J, Derived::kSyz);
+        c.px = mul_add(m, sxx, c.px);
+        c.py = mul_add(m, sxy, c.py);
+        c.pz = mul_add(m, sxz, c.pz);
+        if constexpr (J == 0) {
+          c.qx = m * signed_sum<cy, cz>(sxy, sxz);
+          c.qy = m * signed_sum<cy, cz>(syy, syz);
+          c.qz = m * signed_sum<cy, cz>(syz, szz);
+        } else {
+          c.qx = mul_add(m, signed_sum<cy, cz>(sxy, sxz), c.qx);
+          c.qy = mul_add(m, signed_sum<cy, cz>(syy, syz), c.qy);
+          c.qz = mul_add(m, signed_sum<cy, cz>(syz, szz), c.qz);
+        }
+      },
+      std::make_integer_sequence<int, 4>{});
+  return c;
+}
+// F_a from at(k, field): the field at face k (0: +y, 1: -y, 2: +z, 3: -z).
+template <class T, class At>
+RBCFLOW_INLINE std::array<T, 3> viscous_faces(At&& at) {
+  const T m0 = at(0, Derived::kMu), m1 = at(1, Derived::kMu), m2 = at(2, Derived::kMu),
+          m3 = at(3, Derived::kMu);
+  T fx = m0 * at(0, Derived::kSxy), fy = m0 * at(0, Derived::kSyy), fz = m0 * at(0, Derived::kSyz);
+  fx = mul_add(-m1, at(1, Derived::kSxy), fx);
+  fy = mul_add(-m1, at(1, Derived::kSyy), fy);
+  fz = mul_add(-m1, at(1, Derived::kSyz), fz);
+  fx = mul_add(m2, at(2, Derived::kSxz), fx);
+  fy = mul_add(m2, at(2, Derived::kSyz), fy);
+  fz = mul_add(m2, at(2, Derived::kSzz), fz);
+  fx = mul_add(-m3, at(3, Derived::kSxz), fx);
+  fy = mul_add(-m3, at(3, Derived::kSyz), fy);
+  fz = mul_add(-m3, at(3, Derived::kSzz), fz);
+  return {fx, fy, fz};
+}
+// V_a (times 1, not 10) from the columns at x + 1 (cp) and x - 1 (cm) and the faces.
+template <class T>
+RBCFLOW_INLINE T viscous_sum(T pp, T pm, T qp, T qm, T f) {
+  return ((pp - pm) + (qp + qm) + f) * 0.1;
+}
+// The directions of a column's nodes as seen from the node beside it: the face along c_x = Sx,
+// then the corners with c_x = Sx in the column's order.
+template <int Sx>
+inline constexpr int kColumnDirection[5] = {Sx == 1 ? 1 : 3, Sx == 1 ? 7 : 8, Sx == 1 ? 10 : 9,
+                                            Sx == 1 ? 11 : 12, Sx == 1 ? 14 : 13};
+inline constexpr int kFaceDirection[4] = {2, 4, 5, 6};  // +y, -y, +z, -z
+
+// V at node n from its 14 neighbours nb(I), the bulk's grouping (above).
 template <class Nb>
 RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, Nb&& nb) {
-  double vx = 0, vy = 0, vz = 0;
-  for_directions<1>([&](auto ic) __attribute__((always_inline)) {
-    constexpr int I = decltype(ic)::value;
-    const std::size_t m = nb(I).m;
-    const double mu = d.mu[m];
-    vx += mu * dot_c<I>(d.sxx[m], d.sxy[m], d.sxz[m]);
-    vy += mu * dot_c<I>(d.sxy[m], d.syy[m], d.syz[m]);
-    vz += mu * dot_c<I>(d.sxz[m], d.syz[m], d.szz[m]);
-  });
-  d.vx[n] = vx * 0.1;
-  d.vy[n] = vy * 0.1;
-  d.vz[n] = vz * 0.1;
+  auto column = [&](auto side) __attribute__((always_inline)) {
+    constexpr int Sx = decltype(side)::value;
+    return viscous_column<double>([&](int k, int field) __attribute__((always_inline)) {
+      return double(viscous_field(d, field)[nb(kColumnDirection<Sx>[k]).m]);
+    });
+  };
+  const ViscousColumn<double> cp = column(std::integral_constant<int, 1>{});
+  const ViscousColumn<double> cm = column(std::integral_constant<int, -1>{});
+  const std::array<double, 3> f =
+      viscous_faces<double>([&](int k, int field) __attribute__((always_inline)) {
+        return double(viscous_field(d, field)[nb(kFaceDirection[k]).m]);
+      });
+  d.vx[n] = viscous_sum(cp.px, cm.px, cp.qx, cm.qx, f[0]);
+  d.vy[n] = viscous_sum(cp.py, cm.py, cp.qy, cm.qy, f[1]);
+  d.vz[n] = viscous_sum(cp.pz, cm.pz, cp.qz, cm.qz, f[2]);
 }
 
 // The parts of a node's populations that one sweep of a row computes (store_populations): f or
@@ -442,8 +552,9 @@ void for_fd_nodes(const Box& box, double stencil_bytes, Node&& node, Dead&& dead
 // as in the plain loop; and a loop with an asm in it is not vectorised, hence the vectors.
 // L = 4 (256 bits of doubles), or 8 (512 bits) for the derivatives where the core has AVX-512:
 // on Zen 5 8 lanes took the derivatives 8-9 % faster and the viscous force 12-18 % slower
-// (docs/performance.md, part 5 (16)); GCC 12 takes the machine's -march=native as preferring
-// 256 bits, so that only the explicit vectors are 512 bits wide.
+// (docs/performance.md, part 5 (16); by columns, 4 and 8 lanes took it about as long, part 5
+// (18)); GCC 12 takes the machine's -march=native as preferring 256 bits, so that only the
+// explicit vectors are 512 bits wide.
 template <int L>
 struct Lanes;
 template <>
@@ -586,41 +697,74 @@ RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, co
 
 // The viscous force of Eq. 15 (viscous_force_at, the same operations in the same order) on a
 // run of a row with no dead neighbour, mu and S read from their block at the compile-time stride
-// S (Derived::viscous_in): the 7 fields at constant offsets from one address a neighbour.
+// S (Derived::viscous_in): the 7 fields at constant offsets from one address a node. In blocks
+// of up to kColumnBlock nodes: first the sums of the block's columns and the one beside each
+// of its ends (viscous_column, on the nodes' own x, not x +- 1), into an array on the stack
+// (6.6 KB, in L1); then each node's V from the columns on either side and its 4 faces.
+constexpr int kColumnBlock = 128;
 template <std::ptrdiff_t S, class Node>
 RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
                                       const FdRow& t, std::size_t row, int x0, int x1,
                                       Node&& node) {
   constexpr int L = kViscousLanes;
   using V = typename Lanes<L>::D;
-  auto lanes = [&](int x) __attribute__((always_inline)) {
-    V vx = {}, vy = vx, vz = vx;
-    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
-      constexpr int I = decltype(ic)::value;
-      constexpr int ex = lattice::cx[I], ey = lattice::cy[I], ez = lattice::cz[I];
-      const real* q = block + (t.at[I] + std::size_t(x));
-      asm("" : "+r"(q));
-      V mu, sxx, syy, szz, sxy, sxz, syz;
-      load<L, false>(mu, q + Derived::kMu * S);
-      load<L, false>(sxx, q + Derived::kSxx * S);
-      load<L, false>(syy, q + Derived::kSyy * S);
-      load<L, false>(szz, q + Derived::kSzz * S);
-      load<L, false>(sxy, q + Derived::kSxy * S);
-      load<L, false>(sxz, q + Derived::kSxz * S);
-      load<L, false>(syz, q + Derived::kSyz * S);
-      vx += mu * signed_sum<ex, ey, ez>(sxx, sxy, sxz);
-      vy += mu * signed_sum<ex, ey, ez>(sxy, syy, syz);
-      vz += mu * signed_sum<ex, ey, ez>(sxz, syz, szz);
-    });
-    const std::size_t n = row + std::size_t(x);
-    vx *= 0.1;
-    vy *= 0.1;
-    vz *= 0.1;
-    store<L>(vxp + n, vx);
-    store<L>(vyp + n, vy);
-    store<L>(vzp + n, vz);
-  };
-  vector_run<L>(t, row, x0, x1, lanes, node);
+  // The column's rows: the row's own, then the corners' (c_x = 1: at[I] is the row's x = 0
+  // plus 1); the faces' rows along y and z.
+  const std::size_t rows[5] = {row, t.at[7] - 1, t.at[10] - 1, t.at[11] - 1, t.at[14] - 1};
+  const std::size_t faces[4] = {t.at[2], t.at[4], t.at[5], t.at[6]};
+  constexpr int width = kColumnBlock + 2 + L;  // + L: a vector of columns may begin at the last
+  alignas(64) double sums[6][width];
+  const int blocks = (x1 - x0 + kColumnBlock - 1) / kColumnBlock;
+  const int size = (x1 - x0 + blocks - 1) / std::max(blocks, 1);
+  for (int xa = x0; xa < x1; xa += size) {
+    const int xb = std::min(xa + size, x1);
+    if (xb - xa >= L) {  // else node by node (vector_run)
+      // Columns xa - 1 .. xb at j = x - xa + 1; the last L again where they do not divide.
+      auto columns = [&](int j) __attribute__((always_inline)) {
+        const std::size_t x = std::size_t(xa - 1 + j);
+        const ViscousColumn<V> c =
+            viscous_column<V>([&](int k, int field) __attribute__((always_inline)) {
+              const real* q = block + (rows[k] + x);
+              asm("" : "+r"(q));
+              V v;
+              load<L, false>(v, q + field * S);
+              return v;
+            });
+        std::memcpy(&sums[0][j], &c.px, sizeof(V));
+        std::memcpy(&sums[1][j], &c.py, sizeof(V));
+        std::memcpy(&sums[2][j], &c.pz, sizeof(V));
+        std::memcpy(&sums[3][j], &c.qx, sizeof(V));
+        std::memcpy(&sums[4][j], &c.qy, sizeof(V));
+        std::memcpy(&sums[5][j], &c.qz, sizeof(V));
+      };
+      const int count = xb - xa + 2;
+      int j = 0;
+      for (; j + L <= count; j += L)
+        columns(j);
+      if (j < count) columns(count - L);
+    }
+    auto lanes = [&](int x) __attribute__((always_inline)) {
+      const int j = x - xa;  // the column at x - 1; x + 1 is at j + 2
+      V s[6][2];
+      for (int a = 0; a < 6; ++a) {
+        std::memcpy(&s[a][0], &sums[a][j], sizeof(V));
+        std::memcpy(&s[a][1], &sums[a][j + 2], sizeof(V));
+      }
+      const std::array<V, 3> f =
+          viscous_faces<V>([&](int k, int field) __attribute__((always_inline)) {
+            const real* q = block + (faces[k] + std::size_t(x));
+            asm("" : "+r"(q));
+            V v;
+            load<L, false>(v, q + field * S);
+            return v;
+          });
+      const std::size_t n = row + std::size_t(x);
+      store<L>(vxp + n, viscous_sum(s[0][1], s[0][0], s[3][1], s[3][0], f[0]));
+      store<L>(vyp + n, viscous_sum(s[1][1], s[1][0], s[4][1], s[4][0], f[1]));
+      store<L>(vzp + n, viscous_sum(s[2][1], s[2][0], s[5][1], s[5][0], f[2]));
+    };
+    vector_run<L>(t, row, xa, xb, lanes, node);
+  }
 }
 
 }  // namespace
