@@ -845,9 +845,12 @@ struct Populations {
   std::vector<double> data;  // [plane slot][row slot][f_0 .. f_14, g_0 .. g_14][x + pad]
   double* first = nullptr;   // data's first cache line boundary: where the layout begins
   int plane_z[3];            // the plane each slot holds (-1: none)
-  std::vector<int> row_y;    // the y of each row slot
-  std::vector<int> row_cy;   // per row slot: 0, or the c_y of the only directions pulled from it
-  std::vector<int> slot_of_y;  // ny entries, -1 where the tile has no such row
+  // Row slots in y order: slot y - ya + 1 for the tile's row y (tile [ya, yb)), 0 for the row
+  // below it, yb - ya + 1 for the row above, so that the row a direction pulls from is the
+  // slot of the row's own minus c_y.
+  int ya = 0;
+  std::vector<int> row_y;   // the y of each row slot (-1: none, beyond a wall of the box)
+  std::vector<int> row_cy;  // per row slot: 0, or the c_y of the only directions pulled from it
 
   // Every component's x = 0 on a cache line boundary, whatever nx: stores of a node's 30
   // populations split across lines otherwise (the pass at nx = 105 took 1.8 times as long as at
@@ -865,8 +868,8 @@ struct Populations {
     stride = stride_for(nx);
     data.resize(std::size_t(3) * rows * 2 * Q * std::size_t(stride) + pad);
     const auto misaligned = reinterpret_cast<std::uintptr_t>(data.data()) % (pad * sizeof(double));
-    first = data.data() + (misaligned == 0 ? 0 : (pad * sizeof(double) - misaligned) / sizeof(double));
-    slot_of_y.assign(std::size_t(box.ny), -1);
+    first =
+        data.data() + (misaligned == 0 ? 0 : (pad * sizeof(double) - misaligned) / sizeof(double));
     row_y.reserve(std::size_t(max_rows));  // whichever tile this thread takes: no allocation
     row_cy.reserve(std::size_t(max_rows));
     for (int& z : plane_z)
@@ -891,28 +894,29 @@ RBCFLOW_INLINE void with_fixed_stride(int stride, Fn&& fn) {
   }
 }
 
-// The rows of tile [ya, yb) and the rows next to it that its rows pull from.
+// The rows of tile [ya, yb) and the rows next to it that its rows pull from. The row beside it
+// is pulled from along the c_y that points into the tile alone (its 5 directions computed),
+// unless it is a row of the tile too (periodic y, the tile all the rows) or the row both below
+// and above it (periodic y, ny = tile + 1): all 15 there, the same bits as the tile's own.
 void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
-  for (int y : pop.row_y)
-    pop.slot_of_y[std::size_t(y)] = -1;
-  pop.row_y.clear();
-  pop.row_cy.clear();
-  auto add = [&](int y, int cy) {
-    if (const int slot = pop.slot_of_y[std::size_t(y)]; slot >= 0) {
-      // Already there: a tile row (all directions), or the row both below and above the tile
-      // (periodic y, ny = tile + 1): pulled from along c_y = +1 and -1.
-      if (pop.row_cy[std::size_t(slot)] != cy) pop.row_cy[std::size_t(slot)] = 0;
-      return;
-    }
-    pop.slot_of_y[std::size_t(y)] = int(pop.row_y.size());
-    pop.row_y.push_back(y);
-    pop.row_cy.push_back(cy);
-  };
+  const int last = yb - ya + 1;
+  pop.ya = ya;
+  pop.row_y.assign(std::size_t(last + 1), -1);
+  pop.row_cy.assign(std::size_t(last + 1), 0);
   for (int y = ya; y < yb; ++y)
-    add(y, 0);
-  // The row below the tile is pulled from along c_y = +1 only, the row above along c_y = -1.
-  if (!box.y.outside(ya, -1)) add(box.y.neighbour(ya, -1), 1);
-  if (!box.y.outside(yb - 1, 1)) add(box.y.neighbour(yb - 1, 1), -1);
+    pop.row_y[std::size_t(y - ya + 1)] = y;
+  auto in_tile = [&](int y) { return y >= ya && y < yb; };
+  if (!box.y.outside(ya, -1)) {
+    const int y = box.y.neighbour(ya, -1);
+    pop.row_y[0] = y;
+    pop.row_cy[0] = in_tile(y) ? 0 : 1;
+  }
+  if (!box.y.outside(yb - 1, 1)) {
+    const int y = box.y.neighbour(yb - 1, 1);
+    pop.row_y[std::size_t(last)] = y;
+    pop.row_cy[std::size_t(last)] = in_tile(y) || y == pop.row_y[0] ? 0 : -1;
+    if (y == pop.row_y[0]) pop.row_cy[0] = 0;
+  }
   for (int& z : pop.plane_z)
     z = -1;
 }
@@ -982,6 +986,7 @@ void compute_row(int cy, const Box& box, const StreamConstants& k, const In f,
 void compute_plane(const Box& box, const StreamConstants& k, const In f,
                    const DerivedView<const real> d, int z, int ps, Populations& pop) {
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
+    if (pop.row_y[std::size_t(rs)] < 0) continue;  // beyond a wall of the box
     const Row& r = box.row(pop.row_y[std::size_t(rs)], z);
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
     // All dead: nothing pulls from it. (A slab's Row holds its own planes only; a ghost plane's
@@ -1021,6 +1026,93 @@ std::array<int, 3> ensure_planes(const Box& box, const StreamConstants& k, const
   return slot;
 }
 
+// The moments of the node x of a row from the 15 populations that arrive there (Eqs. 5-9),
+// summed in registers in direction order: src(I) the address of the population f_I that
+// arrives (g_I at gs after it), body(I) the body force g_I gains.
+template <bool Body, class Src, class BodyOf>
+RBCFLOW_INLINE void pull_node(const Out next, std::size_t n, std::ptrdiff_t gs, Src&& src,
+                              BodyOf&& body) {
+  double phi = 0.0, p = 0.0, ux = 0.0, uy = 0.0, uz = 0.0;
+  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    const double* const q = src(ic);
+    phi += q[0];
+    double g = q[gs];
+    if constexpr (Body) g += body(ic);
+    p += g;
+    add_c<lattice::cx[I]>(ux, g);
+    add_c<lattice::cy[I]>(uy, g);
+    add_c<lattice::cz[I]>(uz, g);
+  });
+  next.phi[n] = real(phi);
+  next.p[n] = real(p * (1.0 / 3.0));
+  next.ux[n] = real(ux);
+  next.uy[n] = real(uy);
+  next.uz[n] = real(uz);
+}
+
+// 4 lanes (256 bits) for collide's pull: 2-3 % faster than 8 on Zen 5, its loads all unaligned.
+constexpr int kPullLanes = 4;
+// The pull of a run with no dead neighbour in a row away from the walls of the box, none of its
+// populations bounced back, at a stride S known at compile time: the sources of direction I lie
+// at a constant offset, (2 Q (-c_y) + I) S - c_x, from the row's own slot in plane z - c_z
+// (own[1 - c_z]). In explicit short vectors, the 3 addresses through an empty asm, so that the
+// loop holds them and the index alone: GCC's own loop formed the 30 addresses as induction
+// variables of their own, kept in vector registers and moved back for every load. The same
+// sums in the same order as pull_bulk's (pull_node), so the same bits.
+template <int S, bool Body>
+RBCFLOW_INLINE void pull_interior(const StreamConstants& k, const Out next, std::size_t row, int x0,
+                                  int x1, const double* const (&own)[3]) {
+  constexpr int L = kPullLanes;
+  using V = typename Lanes<L>::D;
+  constexpr std::ptrdiff_t gs = std::ptrdiff_t(Q) * S;
+  auto offset = [](auto ic) constexpr {
+    constexpr int I = decltype(ic)::value;
+    return (2 * std::ptrdiff_t(Q) * -lattice::cy[I] + I) * S - lattice::cx[I];
+  };
+  auto lanes = [&](int x) __attribute__((always_inline)) {
+    const double* b0 = own[0] + x;
+    const double* b1 = own[1] + x;
+    const double* b2 = own[2] + x;
+    asm("" : "+r"(b0), "+r"(b1), "+r"(b2));
+    V phi = {}, p = {}, ux = {}, uy = {}, uz = {};
+    for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+      constexpr int I = decltype(ic)::value, cz = lattice::cz[I];
+      const double* const q = (cz == 1 ? b0 : (cz == 0 ? b1 : b2)) + offset(ic);
+      V f, g;
+      std::memcpy(&f, q, sizeof f);
+      std::memcpy(&g, q + gs, sizeof g);
+      phi += f;
+      if constexpr (Body) g += k.cb[I];
+      p += g;
+      add_c<lattice::cx[I]>(ux, g);
+      add_c<lattice::cy[I]>(uy, g);
+      add_c<lattice::cz[I]>(uz, g);
+    });
+    const std::size_t n = row + std::size_t(x);
+    store<L>(next.phi + n, phi);
+    store<L>(next.p + n, p * (1.0 / 3.0));
+    store<L>(next.ux + n, ux);
+    store<L>(next.uy + n, uy);
+    store<L>(next.uz + n, uz);
+  };
+  if (x1 - x0 < L) {  // too short for a vector
+    for (int x = x0; x < x1; ++x)
+      pull_node<Body>(
+          next, row + std::size_t(x), gs,
+          [&](auto ic) __attribute__((always_inline)) {
+            constexpr int cz = lattice::cz[decltype(ic)::value];
+            return own[1 - cz] + (offset(ic) + x);
+          },
+          [&](auto ic) __attribute__((always_inline)) { return k.cb[decltype(ic)::value]; });
+    return;
+  }
+  int x = x0;
+  for (; x + L <= x1; x += L)
+    lanes(x);
+  if (x < x1) lanes(x1 - L);  // the last L again: each node's sums are its own, the same bits
+}
+
 // The nodes [x0, x1) of row (y, z), dead: their pattern of dead neighbours: the moments of the
 // 15 populations pulled from pop (Eqs. 5-9), summed in registers in direction order and stored
 // once. Across the periodic x boundary of a whole box the pull reads the wrap columns.
@@ -1033,12 +1125,21 @@ template <int S, bool Body>
 RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
                               std::size_t row, int y, int z, int x0, int x1, std::uint16_t dead,
                               const std::array<int, 3>& planes, Populations& pop) {
+  const int own = y - pop.ya + 1;
+  if constexpr (S > 0) {
+    if (dead == 0 && !box.y.outside(y, 1) && !box.y.outside(y, -1) && !box.z.outside(z, 1) &&
+        !box.z.outside(z, -1)) {
+      const double* const slots[3] = {pop.at(planes[0], own, 0), pop.at(planes[1], own, 0),
+                                      pop.at(planes[2], own, 0)};
+      pull_interior<S, Body>(k, next, row, x0, x1, slots);
+      return;
+    }
+  }
   // Per direction, where the arrivals of x come from (pf[x], and g at pf[x + gs]) and the body
   // force they gain.
   const std::ptrdiff_t gs = std::ptrdiff_t(Q) * (S > 0 ? S : pop.stride);
   const double* pf[Q];
   double body[Q];
-  const int own = pop.slot_of_y[std::size_t(y)];
   for (int i = 0; i < Q; ++i) {
     const int cx = lattice::cx[i], cy = lattice::cy[i], cz = lattice::cz[i];
     // Half-way bounce-back at a wall of the box or from a dead node (its source x - c_i is the
@@ -1050,31 +1151,16 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
       pf[i] = pop.at(planes[1], own, lattice::opposite[i]);
       body[i] = 0.0;
     } else {
-      const int rs = pop.slot_of_y[std::size_t(box.y.neighbour(y, -cy))];
-      pf[i] = pop.at(planes[std::size_t(1 - cz)], rs, i) - cx;
+      pf[i] = pop.at(planes[std::size_t(1 - cz)], own - cy, i) - cx;
       body[i] = k.cb[i];
     }
   }
 #pragma omp simd
-  for (int x = x0; x < x1; ++x) {
-    double phi = 0.0, p = 0.0, ux = 0.0, uy = 0.0, uz = 0.0;
-    for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-      constexpr int I = decltype(ic)::value;
-      phi += pf[I][x];
-      double g = pf[I][x + gs];
-      if constexpr (Body) g += body[I];
-      p += g;
-      add_c<lattice::cx[I]>(ux, g);
-      add_c<lattice::cy[I]>(uy, g);
-      add_c<lattice::cz[I]>(uz, g);
-    });
-    const std::size_t n = row + std::size_t(x);
-    next.phi[n] = real(phi);
-    next.p[n] = real(p * (1.0 / 3.0));
-    next.ux[n] = real(ux);
-    next.uy[n] = real(uy);
-    next.uz[n] = real(uz);
-  }
+  for (int x = x0; x < x1; ++x)
+    pull_node<Body>(
+        next, row + std::size_t(x),
+        gs, [&](auto ic) __attribute__((always_inline)) { return pf[decltype(ic)::value] + x; },
+        [&](auto ic) __attribute__((always_inline)) { return body[decltype(ic)::value]; });
 }
 
 // pull_bulk at the row stride's compile-time value.
