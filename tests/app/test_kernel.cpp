@@ -304,8 +304,18 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
     wrapped += r.edge_wrap.size();
   }
   patterns = seen.size();
-  std::printf("edge runs %zu (longest %zu nodes, %zu patterns), edge nodes at the x ends %zu\n",
-              runs, longest, patterns, wrapped);
+  // Runs of fewer than 4 nodes with no dead neighbour, in rows away from the box walls: collide
+  // pulls them node by node (pull_interior's vectors are 4 nodes).
+  const fluid::Box& box = sim.fluid.box;
+  std::size_t short_runs = 0;
+  for (int z = 1; z + 1 < box.nz; ++z)
+    for (int y = 1; y + 1 < box.ny; ++y)
+      for (const auto& [x0, x1] : box.row(y, z).runs)
+        short_runs += x1 - x0 < 4;
+  std::printf("edge runs %zu (longest %zu nodes, %zu patterns), edge nodes at the x ends %zu, "
+              "interior runs under 4 nodes %zu\n",
+              runs, longest, patterns, wrapped, short_runs);
+  ASSERT_GT(short_runs, 0u);
   ASSERT_GT(runs, 10u);
   ASSERT_GT(patterns, 5u);
   ASSERT_GT(wrapped, 0u);
