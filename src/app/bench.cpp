@@ -27,7 +27,10 @@ namespace {
 // The fields' precision sets the bytes (lattice::real); the arithmetic is in double either way.
 constexpr double kValue = sizeof(lattice::real);
 constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
-constexpr double kViscousFlops = 135, kViscousBytes = 10 * kValue;          // reads mu, S; writes V
+// The viscous force by columns (kernel_fast.cpp): per node one column's sums (60: 3 products,
+// then per corner 3 FMAs into P and 3 signed sums and FMAs into Q), its 4 faces (21) and V from
+// the columns on both sides (12).
+constexpr double kViscousFlops = 93, kViscousBytes = 10 * kValue;  // reads mu, S; writes V
 // Collide and stream: a node's 30 populations from its 18 fields once (about 185: the rest
 // particle's two, two speed classes' shared terms, 3 face and 4 corner pairs of opposite
 // directions from their even and odd parts), and the pull of 15 of them with their moments (76).
