@@ -517,6 +517,18 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
   const std::size_t nodes = st.nodes.size();
   std::vector<unsigned char> done(nodes, 0);
   no.sums.assign(3 * nodes, 0.0);
+  no.runs.clear();
+  for (std::size_t m = 0; m < nodes; ++m) {
+    const std::size_t n = w.stencil.nodes[m];
+    if (!no.runs.empty()) {
+      NodeOctets::Run& r = no.runs.back();
+      if (r.count < NodeOctets::kRun && n == r.n + r.count) {
+        ++r.count;
+        continue;
+      }
+    }
+    no.runs.push_back({std::uint32_t(m), 1, n});
+  }
   auto finish = [&] {  // the nodes left are plain
     for (std::size_t m = 0; m < nodes; ++m) {
       if (done[m]) continue;
@@ -1015,7 +1027,6 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
 // the nodes too (g_nodes).
 void correct(WallForcing& w, const double* const g[3], Fields& f) {
   real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
-  const std::vector<std::size_t>& nodes = w.stencil.nodes;
   const bool keep = w.correct_pressure;
   NodeOctets& no = w.node_octets;
   double* const gq[3] = {no.groups.line(0), no.groups.line(1), no.groups.line(2)};
@@ -1039,13 +1050,21 @@ void correct(WallForcing& w, const double* const g[3], Fields& f) {
     for (std::size_t j = 0; j < no.plain.size(); ++j)
       chunk_row(w.spread, no.plain[j], g, sums + 3 * std::size_t(no.plain[j]));
 #pragma omp for schedule(static) nowait
-    for (std::size_t m = 0; m < nodes.size(); ++m) {
-      const std::size_t n = nodes[m];
-      for (int c = 0; c < 3; ++c)
-        u[c][n] = real(u[c][n] + sums[3 * m + std::size_t(c)]);
+    for (std::size_t r = 0; r < no.runs.size(); ++r) {
+      const NodeOctets::Run run = no.runs[r];
+      const double* __restrict const s = sums + 3 * std::size_t(run.m);
+      real* __restrict const u0 = u[0] + run.n;
+      real* __restrict const u1 = u[1] + run.n;
+      real* __restrict const u2 = u[2] + run.n;
+      for (std::size_t i = 0; i < run.count; ++i) {
+        u0[i] = real(u0[i] + s[3 * i]);
+        u1[i] = real(u1[i] + s[3 * i + 1]);
+        u2[i] = real(u2[i] + s[3 * i + 2]);
+      }
       if (keep)
         for (int c = 0; c < 3; ++c)
-          w.g_nodes[c][m] = sums[3 * m + std::size_t(c)];
+          for (std::size_t i = 0; i < run.count; ++i)
+            w.g_nodes[c][run.m + i] = s[3 * i + std::size_t(c)];
     }
   }
 }

@@ -214,6 +214,15 @@ struct NodeOctets {
   std::vector<std::uint32_t> plain;  // the nodes spread one by one
   std::size_t plain_chunks = 0;      // their rows' chunks in WallForcing::spread
   std::vector<double> sums;          // G at node m at 3 m, by component
+  // The reached nodes in runs of consecutive indices (nodes m .. m + count - 1 at n .. n + count
+  // - 1; a pipe's along x, whole rows of it), of at most kRun nodes, so that u + G goes in
+  // vectors and the threads share the runs evenly.
+  struct Run {
+    std::uint32_t m, count;
+    std::size_t n;
+  };
+  static constexpr std::uint32_t kRun = 64;
+  std::vector<Run> runs;
   std::size_t nodes() const {
     std::size_t n = 0;
     for (const Octet& o : octets)
