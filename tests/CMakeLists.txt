@@ -44,14 +44,15 @@ add_test(NAME cli.mesh_bad_shape_exit_2
 set_tests_properties(cli.version cli.bad_case_exit_2 cli.check_first_case cli.mesh_biconcave
                      cli.mesh_bad_shape_exit_2 PROPERTIES LABELS unit)
 # rbcflow bench on a small box: the table and the JSON line last; a bad size is bad input. The
-# wall forcing runs slower than its bound (its loads at the rate of loads: a fraction of 0.x):
-# a load count or a probe wrong by a large factor would put it above 1. (Not under the
-# sanitizers, whose checks on every load slow the probe more than the kernels: 1.1 seen.)
+# wall forcing runs slower than its bound (its loads at the rate of loads: a fraction of 0.x on a
+# quiet machine): a load count or a probe wrong by a large factor would put it above 2. (1.05
+# seen with a build running beside the tests, which slowed the probe by half; not checked under
+# the sanitizers, whose checks on every load slow the probe more than the kernels.)
 add_test(NAME cli.bench_small COMMAND rbcflow bench --size 32,24,24 --steps 2 --threads 1)
 if(RBCFLOW_SANITIZE)
   set(bench_walls_fraction "[0-9.e+-]+")
 else()
-  set(bench_walls_fraction "0\\.[0-9]+")
+  set(bench_walls_fraction "[01]\\.[0-9]+")
 endif()
 set_tests_properties(cli.bench_small PROPERTIES LABELS unit
                      PASS_REGULAR_EXPRESSION "\"cell_stencil_builds\":[0-9]+,.*\"fraction_of_bound_walls\":${bench_walls_fraction},.*\"loads_per_ns\":[0-9.e+-]+,.*\"mlups_fluid\":[0-9.e+]+,.*\"mlups_total\":[0-9.e+]+,.*\"ms_walls_correction\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_interpolation\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_iterations\":[0-9.]*[1-9][0-9.e+-]*,.*\"statistic\":\"median of the steps\".*\"threads\":1")
