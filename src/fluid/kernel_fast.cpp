@@ -1,11 +1,14 @@
 // The fast form of the three fluid passes (Eqs. 5-16), the same equations as the plain ones in
 // two_phase.cpp (the reference), arranged for speed (and products with 1/10 where it divides):
 //  * each node gathers all of its 14 (or 15) neighbours at once, the accumulators in registers,
-//    instead of one sweep of the row per direction;
+//    instead of one sweep of the row per direction (the viscous force's bulk by columns along
+//    x: the sums of the 5 nodes at one x of a row and its corner rows once for the two nodes
+//    beside them);
 //  * the directions are unrolled at compile time, so that every c_i component is a constant and
 //    the products with 0 and +-1 vanish;
-//  * the bulk of a row is one branch-free loop along x, vectorised (by the compiler in collide and
-//    stream, in explicit short vectors in the finite-difference passes); walls of the
+//  * the bulk of a row is one branch-free loop along x, vectorised (by the compiler in collide's
+//    populations and its pull next to walls and dead nodes, in explicit short vectors in the
+//    finite-difference passes and in the pull of the other runs); walls of the
 //    box only change per-row constants (the neighbour row, the mirror sign, bounce-back), and so
 //    do dead neighbours for the runs of nodes next to them that share one pattern of dead
 //    neighbours (Row::EdgeRun: along a pipe's axis whole rows); in the finite-difference passes
@@ -202,13 +205,13 @@ RBCFLOW_INLINE void velocity_derivatives_at(const In f, const DerivedView<real> 
   d.syz[n] = syz * 0.1;
 }
 
-// a b + c, one FMA where the core has them. Where a sum's two terms are both products, GCC
-// fuses one of them, and which one it chose differed between the node-by-node code and the
+// a b + c, one FMA where the build targets them. Where a sum's two terms are both products,
+// GCC fuses one of them, and which one it chose differed between the node-by-node code and the
 // bulk's vectors (different bits); written so, every product is fused by choice, not by
 // GCC's. T: double, or a short vector of doubles (Lanes).
 template <class T>
 RBCFLOW_INLINE T mul_add(T a, T b, T c) {
-#ifdef __FMA__
+#if defined(__FMA__)
   if constexpr (std::is_same_v<T, double>) {
     return __builtin_fma(a, b, c);
 #ifdef __AVX512F__
@@ -218,6 +221,15 @@ RBCFLOW_INLINE T mul_add(T a, T b, T c) {
   } else {
     static_assert(sizeof(T) == 32);
     return T(_mm256_fmadd_pd(__m256d(a), __m256d(b), __m256d(c)));
+  }
+#elif defined(__FP_FAST_FMA)  // FMA in hardware, not x86's (AArch64, POWER): lane by lane
+  if constexpr (std::is_same_v<T, double>) {
+    return __builtin_fma(a, b, c);
+  } else {
+    T r;
+    for (std::size_t i = 0; i < sizeof(T) / sizeof(double); ++i)
+      r[i] = __builtin_fma(a[i], b[i], c[i]);
+    return r;
   }
 #else
   return a * b + c;  // no FMA: nothing for GCC to fuse
@@ -294,7 +306,8 @@ RBCFLOW_INLINE std::array<T, 3> viscous_faces(At&& at) {
   fz = mul_add(-m3, at(3, Derived::kSzz), fz);
   return {fx, fy, fz};
 }
-// V_a (times 1, not 10) from the columns at x + 1 (cp) and x - 1 (cm) and the faces.
+// V_a (times 1, not 10) from the columns' sums at x + 1 (pp, qp) and x - 1 (pm, qm) and the
+// faces' f.
 template <class T>
 RBCFLOW_INLINE T viscous_sum(T pp, T pm, T qp, T qm, T f) {
   return ((pp - pm) + (qp + qm) + f) * 0.1;
@@ -700,7 +713,7 @@ RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, co
 // S (Derived::viscous_in): the 7 fields at constant offsets from one address a node. In blocks
 // of up to kColumnBlock nodes: first the sums of the block's columns and the one beside each
 // of its ends (viscous_column, on the nodes' own x, not x +- 1), into an array on the stack
-// (6.6 KB, in L1); then each node's V from the columns on either side and its 4 faces.
+// (6.4 KB, in L1); then each node's V from the columns on either side and its 4 faces.
 constexpr int kColumnBlock = 128;
 template <std::ptrdiff_t S, class Node>
 RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
@@ -712,7 +725,7 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
   // plus 1); the faces' rows along y and z.
   const std::size_t rows[5] = {row, t.at[7] - 1, t.at[10] - 1, t.at[11] - 1, t.at[14] - 1};
   const std::size_t faces[4] = {t.at[2], t.at[4], t.at[5], t.at[6]};
-  constexpr int width = kColumnBlock + 2 + L;  // + L: a vector of columns may begin at the last
+  constexpr int width = kColumnBlock + 2;  // the block's columns and the one beyond each end
   alignas(64) double sums[6][width];
   const int blocks = (x1 - x0 + kColumnBlock - 1) / kColumnBlock;
   const int size = (x1 - x0 + blocks - 1) / std::max(blocks, 1);
@@ -851,6 +864,9 @@ struct Populations {
   int ya = 0;
   std::vector<int> row_y;   // the y of each row slot (-1: none, beyond a wall of the box)
   std::vector<int> row_cy;  // per row slot: 0, or the c_y of the only directions pulled from it
+  // Per row slot: the tile's slot of the same row, copied from it and not computed again (a row
+  // beside the tile that is a tile's row too: periodic y, one tile of all the rows), or -1.
+  std::vector<int> row_copy;
 
   // Every component's x = 0 on a cache line boundary, whatever nx: stores of a node's 30
   // populations split across lines otherwise (the pass at nx = 105 took 1.8 times as long as at
@@ -872,6 +888,7 @@ struct Populations {
         data.data() + (misaligned == 0 ? 0 : (pad * sizeof(double) - misaligned) / sizeof(double));
     row_y.reserve(std::size_t(max_rows));  // whichever tile this thread takes: no allocation
     row_cy.reserve(std::size_t(max_rows));
+    row_copy.reserve(std::size_t(max_rows));
     for (int& z : plane_z)
       z = -1;
   }
@@ -896,13 +913,14 @@ RBCFLOW_INLINE void with_fixed_stride(int stride, Fn&& fn) {
 
 // The rows of tile [ya, yb) and the rows next to it that its rows pull from. The row beside it
 // is pulled from along the c_y that points into the tile alone (its 5 directions computed),
-// unless it is a row of the tile too (periodic y, the tile all the rows) or the row both below
-// and above it (periodic y, ny = tile + 1): all 15 there, the same bits as the tile's own.
+// unless it is the row both below and above the tile (periodic y, ny = tile + 1: all 15), or a
+// row of the tile too (periodic y, the tile all the rows: the tile's slot copied).
 void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
   const int last = yb - ya + 1;
   pop.ya = ya;
   pop.row_y.assign(std::size_t(last + 1), -1);
   pop.row_cy.assign(std::size_t(last + 1), 0);
+  pop.row_copy.assign(std::size_t(last + 1), -1);
   for (int y = ya; y < yb; ++y)
     pop.row_y[std::size_t(y - ya + 1)] = y;
   auto in_tile = [&](int y) { return y >= ya && y < yb; };
@@ -910,11 +928,13 @@ void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
     const int y = box.y.neighbour(ya, -1);
     pop.row_y[0] = y;
     pop.row_cy[0] = in_tile(y) ? 0 : 1;
+    if (in_tile(y)) pop.row_copy[0] = y - ya + 1;
   }
   if (!box.y.outside(yb - 1, 1)) {
     const int y = box.y.neighbour(yb - 1, 1);
     pop.row_y[std::size_t(last)] = y;
     pop.row_cy[std::size_t(last)] = in_tile(y) || y == pop.row_y[0] ? 0 : -1;
+    if (in_tile(y)) pop.row_copy[std::size_t(last)] = y - ya + 1;
     if (y == pop.row_y[0]) pop.row_cy[0] = 0;
   }
   for (int& z : pop.plane_z)
@@ -986,7 +1006,8 @@ void compute_row(int cy, const Box& box, const StreamConstants& k, const In f,
 void compute_plane(const Box& box, const StreamConstants& k, const In f,
                    const DerivedView<const real> d, int z, int ps, Populations& pop) {
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
-    if (pop.row_y[std::size_t(rs)] < 0) continue;  // beyond a wall of the box
+    // Beyond a wall of the box, or a copy of a tile's row (below).
+    if (pop.row_y[std::size_t(rs)] < 0 || pop.row_copy[std::size_t(rs)] >= 0) continue;
     const Row& r = box.row(pop.row_y[std::size_t(rs)], z);
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
     // All dead: nothing pulls from it. (A slab's Row holds its own planes only; a ghost plane's
@@ -1002,6 +1023,12 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
     });
     if (!box.slab.split()) wrap_columns(pop, base, k.pressure_drop);
   }
+  // A slot's 2 Q components with their columns beyond the row's ends are one block.
+  const std::size_t block = 2 * std::size_t(Q) * std::size_t(pop.stride);
+  for (int rs = 0; rs < int(pop.row_y.size()); ++rs)
+    if (const int from = pop.row_copy[std::size_t(rs)]; from >= 0)
+      std::copy_n(pop.at(ps, from, 0) - Populations::pad, block,
+                  pop.at(ps, rs, 0) - Populations::pad);
 }
 
 // Makes planes z - 1, z, z + 1 (those that exist) present in pop; returns their slots.
@@ -1120,7 +1147,8 @@ RBCFLOW_INLINE void pull_interior(const StreamConstants& k, const Out next, std:
 // a direction serves both: at a stride S known at compile time (Populations::fixed_strides, 0:
 // the row's own) g_I is a constant displacement from it, 15 addresses where there were 30, most
 // of them reloaded from the stack. Body: some direction has a body force (without one, adding
-// its zeros cost 15 loads and 15 additions for every 4 nodes).
+// its zeros cost 15 loads and 15 additions for every 4 nodes). A run with no dead neighbour in a
+// row away from the walls of the box, at a compile-time stride, goes to pull_interior.
 template <int S, bool Body>
 RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
                               std::size_t row, int y, int z, int x0, int x1, std::uint16_t dead,
