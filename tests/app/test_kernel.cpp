@@ -330,8 +330,9 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
 // where u has a sign). grad phi, chem, mu, S and V equal, bit for bit, at every node (nx even:
 // the turns s = 1, 3, ... take each x once). A few nodes have phi beyond the two phases', so
 // that the viscosity's clamp takes both of its ends.
-TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
-  fluid::Fluid fl = drop_in_channel();
+namespace {
+
+void expect_bulk_gives_the_node_values(fluid::Fluid fl) {
   const fluid::Box& box = fl.box;
   ASSERT_EQ(box.nx % 2, 0);
   const fluid::Coexistence& c = fl.params.coexistence;
@@ -380,6 +381,26 @@ TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
   EXPECT_EQ(compared, box.nodes());  // every node, the bulk's among them
   EXPECT_EQ(differ, 0u);
   EXPECT_GT(relative_difference(bulk.sxy, fluid::Derived(box.size()).sxy), 0.0);  // not all 0
+}
+
+}  // namespace
+
+TEST(FastKernel, VectorBulkGivesTheNodeByNodeValues) {
+  expect_bulk_gives_the_node_values(drop_in_channel());
+}
+
+// Rows of 138 nodes: the viscous bulk's 136 in 2 blocks of 68 (kColumnBlock = 128), each with
+// 70 columns, the last vector of columns and of nodes taken again where 4 does not divide them.
+TEST(FastKernel, VectorBulkInBlocksGivesTheNodeByNodeValues) {
+  expect_bulk_gives_the_node_values(drop_in_channel(138, 8, 6));
+}
+
+// Periodic y in one tile of all the rows: collide copies the tile's first and last rows into
+// the slots beside it, which its interior pull reads across the periodic boundary.
+TEST(FastKernel, EachPassAgreesWithTheReferenceInOneTilePeriodicInY) {
+  const fluid::Fluid fl = drop_in_channel(20, 12, 10, fluid::Face::periodic, fluid::Face::wall);
+  ASSERT_EQ(fluid::fast::collide_tiles(fl.box).count, 1);
+  expect_passes_agree(fl);
 }
 
 // Long rows cut the collide pass into tiles of 2 rows, so that the rows beside a tile (which

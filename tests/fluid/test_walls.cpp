@@ -2,6 +2,7 @@
 // iterations of Eqs. 20-24 done on the lattice, as the paper writes them.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -155,6 +156,20 @@ std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
     ++seen[m];
   for (int count : seen)
     EXPECT_EQ(count, 1);
+  // The runs that u = u* + G goes over: every node once, in order, each run's nodes consecutive
+  // indices, at most kRun of them, and some as long as a row allows (a pipe's whole rows).
+  std::size_t next = 0, longest = 0;
+  for (const fluid::NodeOctets::Run& r : no.runs) {
+    EXPECT_EQ(r.m, next);
+    EXPECT_GE(r.count, 1u);
+    EXPECT_LE(r.count, fluid::NodeOctets::kRun);
+    for (std::uint32_t i = 0; i < r.count; ++i)
+      EXPECT_EQ(w.stencil.nodes[r.m + i], r.n + i);
+    next = r.m + r.count;
+    longest = std::max<std::size_t>(longest, r.count);
+  }
+  EXPECT_EQ(next, w.stencil.nodes.size());
+  EXPECT_GE(longest, std::min<std::size_t>(fluid::NodeOctets::kRun, std::size_t(box.nx)));
   return full;
 }
 
