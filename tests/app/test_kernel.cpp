@@ -312,9 +312,10 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
     for (int y = 1; y + 1 < box.ny; ++y)
       for (const auto& [x0, x1] : box.row(y, z).runs)
         short_runs += x1 - x0 < 4;
-  std::printf("edge runs %zu (longest %zu nodes, %zu patterns), edge nodes at the x ends %zu, "
-              "interior runs under 4 nodes %zu\n",
-              runs, longest, patterns, wrapped, short_runs);
+  std::printf(
+      "edge runs %zu (longest %zu nodes, %zu patterns), edge nodes at the x ends %zu, "
+      "interior runs under 4 nodes %zu\n",
+      runs, longest, patterns, wrapped, short_runs);
   ASSERT_GT(short_runs, 0u);
   ASSERT_GT(runs, 10u);
   ASSERT_GT(patterns, 5u);
