@@ -713,7 +713,7 @@ RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, co
 // S (Derived::viscous_in): the 7 fields at constant offsets from one address a node. In blocks
 // of up to kColumnBlock nodes: first the sums of the block's columns and the one beside each
 // of its ends (viscous_column, on the nodes' own x, not x +- 1), into an array on the stack
-// (6.4 KB, in L1); then each node's V from the columns on either side and its 4 faces.
+// (6.2 KB, in L1); then each node's V from the columns on either side and its 4 faces.
 constexpr int kColumnBlock = 128;
 template <std::ptrdiff_t S, class Node>
 RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
