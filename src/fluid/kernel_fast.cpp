@@ -864,9 +864,12 @@ struct Populations {
   int ya = 0;
   std::vector<int> row_y;   // the y of each row slot (-1: none, beyond a wall of the box)
   std::vector<int> row_cy;  // per row slot: 0, or the c_y of the only directions pulled from it
-  // Per row slot: the tile's slot of the same row, copied from it and not computed again (a row
-  // beside the tile that is a tile's row too: periodic y, one tile of all the rows), or -1.
-  std::vector<int> row_copy;
+  // The tile's slot of the row in slot rs where a row beside the tile is a tile's row too
+  // (periodic y, one tile of all the rows): copied from there, not computed again. Else -1.
+  int copied_from(int rs) const {
+    const int last = int(row_y.size()) - 1, y = row_y[std::size_t(rs)];
+    return (rs == 0 || rs == last) && y >= ya && y < ya + last - 1 ? y - ya + 1 : -1;
+  }
 
   // Every component's x = 0 on a cache line boundary, whatever nx: stores of a node's 30
   // populations split across lines otherwise (the pass at nx = 105 took 1.8 times as long as at
@@ -888,7 +891,6 @@ struct Populations {
         data.data() + (misaligned == 0 ? 0 : (pad * sizeof(double) - misaligned) / sizeof(double));
     row_y.reserve(std::size_t(max_rows));  // whichever tile this thread takes: no allocation
     row_cy.reserve(std::size_t(max_rows));
-    row_copy.reserve(std::size_t(max_rows));
     for (int& z : plane_z)
       z = -1;
   }
@@ -920,7 +922,6 @@ void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
   pop.ya = ya;
   pop.row_y.assign(std::size_t(last + 1), -1);
   pop.row_cy.assign(std::size_t(last + 1), 0);
-  pop.row_copy.assign(std::size_t(last + 1), -1);
   for (int y = ya; y < yb; ++y)
     pop.row_y[std::size_t(y - ya + 1)] = y;
   auto in_tile = [&](int y) { return y >= ya && y < yb; };
@@ -928,13 +929,11 @@ void tile_rows(const Box& box, int ya, int yb, Populations& pop) {
     const int y = box.y.neighbour(ya, -1);
     pop.row_y[0] = y;
     pop.row_cy[0] = in_tile(y) ? 0 : 1;
-    if (in_tile(y)) pop.row_copy[0] = y - ya + 1;
   }
   if (!box.y.outside(yb - 1, 1)) {
     const int y = box.y.neighbour(yb - 1, 1);
     pop.row_y[std::size_t(last)] = y;
     pop.row_cy[std::size_t(last)] = in_tile(y) || y == pop.row_y[0] ? 0 : -1;
-    if (in_tile(y)) pop.row_copy[std::size_t(last)] = y - ya + 1;
     if (y == pop.row_y[0]) pop.row_cy[0] = 0;
   }
   for (int& z : pop.plane_z)
@@ -1007,7 +1006,7 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
                    const DerivedView<const real> d, int z, int ps, Populations& pop) {
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs) {
     // Beyond a wall of the box, or a copy of a tile's row (below).
-    if (pop.row_y[std::size_t(rs)] < 0 || pop.row_copy[std::size_t(rs)] >= 0) continue;
+    if (pop.row_y[std::size_t(rs)] < 0 || pop.copied_from(rs) >= 0) continue;
     const Row& r = box.row(pop.row_y[std::size_t(rs)], z);
     const std::size_t row = box.index(0, pop.row_y[std::size_t(rs)], z);
     // All dead: nothing pulls from it. (A slab's Row holds its own planes only; a ghost plane's
@@ -1026,7 +1025,7 @@ void compute_plane(const Box& box, const StreamConstants& k, const In f,
   // A slot's 2 Q components with their columns beyond the row's ends are one block.
   const std::size_t block = 2 * std::size_t(Q) * std::size_t(pop.stride);
   for (int rs = 0; rs < int(pop.row_y.size()); ++rs)
-    if (const int from = pop.row_copy[std::size_t(rs)]; from >= 0)
+    if (const int from = pop.copied_from(rs); from >= 0)
       std::copy_n(pop.at(ps, from, 0) - Populations::pad, block,
                   pop.at(ps, rs, 0) - Populations::pad);
 }
