@@ -1119,6 +1119,9 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   WallLoads l;
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 64.0 : 3.0 * double(__builtin_popcountll(p.live));
+  // A run: per column and live line, its node and weight and 3 values; per point its index.
+  for (const ibm::SeparableStencil::Run& r : w.separable.runs)
+    l.interpolation += (r.count + 3.0) * 5.0 * double(r.line_end - r.line_begin) / 8.0 + r.count;
   // The two stages as their loops go: 8 points at a time (the sums in registers) or, at a
   // ring's ends, one at a time. Stage 1: per diagonal, 2 weight vectors and 6 of G for 8 points,
   // a weight and 3 values of G for one. Stage 2: per term, its ratio and ring and 6 vectors of H

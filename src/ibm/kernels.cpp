@@ -183,6 +183,106 @@ void interpolate(const Stencil& s, LatticeVector3 field, Vector3 at_points) {
   }
 }
 
+namespace {
+
+// Which of point p's 16 lines (bit ky + 4 kz) are live at column x: a nonzero w_y w_z on a node
+// that is not dead.
+unsigned line_mask(const Grid& grid, const SeparableStencil::Point& p, std::uint64_t x) {
+  unsigned m = 0;
+  for (int kz = 0; kz < 4; ++kz)
+    for (int ky = 0; ky < 4; ++ky) {
+      if (p.wy[ky] * p.wz[kz] == 0.0) continue;
+      if (grid.dead && grid.dead[x + p.y[ky] + p.z[kz]]) continue;
+      m |= 1u << (ky + 4 * kz);
+    }
+  return m;
+}
+
+// The bytes that points of one run share: their nodes in y and z and all their weights.
+int compare_lines(const SeparableStencil::Point& a, const SeparableStencil::Point& b) {
+  if (int c = std::memcmp(a.y, b.y, sizeof a.y)) return c;
+  if (int c = std::memcmp(a.z, b.z, sizeof a.z)) return c;
+  if (int c = std::memcmp(a.wx, b.wx, sizeof a.wx)) return c;
+  if (int c = std::memcmp(a.wy, b.wy, sizeof a.wy)) return c;
+  return std::memcmp(a.wz, b.wz, sizeof a.wz);
+}
+
+// Moves the points that form runs (SeparableStencil::Run) out of s.points into s.runs: the
+// points that are lines of 4 nodes, grouped by their lines and weights and sorted along x, cut
+// into runs where a column's live lines change (a dead node comes or goes) or at kMaxRun.
+void find_runs(const Grid& grid, SeparableStencil& s) {
+  using Point = SeparableStencil::Point;
+  const std::vector<Point>& p = s.points;
+  std::vector<std::uint32_t> c;
+  for (std::uint32_t k = 0; k < p.size(); ++k)
+    if (p[k].row) c.push_back(k);
+  std::sort(c.begin(), c.end(), [&](std::uint32_t a, std::uint32_t b) {
+    const int order = compare_lines(p[a], p[b]);
+    return order != 0 ? order < 0 : p[a].x[0] < p[b].x[0];
+  });
+  struct Found {
+    std::uint64_t first_node;
+    std::size_t begin;  // in c
+    std::uint32_t count;
+    unsigned mask;
+  };
+  std::vector<Found> found;
+  for (std::size_t a = 0; a < c.size();) {
+    std::size_t b = a + 1;  // [a, b): the same lines, one node apart along x
+    while (b < c.size() && compare_lines(p[c[b]], p[c[a]]) == 0 &&
+           p[c[b]].x[0] == p[c[b - 1]].x[0] + 1)
+      ++b;
+    for (std::size_t i = a; i < b;) {
+      const Point& q = p[c[i]];
+      const unsigned mask = line_mask(grid, q, q.x[0]);
+      std::size_t j = i;  // the run [i, j): its columns q.x[0] .. q.x[0] + (j - i) + 2
+      if (line_mask(grid, q, q.x[0] + 1) == mask && line_mask(grid, q, q.x[0] + 2) == mask &&
+          line_mask(grid, q, q.x[0] + 3) == mask) {
+        j = i + 1;
+        while (j < b && j - i < SeparableStencil::kMaxRun &&
+               line_mask(grid, q, p[c[j]].x[0] + 3) == mask)
+          ++j;
+      }
+      if (j - i >= SeparableStencil::kMinRun) {
+        found.push_back({q.z[0] + q.y[0] + q.x[0], i, std::uint32_t(j - i), mask});
+        i = j;
+      } else {
+        ++i;
+      }
+    }
+    a = b;
+  }
+  std::stable_sort(found.begin(), found.end(),
+                   [](const Found& a, const Found& b) { return a.first_node < b.first_node; });
+  std::vector<unsigned char> in_run(p.size(), 0);
+  for (const Found& f : found) {
+    const Point& q = p[c[f.begin]];
+    SeparableStencil::Run r{};
+    r.count = f.count;
+    r.point = std::uint32_t(s.run_index.size());
+    r.line_begin = std::uint32_t(s.line_node.size());
+    for (int kz = 0; kz < 4; ++kz)
+      for (int ky = 0; ky < 4; ++ky)
+        if ((f.mask >> (ky + 4 * kz)) & 1u) {
+          s.line_node.push_back(q.x[0] + q.y[ky] + q.z[kz]);
+          s.line_weight.push_back(q.wy[ky] * q.wz[kz]);
+        }
+    r.line_end = std::uint32_t(s.line_node.size());
+    std::memcpy(r.wx, q.wx, sizeof r.wx);
+    for (std::uint32_t i = 0; i < f.count; ++i) {
+      s.run_index.push_back(p[c[f.begin + i]].index);
+      in_run[c[f.begin + i]] = 1;
+    }
+    s.runs.push_back(r);
+  }
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < p.size(); ++k)
+    if (!in_run[k]) s.points[kept++] = p[k];
+  s.points.resize(kept);
+}
+
+}  // namespace
+
 SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<double>& x,
                                          const std::vector<double>& y,
                                          const std::vector<double>& z) {
@@ -221,6 +321,7 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
           if (live) p.live |= std::uint64_t(1) << (kx + 4 * ky + 16 * kz);
         }
   }
+  find_runs(grid, s);
   const auto first_node = [](const SeparableStencil::Point& p) { return p.z[0] + p.y[0] + p.x[0]; };
   std::stable_sort(s.points.begin(), s.points.end(),
                    [&](const SeparableStencil::Point& a, const SeparableStencil::Point& b) {
@@ -322,20 +423,72 @@ void interpolate_nodes(const SeparableStencil::Point& p, const lattice::real* co
     out[c] = (u[0][c] + u[1][c]) + (u[2][c] + u[3][c]);
 }
 
+// A run of points (SeparableStencil::Run): L(x) for its count + 3 columns, 8 columns at a time
+// (then 4, then one: each column's sum over the lines in the same order), then each point's
+// (w_x0 L_i + w_x1 L_i+1) + (w_x2 L_i+2 + w_x3 L_i+3).
+using Octet = double __attribute__((vector_size(64)));
+using RealOctet = lattice::real __attribute__((vector_size(8 * sizeof(lattice::real))));
+using One = double __attribute__((vector_size(8)));
+using RealOne = lattice::real __attribute__((vector_size(sizeof(lattice::real))));
+template <class Sum, class Line>
+void run_columns(const SeparableStencil& s, const SeparableStencil::Run& r,
+                 const lattice::real* const f[3], std::uint32_t x, double* const l[3]) {
+  Sum a0{}, a1{}, a2{};
+  for (std::uint32_t q = r.line_begin; q < r.line_end; ++q) {
+    const std::uint64_t n = s.line_node[q] + x;
+    const double w = s.line_weight[q];
+    Line v0, v1, v2;
+    std::memcpy(&v0, f[0] + n, sizeof v0);
+    std::memcpy(&v1, f[1] + n, sizeof v1);
+    std::memcpy(&v2, f[2] + n, sizeof v2);
+    a0 += w * __builtin_convertvector(v0, Sum);
+    a1 += w * __builtin_convertvector(v1, Sum);
+    a2 += w * __builtin_convertvector(v2, Sum);
+  }
+  std::memcpy(l[0] + x, &a0, sizeof a0);
+  std::memcpy(l[1] + x, &a1, sizeof a1);
+  std::memcpy(l[2] + x, &a2, sizeof a2);
+}
+
+void interpolate_run(const SeparableStencil& s, const SeparableStencil::Run& r,
+                     const lattice::real* const f[3], Vector3 at_points) {
+  double columns[3][SeparableStencil::kMaxRun + 3];
+  double* const l[3] = {columns[0], columns[1], columns[2]};
+  const std::uint32_t n = r.count + 3;
+  std::uint32_t x = 0;
+  for (; x + 8 <= n; x += 8)
+    run_columns<Octet, RealOctet>(s, r, f, x, l);
+  for (; x + 4 <= n; x += 4)
+    run_columns<Packed, RealLine>(s, r, f, x, l);
+  for (; x < n; ++x)
+    run_columns<One, RealOne>(s, r, f, x, l);
+  const std::uint32_t* index = s.run_index.data() + r.point;
+  for (int c = 0; c < 3; ++c)
+    for (std::uint32_t i = 0; i < r.count; ++i)
+      at_points.c[c][index[i]] = (r.wx[0] * l[c][i] + r.wx[1] * l[c][i + 1]) +
+                                 (r.wx[2] * l[c][i + 2] + r.wx[3] * l[c][i + 3]);
+}
+
 }  // namespace
 
 void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_points) {
   const lattice::real* const f[3] = {field.c[0], field.c[1], field.c[2]};
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < s.points.size(); ++k) {
-    const SeparableStencil::Point& p = s.points[k];
-    double u[3];
-    if (p.row)
-      interpolate_row(p, f, u);
-    else
-      interpolate_nodes(p, f, u);
-    for (int c = 0; c < 3; ++c)
-      at_points.c[c][p.index] = u[c];
+#pragma omp parallel
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t k = 0; k < s.runs.size(); ++k)
+      interpolate_run(s, s.runs[k], f, at_points);
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < s.points.size(); ++k) {
+      const SeparableStencil::Point& p = s.points[k];
+      double u[3];
+      if (p.row)
+        interpolate_row(p, f, u);
+      else
+        interpolate_nodes(p, f, u);
+      for (int c = 0; c < 3; ++c)
+        at_points.c[c][p.index] = u[c];
+    }
   }
 }
 

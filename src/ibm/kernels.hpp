@@ -59,8 +59,9 @@ struct Stencil {
 // nodes along each axis (x wrapped, y and z as offsets into the field) and their 1-D weights;
 // 192 bytes per point where the Stencil streams 16 per weight (64 per point). Which of the 64
 // nodes count (a nonzero weight on a live node) is one bit each. interpolate() with it gives the
-// Stencil's sums to round-off: the same weights (w_x w_y) w_z, summed in another fixed order, on
-// any number of threads the same bits.
+// Stencil's sums to round-off: the same weights (w_x w_y) w_z (a run's w_x (w_y w_z)), summed in
+// another fixed order, on any number of threads the same bits.
+// The points that lie in runs along x (Run) are taken a run at a time, the others one by one.
 // The points are held in the order of their first node in memory (z, then y, then x), not in
 // the order given: consecutive points then read neighbouring lines of the field, which the
 // caches and their prefetchers follow (a pipe's rings, in the order given, jump across all of
@@ -74,7 +75,27 @@ struct SeparableStencil {
     bool row;             // x[q] = x[0] + q: a line of 4 nodes, taken as one short vector
     std::uint32_t index;  // the point's number in the order given (where its value goes)
   };
-  std::vector<Point> points;
+  // Points on a line along x, one node apart, with the same nodes in y and z and the same
+  // weights (a pipe's rings in its straight stretches: one at every integer x, copies of each
+  // other along the axis), each of the 16 lines (ky, kz) live or dead over the run's whole
+  // length. Eq. 18 factored: U_i = sum_kx w_x[kx] L(x_0 + i + kx), with L(x) the sum of
+  // w_y w_z u(x, y, z) over the live lines, so that each node of the lines is read once, not by
+  // each of the 4 points it is a node of.
+  struct Run {
+    std::uint32_t count;       // points, at most kMaxRun; columns of L: count + 3
+    std::uint32_t point;       // its first point in run_index
+    std::uint32_t line_begin;  // its live lines in line_node and line_weight
+    std::uint32_t line_end;
+    double wx[4];
+  };
+  static constexpr std::uint32_t kMaxRun = 61;  // L's columns in one stack array of 64
+  static constexpr std::uint32_t kMinRun = 4;   // shorter: point by point
+  std::vector<Point> points;                    // the points not in a run
+  std::vector<Run> runs;                        // in the order of their first node
+  std::vector<std::uint64_t> line_node;         // a run's live line: its node at x_0
+  std::vector<double> line_weight;              // and w_y w_z
+  std::vector<std::uint32_t> run_index;         // the runs' points' numbers as given, along x
+  std::size_t size() const { return points.size() + run_index.size(); }
 };
 
 // Throws std::invalid_argument when a point's support leaves a non-periodic side of the grid.

@@ -273,3 +273,74 @@ TEST(SeparableStencil, InterpolatesAsTheStencil) {
       ASSERT_NEAR(u.v[a][k], v.v[a][k], 1e-15) << "point " << k;  // round-off (FMA or not)
   EXPECT_THROW(build_separable_stencil(g, {4.0}, {0.5}, {4.0}), std::invalid_argument);
 }
+
+TEST(SeparableStencil, RunsAlongXInterpolateAsTheStencil) {
+  // Lines of points one node apart along x, as a pipe's rings in a straight stretch: line A at
+  // integer x with one of its 16 lines dead from x = 30 on, B at fractional x longer than a run
+  // may be, C across the periodic x boundary; and scattered points besides.
+  const int n = 72;
+  Grid g = grid(n);
+  std::vector<unsigned char> dead(std::size_t(n) * std::size_t(n) * std::size_t(n), 0);
+  for (int x = 30; x < n; ++x)
+    dead[g.index(x, 8, 9)] = 1;  // on A's line (ky, kz) = (1, 1): y nodes 7-10, z nodes 8-11
+  g.dead = dead.data();
+  Points p;
+  const auto line = [&](double x0, int count, double y, double z) {
+    for (int i = 0; i < count; ++i) {
+      p.x.push_back(std::fmod(x0 + i, double(n)));
+      p.y.push_back(y);
+      p.z.push_back(z);
+    }
+  };
+  line(2.0, 50, 8.3, 9.6);     // A: points x = 2 .. 51, nodes x - 1 .. x + 2
+  line(3.25, 65, 40.5, 21.0);  // B
+  line(60.5, 20, 25.1, 50.7);  // C: x = 60.5 .. 79.5 -> 7.5
+  const Points scattered = random_points(100, 2.5, 60.0, 31);
+  for (std::size_t k = 0; k < scattered.x.size(); ++k)
+    line(scattered.x[k], 1, scattered.y[k], scattered.z[k]);
+  const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
+  const SeparableStencil sep = build_separable_stencil(g, p.x, p.y, p.z);
+
+  // Every point once, in a run or on its own.
+  ASSERT_EQ(sep.size(), p.x.size());
+  std::vector<int> seen(p.x.size(), 0);
+  for (const SeparableStencil::Point& q : sep.points)
+    ++seen[q.index];
+  for (std::uint32_t k : sep.run_index)
+    ++seen[k];
+  for (std::size_t k = 0; k < p.x.size(); ++k)
+    ASSERT_EQ(seen[k], 1) << "point " << k;
+  // A: a run's columns are all 4 nodes of each point, x - 1 .. x + 2 (the last with a zero
+  // weight: still read, so still live): x = 2 .. 27 reach columns up to 29, x = 31 .. 51 have
+  // the dead line at every column, x = 28 .. 30 mix: 26 + 21 in two runs. B: 65 points, cut at
+  // kMaxRun = 61, then 4 (kMinRun). C: the points whose 4 nodes do not wrap, x = 60.5 .. 69.5
+  // before the wrap (10) and x = 1.5 .. 7.5 after it (7).
+  std::vector<std::uint32_t> counts;
+  for (const SeparableStencil::Run& r : sep.runs) {
+    counts.push_back(r.count);
+    const std::uint32_t* k = sep.run_index.data() + r.point;
+    for (std::uint32_t i = 1; i < r.count; ++i)
+      EXPECT_EQ(p.x[k[i]], p.x[k[i - 1]] + 1.0);  // one node apart along x, in order
+    EXPECT_LE(r.line_end - r.line_begin, 16u);
+  }
+  std::sort(counts.begin(), counts.end());
+  EXPECT_EQ(counts, (std::vector<std::uint32_t>{4, 7, 10, 21, 26, 61}));
+
+  Three field(dead.size());
+  for (std::size_t m = 0; m < dead.size(); ++m)
+    for (int a = 0; a < 3; ++a)
+      field.v[a][m] = dead[m] ? std::nan("") : std::cos(0.37 * double(m) + a);
+  Three u(p.x.size()), one(p.x.size()), two(p.x.size());
+  interpolate(s, field.lattice(), u.out());
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(1);
+  interpolate(sep, field.lattice(), one.out());
+  omp_set_num_threads(2);
+  interpolate(sep, field.lattice(), two.out());
+  omp_set_num_threads(before);
+  for (int a = 0; a < 3; ++a)
+    for (std::size_t k = 0; k < p.x.size(); ++k) {
+      ASSERT_NEAR(u.v[a][k], one.v[a][k], 1e-15) << "point " << k;  // round-off: another order
+      ASSERT_EQ(one.v[a][k], two.v[a][k]) << "point " << k;
+    }
+}
