@@ -165,6 +165,7 @@ struct PipeTimes {
   // The rows of A by how they are taken: in two stages, in octets of 8 rows and of 4, as rows.
   std::size_t rows_two_stage = 0, octets_of_8 = 0, octets_of_4 = 0, rows_general = 0;
   std::size_t spread_nodes = 0, node_octets = 0;  // the spread's nodes, and those in octets
+  std::size_t stretch_nodes = 0, stretches = 0;   // those spread along x, and their stretches
   std::size_t points = 0, run_points = 0, runs = 0;  // wall points, those in runs along x, runs
 };
 
@@ -226,6 +227,8 @@ PipeTimes time_pipe(const BenchOptions& o) {
     r.points = w.stencil.points;
     r.run_points = w.separable.run_index.size();
     r.runs = w.separable.runs.size();
+    r.stretch_nodes = w.stretches.nodes;
+    r.stretches = w.stretches.stretches.size();
     r.node_octets = w.node_octets.nodes();  // (a split box's shared points among them)
   }
   r.vertices = double(sim.membranes.cells.at(0).x.size());
@@ -304,7 +307,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << "rows: " << pipe.rows_two_stage << " in two stages, " << pipe.octets_of_8
       << " octets of 8 and " << pipe.octets_of_4 << " of 4 by the section's symmetries, "
       << pipe.rows_general << " read as rows), the spread onto " << pipe.spread_nodes << " nodes ("
-      << pipe.node_octets << " of them 8 or 4 at a time by the same symmetries), "
+      << pipe.stretch_nodes << " of them in " << pipe.stretches << " stretches along x, "
+      << pipe.node_octets << " 8 or 4 at a time by the same symmetries), "
       << std::size_t(pipe.vertices) << " vertices; the whole step runs at "
       << fixed(100 * pipe.t.fluid / pipe.total, 0)
       << " % of the fluid-only rate (its own fluid part's), and would at "

@@ -507,22 +507,109 @@ void build_spread(WallForcing& w) {
   w.spread.done();
 }
 
+// WallForcing::stretches (see NodeStretches) from the separable stencil's runs; returns, per
+// node of the stencil, whether a stretch holds it. A node is in a stretch if every point whose
+// weight reaches it is in a run: then the runs' lines through it give its whole sum (a run's
+// lines are live over all its columns, the stencil's nodes are the live ones with a weight).
+std::vector<unsigned char> build_node_stretches(WallForcing& w) {
+  const ibm::SeparableStencil& sp = w.separable;
+  const ibm::Stencil& st = w.stencil;
+  NodeStretches& ns = w.stretches;
+  std::vector<unsigned char> in_stretch(st.nodes.size(), 0);
+  std::vector<unsigned char> in_run(st.points, 0);
+  for (std::uint32_t k : sp.run_index)
+    in_run[k] = 1;
+  ns.column_begin.clear();
+  std::uint32_t columns = 0;
+  // Every (node, line) that a run's column puts a term on: (node, run, line, column).
+  struct Reach {
+    std::uint64_t node;
+    std::uint32_t run, line, column;
+  };
+  std::vector<Reach> reach;
+  for (std::uint32_t r = 0; r < sp.runs.size(); ++r) {
+    const ibm::SeparableStencil::Run& run = sp.runs[r];
+    ns.column_begin.push_back(columns);
+    for (std::uint32_t l = run.line_begin; l < run.line_end; ++l)
+      for (std::uint32_t c = 0; c < run.count + 3; ++c)
+        reach.push_back({sp.line_node[l] + c, r, l, columns + c});
+    columns += run.count + 3;
+  }
+  for (auto& c : ns.columns)
+    c.assign(columns, 0.0);
+  std::sort(reach.begin(), reach.end(), [](const Reach& a, const Reach& b) {
+    return a.node != b.node ? a.node < b.node : a.line < b.line;  // a run's lines are its own
+  });
+  // Node m's terms: reach[begin[m] .. end[m]); whole[m]: all its points are in runs.
+  std::vector<std::size_t> begin(st.nodes.size()), end(st.nodes.size());
+  std::vector<unsigned char> whole(st.nodes.size(), 0);
+  std::size_t e = 0;
+  for (std::size_t m = 0; m < st.nodes.size(); ++m) {
+    while (e < reach.size() && reach[e].node < st.nodes[m])
+      ++e;
+    begin[m] = e;
+    while (e < reach.size() && reach[e].node == st.nodes[m])
+      ++e;
+    end[m] = e;
+    bool all = e > begin[m];
+    for (std::size_t j = st.node_begin[m]; j < st.node_begin[m + 1]; ++j)
+      all = all && in_run[st.node_point[j]];
+    whole[m] = all ? 1 : 0;
+  }
+  // Node m + 1 continues node m's stretch if it is the next node along x and the same lines
+  // reach it, one column on.
+  auto continues = [&](std::size_t m) {
+    if (st.nodes[m + 1] != st.nodes[m] + 1 || end[m + 1] - begin[m + 1] != end[m] - begin[m])
+      return false;
+    for (std::size_t j = 0; j < end[m] - begin[m]; ++j) {
+      const Reach& a = reach[begin[m] + j];
+      const Reach& b = reach[begin[m + 1] + j];
+      if (a.line != b.line || b.column != a.column + 1) return false;
+    }
+    return true;
+  };
+  ns.stretches.clear();
+  ns.terms.clear();
+  ns.nodes = 0;
+  for (std::size_t m = 0; m < st.nodes.size();) {
+    if (!whole[m]) {
+      ++m;
+      continue;
+    }
+    std::size_t last = m + 1;
+    while (last < st.nodes.size() && whole[last] && continues(last - 1))
+      ++last;
+    NodeStretches::Stretch t{st.nodes[m], std::uint32_t(m), std::uint32_t(last - m),
+                             std::uint32_t(ns.terms.size()), 0};
+    for (std::size_t j = begin[m]; j < end[m]; ++j)
+      ns.terms.push_back({reach[j].column, sp.line_weight[reach[j].line]});
+    t.term_end = std::uint32_t(ns.terms.size());
+    ns.stretches.push_back(t);
+    for (std::size_t q = m; q < last; ++q)
+      in_stretch[q] = 1;
+    ns.nodes += last - m;
+    m = last;
+  }
+  return in_stretch;
+}
+
 // WallForcing::node_octets (see NodeOctets) from the stencil's node-ordered weights and the
 // spread's rows. The section's centre is the first ring's mean point; its quarter turn and
 // mirror, maps of the lattice's (y, z) about it, are those that carry that ring's point s to
 // s + m and to -s.
-void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoints& p) {
+void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoints& p,
+                       std::vector<unsigned char> done) {
   NodeOctets& no = w.node_octets;
   const ibm::Stencil& st = w.stencil;
   const std::size_t nodes = st.nodes.size();
-  std::vector<unsigned char> done(nodes, 0);
   no.sums.assign(3 * nodes, 0.0);
   no.runs.clear();
   for (std::size_t m = 0; m < nodes; ++m) {
+    if (done[m]) continue;  // a stretch's
     const std::size_t n = w.stencil.nodes[m];
     if (!no.runs.empty()) {
       NodeOctets::Run& r = no.runs.back();
-      if (r.count < NodeOctets::kRun && n == r.n + r.count) {
+      if (r.count < NodeOctets::kRun && n == r.n + r.count && m == r.m + r.count) {
         ++r.count;
         continue;
       }
@@ -700,7 +787,7 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& all_po
   build_ring_rows(w, points, rows, box.slab.split() ? double(box.slab.period) : double(box.nx));
   build_octet_rows(w, points, rows);
   build_spread(w);
-  build_node_octets(w, box, points);
+  build_node_octets(w, box, points, build_node_stretches(w));
   for (int a = 0; a < 3; ++a) {
     w.g_now[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
     w.g_next[a].assign(w.stencil.points + 2 * std::size_t(w.reach()), 0.0);
@@ -1019,6 +1106,61 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
   }
 }
 
+// Run r's G, in its points' order along x, spread along x over its count + 3 columns
+// (NodeStretches): C(c) = (w_x0 G_c + w_x1 G_c-1) + (w_x2 G_c-2 + w_x3 G_c-3), G 0 off the run.
+void spread_run(const ibm::SeparableStencil& sp, std::size_t r, const double* const g[3],
+                NodeStretches& ns) {
+  const ibm::SeparableStencil::Run& run = sp.runs[r];
+  const std::uint32_t* index = sp.run_index.data() + run.point;
+  for (int c = 0; c < 3; ++c) {
+    double along[ibm::SeparableStencil::kMaxRun + 6] = {};  // G_i at 3 + i
+    for (std::uint32_t i = 0; i < run.count; ++i)
+      along[3 + i] = g[c][index[i]];
+    double* const out = ns.columns[c].data() + ns.column_begin[r];
+    for (std::uint32_t k = 0; k < run.count + 3; ++k)
+      out[k] = (run.wx[0] * along[k + 3] + run.wx[1] * along[k + 2]) +
+               (run.wx[2] * along[k + 1] + run.wx[3] * along[k]);
+  }
+}
+
+// u += G on `Sum::size` nodes of a stretch from node x of it on (NodeStretches); G also into
+// g_nodes where kept (keep: not null).
+template <class Sum, class Line>
+RBCFLOW_WALL_INLINE void stretch_nodes(const NodeStretches& ns, const NodeStretches::Stretch& t,
+                                       std::uint32_t x, real* const u[3], double* const keep[3]) {
+  Sum a[3] = {};
+  for (std::uint32_t q = t.term_begin; q < t.term_end; ++q) {
+    const NodeStretches::Term term = ns.terms[q];
+    for (int c = 0; c < 3; ++c) {
+      Sum v;
+      std::memcpy(&v, ns.columns[c].data() + term.column + x, sizeof v);
+      a[c] += term.weight * v;
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    Line v;
+    std::memcpy(&v, u[c] + t.n + x, sizeof v);
+    v = __builtin_convertvector(__builtin_convertvector(v, Sum) + a[c], Line);
+    std::memcpy(u[c] + t.n + x, &v, sizeof v);
+    if (keep) std::memcpy(keep[c] + t.m + x, &a[c], sizeof a[c]);
+  }
+}
+using Lane1 = double __attribute__((vector_size(8)));
+using RealOctet = real __attribute__((vector_size(8 * sizeof(real))));
+using RealQuad = real __attribute__((vector_size(4 * sizeof(real))));
+using RealLane1 = real __attribute__((vector_size(sizeof(real))));
+
+void spread_stretch(const NodeStretches& ns, const NodeStretches::Stretch& t, real* const u[3],
+                    double* const keep[3]) {
+  std::uint32_t x = 0;
+  for (; x + 8 <= t.count; x += 8)
+    stretch_nodes<Octet8, RealOctet>(ns, t, x, u, keep);
+  for (; x + 4 <= t.count; x += 4)
+    stretch_nodes<Packed, RealQuad>(ns, t, x, u, keep);
+  for (; x < t.count; ++x)
+    stretch_nodes<Lane1, RealLane1>(ns, t, x, u, keep);
+}
+
 // u = u* + G at the reached nodes, G spread from the points' G (Eqs. 21-22; u still holds u*):
 // G at the nodes (NodeOctets::sums, a node's 3 components side by side: an octet's lanes store
 // in 8 streams, not 24) from the node octets' lanes and the plain nodes' rows, then added to u
@@ -1031,9 +1173,14 @@ void correct(WallForcing& w, const double* const g[3], Fields& f) {
   NodeOctets& no = w.node_octets;
   double* const gq[3] = {no.groups.line(0), no.groups.line(1), no.groups.line(2)};
   double* const sums = no.sums.data();
+  NodeStretches& ns = w.stretches;
+  double* const g_nodes[3] = {w.g_nodes[0].data(), w.g_nodes[1].data(), w.g_nodes[2].data()};
 #pragma omp parallel
   {
-#pragma omp for schedule(static)  // its barrier: gq complete
+#pragma omp for schedule(static) nowait
+    for (std::size_t r = 0; r < w.separable.runs.size(); ++r)
+      spread_run(w.separable, r, g, ns);
+#pragma omp for schedule(static)  // its barrier: gq and the runs' columns complete
     for (std::size_t i = 0; i < no.groups.rings.size(); ++i)
       copy_octets(no.groups.rings[i], g, gq);
 #pragma omp for schedule(static) nowait
@@ -1066,6 +1213,9 @@ void correct(WallForcing& w, const double* const g[3], Fields& f) {
           for (std::size_t i = 0; i < run.count; ++i)
             w.g_nodes[c][run.m + i] = s[3 * i + std::size_t(c)];
     }
+#pragma omp for schedule(static) nowait
+    for (std::size_t t = 0; t < ns.stretches.size(); ++t)
+      spread_stretch(ns, ns.stretches[t], u, keep ? g_nodes : nullptr);
   }
 }
 
@@ -1152,6 +1302,15 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
                  5.0 * double(no.weight.size()) + 6.0 * double(no.nodes());
   for (const PointGroups::Ring& r : no.groups.rings)
     l.correction += 6.0 * 4.0 * double(r.m);
+  // The stretches: per run, G gathered (2 a point a component: index, value) and each column
+  // from 4 values (by component, in vectors of 4); per vector of a stretch's nodes (8, 4 or 1),
+  // 5 a term (its column and weight, 3 components) and u.
+  for (const ibm::SeparableStencil::Run& r : w.separable.runs)
+    l.correction += 6.0 * r.count + 9.0 * (r.count + 3.0);
+  for (const NodeStretches::Stretch& t : w.stretches.stretches) {
+    const double vectors = t.count / 8 + (t.count % 8) / 4 + t.count % 4;
+    l.correction += vectors * (5.0 * double(t.term_end - t.term_begin) + 3.0);
+  }
   return l;
 }
 

@@ -231,6 +231,30 @@ struct NodeOctets {
   }
 };
 
+// The spread (Eq. 21) onto the nodes that only runs of points reach (ibm::SeparableStencil::Run,
+// a straight stretch of pipe), factored as the runs' interpolation is: each run's G spread along
+// x once, C_r(c) = sum_kx w_x[kx] G_{r, c - kx} for its count + 3 columns c, then at a node
+// G = sum over the runs' lines through it of w_y w_z C_r(its column), the lines' terms in the
+// order of their runs and lines. Nodes consecutive along x that the same lines reach form a
+// stretch, taken in vectors along x into u (and g_nodes); the other nodes are NodeOctets'.
+struct NodeStretches {
+  struct Stretch {
+    std::size_t n;        // its first node in the lattice
+    std::uint32_t m;      // and its place in the stencil's nodes
+    std::uint32_t count;  // nodes along x
+    std::uint32_t term_begin, term_end;
+  };
+  struct Term {
+    std::uint32_t column;  // in columns[c], of the stretch's first node
+    double weight;         // the line's w_y w_z
+  };
+  std::vector<Stretch> stretches;
+  std::vector<Term> terms;
+  std::vector<std::uint32_t> column_begin;  // run r's columns from column_begin[r]
+  std::vector<double> columns[3];           // C_r by component, reused each step
+  std::size_t nodes = 0;                    // in all stretches
+};
+
 // The lattice as the IBM's kernels see it (the wall's and the cells'): its sizes and row pitch, x
 // periodic, y and z periodic as the box, its slab; no dead nodes (the wall sets them).
 ibm::Grid ibm_grid(const Box& box);
@@ -249,6 +273,7 @@ struct WallForcing {
   ChunkedRows spread;
   RingRows rings;  // the rows of A taken in two stages (the others: OctetRows, or read from `a`)
   OctetRows octets;  // the rows of A taken 8 at a time (RingRows::general holds the rest)
+  NodeStretches stretches;  // the spread along x where only runs of points reach
   NodeOctets node_octets;  // the spread 8 nodes at a time (and the nodes it leaves to `spread`)
   // Work arrays: the force spread onto the reached nodes (kept for the flux correction only),
   // the interpolated velocity at the points, A G at the shared points of a split box.
@@ -295,17 +320,19 @@ WallForcing make_wall_forcing(const Box& box, const geometry::WallPoints& points
 // docs/validation.md). With correct_pressure, p -= div G / 6 removes the divergence that G adds.
 void apply_wall_forcing(WallForcing& w, Fields& f);
 
-// The loads (instructions, of 4 to 32 bytes) that apply_wall_forcing issues per step for its data,
-// not counting loop bookkeeping, by part: 64 a point for the interpolation by lines of 4 nodes
-// (3 components and the line's mask, 16 lines; 3 a counted node for the others); per iteration,
-// 5 a chunk of A (offset, weights, G by component) and 8 a row (its base and pattern, the
-// update) for the rows of A still read, the two stages of RingRows as their loops issue them
-// (walls.cpp), and for OctetRows 5 an entry, 6 a row (G and U_0 of its 8 or 4 rows) and 6 a
-// point of the rings copied into its groups; and for the spread and correction, 5 a chunk and 5 a
-// node (base, pattern, u) of the plain nodes, 5 an entry and 6 a node (u and the update) of the
-// node octets, and 6 a point of their rings copied (a build without AVX splits each 32-byte
-// load in two: the count is then low). rbcflow bench takes this count at the rate of loads from
-// L1 as the bound of each part.
+// The loads (instructions, of 4 to 64 bytes) that apply_wall_forcing issues per step for its data,
+// not counting loop bookkeeping, by part: for the interpolation 64 a point by lines of 4 nodes
+// (3 components and the line's mask, 16 lines), 3 a counted node for the other points, and for
+// a run of points 5 a live line each 8 of its columns (node, weight, 3 components) and 1 a point;
+// per iteration, 5 a chunk of A (offset, weights, G by component) and 8 a row (its base and
+// pattern, the update) for the rows of A still read, the two stages of RingRows as their loops
+// issue them (walls.cpp), and for OctetRows 5 an entry, 6 a row (G and U_0 of its 8 or 4 rows)
+// and 6 a point of the rings copied into its groups; and for the spread and correction, 5 a chunk
+// and 5 a node (base, pattern, u) of the plain nodes, 5 an entry and 6 a node (u and the update)
+// of the node octets, 6 a point of their rings copied, and for the stretches 6 a point and 9 a
+// column of each run (G gathered, the columns from 4 vectors) and 5 a term and 3 (u) each vector
+// of a stretch's nodes (a build without AVX splits each 32-byte load in two: the count is then
+// low). rbcflow bench takes this count at the rate of loads from L1 as the bound of each part.
 struct WallLoads {
   double interpolation = 0, iterations = 0, correction = 0;
   double total() const { return interpolation + iterations + correction; }

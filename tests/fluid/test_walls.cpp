@@ -154,22 +154,40 @@ std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
   }
   for (std::uint32_t m : no.plain)
     ++seen[m];
+  // Or in a stretch (NodeStretches): consecutive nodes along x.
+  std::vector<unsigned char> stretched(seen.size(), 0);
+  std::size_t in_stretches = 0;
+  for (const fluid::NodeStretches::Stretch& t : w.stretches.stretches) {
+    EXPECT_GE(t.count, 1u);
+    EXPECT_LT(t.term_begin, t.term_end);
+    for (std::uint32_t i = 0; i < t.count; ++i) {
+      EXPECT_EQ(w.stencil.nodes[t.m + i], t.n + i);
+      ++seen[t.m + i];
+      stretched[t.m + i] = 1;
+    }
+    in_stretches += t.count;
+  }
+  EXPECT_EQ(in_stretches, w.stretches.nodes);
   for (int count : seen)
     EXPECT_EQ(count, 1);
-  // The runs that u = u* + G goes over: every node once, in order, each run's nodes consecutive
-  // indices, at most kRun of them, and some as long as a row allows (a pipe's whole rows).
-  std::size_t next = 0, longest = 0;
+  // The runs that u = u* + G goes over: every node not in a stretch once, in order, each run's
+  // nodes consecutive indices, at most kRun of them.
+  std::size_t next = 0;
   for (const fluid::NodeOctets::Run& r : no.runs) {
+    while (next < stretched.size() && stretched[next])
+      ++next;
     EXPECT_EQ(r.m, next);
     EXPECT_GE(r.count, 1u);
     EXPECT_LE(r.count, fluid::NodeOctets::kRun);
-    for (std::uint32_t i = 0; i < r.count; ++i)
+    for (std::uint32_t i = 0; i < r.count; ++i) {
       EXPECT_EQ(w.stencil.nodes[r.m + i], r.n + i);
+      EXPECT_FALSE(stretched[r.m + i]);
+    }
     next = r.m + r.count;
-    longest = std::max<std::size_t>(longest, r.count);
   }
+  while (next < stretched.size() && stretched[next])
+    ++next;
   EXPECT_EQ(next, w.stencil.nodes.size());
-  EXPECT_GE(longest, std::min<std::size_t>(fluid::NodeOctets::kRun, std::size_t(box.nx)));
   return full;
 }
 
@@ -189,8 +207,10 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   EXPECT_GT(full, w.octets.octets.size() / 2);
   EXPECT_LT(full, w.octets.octets.size());
   // The spread too: its nodes' images (those on the mirror lines 4 at a time).
+  // The straight stretch's nodes in stretches along x, the others (the constriction's) in octets.
   const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box, 17);
-  EXPECT_GT(full_nodes, w.stencil.nodes.size() * 3 / 4);
+  EXPECT_GT(w.stretches.nodes, w.stencil.nodes.size() / 20);  // 224 of 3488: a short stretch
+  EXPECT_GT(full_nodes, (w.stencil.nodes.size() - w.stretches.nodes) * 3 / 4);
   EXPECT_LT(full_nodes, w.node_octets.nodes());
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
   double seconds = 0;
@@ -275,7 +295,7 @@ TEST(WallForcing, RingsWithoutTheMirrorTakeTheirRowsFourAtATime) {
   EXPECT_EQ(expect_octets_cover_their_rows_once(w), 0u);  // no octet of 8
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
   EXPECT_EQ(expect_node_octets_cover_the_nodes_once(w, box, 17), 0u);  // the spread's nodes too
-  EXPECT_GT(w.node_octets.nodes(), w.stencil.nodes.size() / 2);
+  EXPECT_GT(w.node_octets.nodes(), (w.stencil.nodes.size() - w.stretches.nodes) / 2);
   double seconds = 0;
   EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
 }
