@@ -192,7 +192,8 @@ struct OctetRows {
   }
 };
 
-// The spread of G onto the reached nodes (Eq. 21) 8 nodes at a time, by the same symmetries as
+// The spread of G onto the reached nodes not in a stretch (NodeStretches, below; where only a
+// straight stretch's rings reach) (Eq. 21) 8 nodes at a time, by the same symmetries as
 // OctetRows: where the lattice and the wall's points are unchanged by the section's quarter turn
 // r and mirror f (of the points: s to s + m, s to -s), node x's 8 images s x (lane a + 4 e:
 // r^a f^e x, x's plane) take W(s x - X_{s k}) = W(x - X_k), so that their rows of the spread
@@ -214,9 +215,9 @@ struct NodeOctets {
   std::vector<std::uint32_t> plain;  // the nodes spread one by one
   std::size_t plain_chunks = 0;      // their rows' chunks in WallForcing::spread
   std::vector<double> sums;          // G at node m at 3 m, by component
-  // The reached nodes in runs of consecutive indices (nodes m .. m + count - 1 at n .. n + count
-  // - 1; a pipe's along x, whole rows of it), of at most kRun nodes, so that u + G goes in
-  // vectors and the threads share the runs evenly.
+  // The reached nodes not in a stretch (NodeStretches) in runs of consecutive indices (nodes m ..
+  // m + count - 1 at n .. n + count - 1; a pipe's along x), of at most kRun nodes, so that u + G
+  // goes in vectors and the threads share the runs evenly.
   struct Run {
     std::uint32_t m, count;
     std::size_t n;
