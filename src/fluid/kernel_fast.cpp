@@ -37,6 +37,7 @@
 #include "fluid/tiles.hpp"
 #include "fluid/two_phase.hpp"
 #include "lattice/d3q15.hpp"
+#include "lattice/lanes.hpp"
 
 // Everything below is inlined into the loops along x, so that they vectorise.
 #define RBCFLOW_INLINE __attribute__((always_inline)) inline
@@ -568,18 +569,7 @@ void for_fd_nodes(const Box& box, double stencil_bytes, Node&& node, Dead&& dead
 // (docs/performance.md, part 5 (16); by columns, 4 and 8 lanes took it about as long, part 5
 // (18)); GCC 12 takes the machine's -march=native as preferring 256 bits, so that only the
 // explicit vectors are 512 bits wide.
-template <int L>
-struct Lanes;
-template <>
-struct Lanes<4> {
-  using D = double __attribute__((vector_size(4 * sizeof(double))));
-  using R = real __attribute__((vector_size(4 * sizeof(real))));
-};
-template <>
-struct Lanes<8> {
-  using D = double __attribute__((vector_size(8 * sizeof(double))));
-  using R = real __attribute__((vector_size(8 * sizeof(real))));
-};
+using lattice::Lanes;
 #ifdef __AVX512F__
 constexpr int kDerivativeLanes = 8;
 #else

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "lattice/d3q15.hpp"
+#include "lattice/lanes.hpp"
 
 namespace fluid {
 
@@ -521,25 +522,13 @@ std::vector<unsigned char> build_node_stretches(WallForcing& w) {
     in_run[k] = 1;
   ns.column_begin.clear();
   std::uint32_t columns = 0;
-  // Every (node, line) that a run's column puts a term on: (node, run, line, column).
-  struct Reach {
-    std::uint64_t node;
-    std::uint32_t run, line, column;
-  };
-  std::vector<Reach> reach;
-  for (std::uint32_t r = 0; r < sp.runs.size(); ++r) {
-    const ibm::SeparableStencil::Run& run = sp.runs[r];
+  for (const ibm::SeparableStencil::Run& run : sp.runs) {
     ns.column_begin.push_back(columns);
-    for (std::uint32_t l = run.line_begin; l < run.line_end; ++l)
-      for (std::uint32_t c = 0; c < run.count + 3; ++c)
-        reach.push_back({sp.line_node[l] + c, r, l, columns + c});
     columns += run.count + 3;
   }
   for (auto& c : ns.columns)
     c.assign(columns, 0.0);
-  std::sort(reach.begin(), reach.end(), [](const Reach& a, const Reach& b) {
-    return a.node != b.node ? a.node < b.node : a.line < b.line;  // a run's lines are its own
-  });
+  const std::vector<ibm::RunReach> reach = ibm::run_reach(sp);
   // Node m's terms: reach[begin[m] .. end[m]); whole[m]: all its points are in runs.
   std::vector<std::size_t> begin(st.nodes.size()), end(st.nodes.size());
   std::vector<unsigned char> whole(st.nodes.size(), 0);
@@ -562,8 +551,8 @@ std::vector<unsigned char> build_node_stretches(WallForcing& w) {
     if (st.nodes[m + 1] != st.nodes[m] + 1 || end[m + 1] - begin[m + 1] != end[m] - begin[m])
       return false;
     for (std::size_t j = 0; j < end[m] - begin[m]; ++j) {
-      const Reach& a = reach[begin[m] + j];
-      const Reach& b = reach[begin[m + 1] + j];
+      const ibm::RunReach& a = reach[begin[m] + j];
+      const ibm::RunReach& b = reach[begin[m + 1] + j];
       if (a.line != b.line || b.column != a.column + 1) return false;
     }
     return true;
@@ -582,7 +571,8 @@ std::vector<unsigned char> build_node_stretches(WallForcing& w) {
     NodeStretches::Stretch t{st.nodes[m], std::uint32_t(m), std::uint32_t(last - m),
                              std::uint32_t(ns.terms.size()), 0};
     for (std::size_t j = begin[m]; j < end[m]; ++j)
-      ns.terms.push_back({reach[j].column, sp.line_weight[reach[j].line]});
+      ns.terms.push_back(
+          {ns.column_begin[reach[j].run] + reach[j].column, sp.line_weight[reach[j].line]});
     t.term_end = std::uint32_t(ns.terms.size());
     ns.stretches.push_back(t);
     for (std::size_t q = m; q < last; ++q)
@@ -609,7 +599,7 @@ void build_node_octets(WallForcing& w, const Box& box, const geometry::WallPoint
     const std::size_t n = w.stencil.nodes[m];
     if (!no.runs.empty()) {
       NodeOctets::Run& r = no.runs.back();
-      if (r.count < NodeOctets::kRun && n == r.n + r.count && m == r.m + r.count) {
+      if (r.count < NodeOctets::kRun && n == r.n + r.count) {
         ++r.count;
         continue;
       }
@@ -1106,28 +1096,13 @@ void iterate(WallForcing& w, const double* const g[3], double* const next[3]) {
   }
 }
 
-// Run r's G, in its points' order along x, spread along x over its count + 3 columns
-// (NodeStretches): C(c) = (w_x0 G_c + w_x1 G_c-1) + (w_x2 G_c-2 + w_x3 G_c-3), G 0 off the run.
-void spread_run(const ibm::SeparableStencil& sp, std::size_t r, const double* const g[3],
-                NodeStretches& ns) {
-  const ibm::SeparableStencil::Run& run = sp.runs[r];
-  const std::uint32_t* index = sp.run_index.data() + run.point;
-  for (int c = 0; c < 3; ++c) {
-    double along[ibm::SeparableStencil::kMaxRun + 6] = {};  // G_i at 3 + i
-    for (std::uint32_t i = 0; i < run.count; ++i)
-      along[3 + i] = g[c][index[i]];
-    double* const out = ns.columns[c].data() + ns.column_begin[r];
-    for (std::uint32_t k = 0; k < run.count + 3; ++k)
-      out[k] = (run.wx[0] * along[k + 3] + run.wx[1] * along[k + 2]) +
-               (run.wx[2] * along[k + 1] + run.wx[3] * along[k]);
-  }
-}
-
-// u += G on `Sum::size` nodes of a stretch from node x of it on (NodeStretches); G also into
-// g_nodes where kept (keep: not null).
-template <class Sum, class Line>
+// u += G on L nodes of a stretch from node x of it on (NodeStretches), G also into g_nodes where
+// kept (keep: not null).
+template <int L>
 RBCFLOW_WALL_INLINE void stretch_nodes(const NodeStretches& ns, const NodeStretches::Stretch& t,
                                        std::uint32_t x, real* const u[3], double* const keep[3]) {
+  using Sum = typename lattice::Lanes<L>::D;
+  using Line = typename lattice::Lanes<L>::R;
   Sum a[3] = {};
   for (std::uint32_t q = t.term_begin; q < t.term_end; ++q) {
     const NodeStretches::Term term = ns.terms[q];
@@ -1145,28 +1120,22 @@ RBCFLOW_WALL_INLINE void stretch_nodes(const NodeStretches& ns, const NodeStretc
     if (keep) std::memcpy(keep[c] + t.m + x, &a[c], sizeof a[c]);
   }
 }
-using Lane1 = double __attribute__((vector_size(8)));
-using RealOctet = real __attribute__((vector_size(8 * sizeof(real))));
-using RealQuad = real __attribute__((vector_size(4 * sizeof(real))));
-using RealLane1 = real __attribute__((vector_size(sizeof(real))));
 
 void spread_stretch(const NodeStretches& ns, const NodeStretches::Stretch& t, real* const u[3],
                     double* const keep[3]) {
-  std::uint32_t x = 0;
-  for (; x + 8 <= t.count; x += 8)
-    stretch_nodes<Octet8, RealOctet>(ns, t, x, u, keep);
-  for (; x + 4 <= t.count; x += 4)
-    stretch_nodes<Packed, RealQuad>(ns, t, x, u, keep);
-  for (; x < t.count; ++x)
-    stretch_nodes<Lane1, RealLane1>(ns, t, x, u, keep);
+  lattice::in_vectors_8_4_1(t.count, [&](auto lanes, std::uint32_t x) {
+    stretch_nodes<decltype(lanes)::value>(ns, t, x, u, keep);
+  });
 }
 
-// u = u* + G at the reached nodes, G spread from the points' G (Eqs. 21-22; u still holds u*):
-// G at the nodes (NodeOctets::sums, a node's 3 components side by side: an octet's lanes store
-// in 8 streams, not 24) from the node octets' lanes and the plain nodes' rows, then added to u
-// in the nodes' order. (Added from the octets' lanes at once, u's lines were taken in 24
-// streams, 8 nodes apart, and the spread was no faster.) With the flux correction G stays at
-// the nodes too (g_nodes).
+// u = u* + G at the reached nodes, G spread from the points' G (Eqs. 21-22; u still holds u*).
+// The stretches' nodes (NodeStretches): the runs' G spread along x into their columns, then G
+// from the columns straight into u along each stretch. The others: G at the nodes
+// (NodeOctets::sums, a node's 3 components side by side: an octet's lanes store in 8 streams,
+// not 24) from the node octets' lanes and the plain nodes' rows, then added to u in the nodes'
+// order. (Added from the octets' lanes at once, u's lines were taken in 24 streams, 8 nodes
+// apart, and the spread was no faster.) With the flux correction G stays at the nodes too
+// (g_nodes).
 void correct(WallForcing& w, const double* const g[3], Fields& f) {
   real* u[3] = {f.ux.data(), f.uy.data(), f.uz.data()};
   const bool keep = w.correct_pressure;
@@ -1178,8 +1147,12 @@ void correct(WallForcing& w, const double* const g[3], Fields& f) {
 #pragma omp parallel
   {
 #pragma omp for schedule(static) nowait
-    for (std::size_t r = 0; r < w.separable.runs.size(); ++r)
-      spread_run(w.separable, r, g, ns);
+    for (std::size_t r = 0; r < w.separable.runs.size(); ++r) {
+      double* const columns[3] = {ns.columns[0].data() + ns.column_begin[r],
+                                  ns.columns[1].data() + ns.column_begin[r],
+                                  ns.columns[2].data() + ns.column_begin[r]};
+      ibm::spread_along_x(w.separable, w.separable.runs[r], {{g[0], g[1], g[2]}}, columns);
+    }
 #pragma omp for schedule(static)  // its barrier: gq and the runs' columns complete
     for (std::size_t i = 0; i < no.groups.rings.size(); ++i)
       copy_octets(no.groups.rings[i], g, gq);
@@ -1265,13 +1238,22 @@ void apply_wall_forcing(WallForcing& w, Fields& f) {
   w.last_times = {seconds(t0, t1), seconds(t1, t2), seconds(t2, clock::now())};
 }
 
+namespace {
+// The vectors that lattice::in_vectors_8_4_1 takes n values in.
+double vectors_8_4_1(std::uint32_t n) {
+  return double(n / 8 + (n % 8) / 4 + n % 4);
+}
+}  // namespace
+
 WallLoads wall_forcing_loads(const WallForcing& w) {
   WallLoads l;
   for (const ibm::SeparableStencil::Point& p : w.separable.points)
     l.interpolation += p.row ? 64.0 : 3.0 * double(__builtin_popcountll(p.live));
-  // A run: per column and live line, its node and weight and 3 values; per point its index.
+  // A run: per vector of its columns (8, 4 or 1) and live line, the line's node and weight and
+  // 3 values; per point its index.
   for (const ibm::SeparableStencil::Run& r : w.separable.runs)
-    l.interpolation += (r.count + 3.0) * 5.0 * double(r.line_end - r.line_begin) / 8.0 + r.count;
+    l.interpolation +=
+        vectors_8_4_1(r.count + 3) * 5.0 * double(r.line_end - r.line_begin) + r.count;
   // The two stages as their loops go: 8 points at a time (the sums in registers) or, at a
   // ring's ends, one at a time. Stage 1: per diagonal, 2 weight vectors and 6 of G for 8 points,
   // a weight and 3 values of G for one. Stage 2: per term, its ratio and ring and 6 vectors of H
@@ -1307,10 +1289,8 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   // 5 a term (its column and weight, 3 components) and u.
   for (const ibm::SeparableStencil::Run& r : w.separable.runs)
     l.correction += 6.0 * r.count + 9.0 * (r.count + 3.0);
-  for (const NodeStretches::Stretch& t : w.stretches.stretches) {
-    const double vectors = t.count / 8 + (t.count % 8) / 4 + t.count % 4;
-    l.correction += vectors * (5.0 * double(t.term_end - t.term_begin) + 3.0);
-  }
+  for (const NodeStretches::Stretch& t : w.stretches.stretches)
+    l.correction += vectors_8_4_1(t.count) * (5.0 * double(t.term_end - t.term_begin) + 3.0);
   return l;
 }
 

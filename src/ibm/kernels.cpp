@@ -5,6 +5,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "lattice/lanes.hpp"
+
 namespace ibm {
 
 double peskin4(double r) {
@@ -426,13 +428,11 @@ void interpolate_nodes(const SeparableStencil::Point& p, const lattice::real* co
 // A run of points (SeparableStencil::Run): L(x) for its count + 3 columns, 8 columns at a time
 // (then 4, then one: each column's sum over the lines in the same order), then each point's
 // (w_x0 L_i + w_x1 L_i+1) + (w_x2 L_i+2 + w_x3 L_i+3).
-using Octet = double __attribute__((vector_size(64)));
-using RealOctet = lattice::real __attribute__((vector_size(8 * sizeof(lattice::real))));
-using One = double __attribute__((vector_size(8)));
-using RealOne = lattice::real __attribute__((vector_size(sizeof(lattice::real))));
-template <class Sum, class Line>
+template <int L>
 void run_columns(const SeparableStencil& s, const SeparableStencil::Run& r,
                  const lattice::real* const f[3], std::uint32_t x, double* const l[3]) {
+  using Sum = typename lattice::Lanes<L>::D;
+  using Line = typename lattice::Lanes<L>::R;
   Sum a0{}, a1{}, a2{};
   for (std::uint32_t q = r.line_begin; q < r.line_end; ++q) {
     const std::uint64_t n = s.line_node[q] + x;
@@ -454,14 +454,9 @@ void interpolate_run(const SeparableStencil& s, const SeparableStencil::Run& r,
                      const lattice::real* const f[3], Vector3 at_points) {
   double columns[3][SeparableStencil::kMaxRun + 3];
   double* const l[3] = {columns[0], columns[1], columns[2]};
-  const std::uint32_t n = r.count + 3;
-  std::uint32_t x = 0;
-  for (; x + 8 <= n; x += 8)
-    run_columns<Octet, RealOctet>(s, r, f, x, l);
-  for (; x + 4 <= n; x += 4)
-    run_columns<Packed, RealLine>(s, r, f, x, l);
-  for (; x < n; ++x)
-    run_columns<One, RealOne>(s, r, f, x, l);
+  lattice::in_vectors_8_4_1(r.count + 3, [&](auto lanes, std::uint32_t x) {
+    run_columns<decltype(lanes)::value>(s, r, f, x, l);
+  });
   const std::uint32_t* index = s.run_index.data() + r.point;
   for (int c = 0; c < 3; ++c)
     for (std::uint32_t i = 0; i < r.count; ++i)
@@ -470,6 +465,33 @@ void interpolate_run(const SeparableStencil& s, const SeparableStencil::Run& r,
 }
 
 }  // namespace
+
+void spread_along_x(const SeparableStencil& s, const SeparableStencil::Run& r,
+                    ConstVector3 at_points, double* const columns[3]) {
+  const std::uint32_t* index = s.run_index.data() + r.point;
+  for (int c = 0; c < 3; ++c) {
+    double along[SeparableStencil::kMaxRun + 6] = {};  // G_i at 3 + i
+    for (std::uint32_t i = 0; i < r.count; ++i)
+      along[3 + i] = at_points.c[c][index[i]];
+    for (std::uint32_t k = 0; k < r.count + 3; ++k)
+      columns[c][k] = (r.wx[0] * along[k + 3] + r.wx[1] * along[k + 2]) +
+                      (r.wx[2] * along[k + 1] + r.wx[3] * along[k]);
+  }
+}
+
+std::vector<RunReach> run_reach(const SeparableStencil& s) {
+  std::vector<RunReach> reach;
+  for (std::uint32_t r = 0; r < s.runs.size(); ++r) {
+    const SeparableStencil::Run& run = s.runs[r];
+    for (std::uint32_t l = run.line_begin; l < run.line_end; ++l)
+      for (std::uint32_t c = 0; c < run.count + 3; ++c)
+        reach.push_back({s.line_node[l] + c, r, l, c});
+  }
+  std::sort(reach.begin(), reach.end(), [](const RunReach& a, const RunReach& b) {
+    return a.node != b.node ? a.node < b.node : a.line < b.line;  // a run's lines are its own
+  });
+  return reach;
+}
 
 void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_points) {
   const lattice::real* const f[3] = {field.c[0], field.c[1], field.c[2]};

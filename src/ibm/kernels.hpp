@@ -135,4 +135,18 @@ SeparableStencil build_separable_stencil(const Grid& grid, const std::vector<dou
 void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_points);
 void spread(const Stencil& s, ConstVector3 at_points, Vector3 at_nodes);
 
+// The spread's first half for a run r of s (the transpose of its interpolation along x): its
+// points' values spread along x over its count + 3 columns, C(c) = (w_x0 G_c + w_x1 G_c-1) +
+// (w_x2 G_c-2 + w_x3 G_c-3), G_i the value at its point i (0 off the run), into columns[a][c].
+// The nodes its lines reach (RunReach) then take w_y w_z C of their column.
+void spread_along_x(const SeparableStencil& s, const SeparableStencil::Run& r,
+                    ConstVector3 at_points, double* const columns[3]);
+// Every node that a run's line puts a column on: line (in s.line_node) of run r at column c,
+// sorted by node, then line (so by run, then line).
+struct RunReach {
+  std::uint64_t node;
+  std::uint32_t run, line, column;
+};
+std::vector<RunReach> run_reach(const SeparableStencil& s);
+
 }  // namespace ibm

@@ -56,7 +56,7 @@ double relative_difference(fluid::WallForcing& w, const fluid::Box& box, double*
   std::normal_distribution<double> n(0.0, 1e-3);
   for (fluid::Field* c : {&f.ux, &f.uy, &f.uz})
     for (std::size_t m = 0; m < box.size(); ++m)
-      (*c)[m] = box.is_dead(m) ? 0.0 : fluid::real(n(rng));
+      (*c)[m] = box.is_dead(m) ? fluid::real(std::nan("")) : fluid::real(n(rng));  // dead: unread
   fluid::Fields g = f;
   const auto t0 = std::chrono::steady_clock::now();
   fluid::apply_wall_forcing(w, f);
@@ -64,6 +64,10 @@ double relative_difference(fluid::WallForcing& w, const fluid::Box& box, double*
   forcing_on_the_lattice(w, g);
   double worst = 0, scale = 0;
   for (std::size_t m = 0; m < box.size(); ++m) {
+    if (box.is_dead(m)) {
+      EXPECT_TRUE(std::isnan(f.ux[m]) && std::isnan(f.uy[m]) && std::isnan(f.uz[m]));
+      continue;
+    }
     worst = std::max({worst, std::abs(f.ux[m] - g.ux[m]), std::abs(f.uy[m] - g.uy[m]),
                       std::abs(f.uz[m] - g.uz[m])});
     scale = std::max(scale, std::abs(double(g.ux[m])));
@@ -231,6 +235,35 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
 // lattice. The ratios r(i, i') follow from the 1-D kernel, w = 1/4, 1/2, 1/4 at integer x: r = 1
 // at the ring itself, (1/4) / (3/8) = 2/3 at 1 apart, (1/16) / (3/8) = 1/6 at 2 apart, and 0 (no
 // term) beyond.
+// With the flux correction the spread force stays at the nodes (g_nodes, for div G): there it is
+// u - u*, whether a stretch spread it or the octets and plain rows did.
+TEST(WallForcing, FluxCorrectionKeepsTheSpreadForceAtEachNode) {
+  const SmallPipe c = small_constricted_pipe();
+  fluid::WallForcing w = fluid::make_wall_forcing(c.box, c.points, 6, true);
+  ASSERT_GT(w.stretches.nodes, 0u);
+  ASSERT_LT(w.stretches.nodes, w.stencil.nodes.size());
+  fluid::Fields f(c.box.size());
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0.0, 1e-3);
+  for (fluid::Field* u : {&f.ux, &f.uy, &f.uz})
+    for (std::size_t m = 0; m < c.box.size(); ++m)
+      (*u)[m] = c.box.is_dead(m) ? 0.0 : fluid::real(n(rng));
+  const fluid::Fields before = f;
+  fluid::apply_wall_forcing(w, f);
+  const fluid::Field* after[3] = {&f.ux, &f.uy, &f.uz};
+  const fluid::Field* start[3] = {&before.ux, &before.uy, &before.uz};
+  double worst = 0, largest = 0;
+  for (std::size_t m = 0; m < w.stencil.nodes.size(); ++m)
+    for (int a = 0; a < 3; ++a) {
+      const std::size_t node = w.stencil.nodes[m];
+      const double du = double((*after[a])[node]) - double((*start[a])[node]);
+      worst = std::max(worst, std::abs(w.g_nodes[a][m] - du));
+      largest = std::max(largest, std::abs(du));
+    }
+  EXPECT_GT(largest, 1e-4);
+  EXPECT_LT(worst, 1e-17);  // u* + G rounded: half an ulp of u's 1e-3
+}
+
 TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
   for (geometry::PipeShape shape : {geometry::PipeShape::circular, geometry::PipeShape::square}) {
     geometry::Pipe pipe;
@@ -251,6 +284,12 @@ TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
     for (std::size_t t = 0; t < 5; ++t)
       EXPECT_NEAR(r.terms[t].ratio, expected[t], 1e-15);
     EXPECT_EQ(r.diagonal.size(), (2 * std::size_t(r.bands[0].band) + 1) * r.bands[0].size);
+    // The rings at x = 1 .. 9 in runs (those at 0, 10 and 11 reach across the periodic x
+    // boundary); the nodes at x = 2 .. 8, which only they reach, in stretches of 7 along x.
+    EXPECT_EQ(w.separable.run_index.size(), w.stencil.points * 9 / 12);
+    ASSERT_GT(w.stretches.stretches.size(), 0u);
+    for (const fluid::NodeStretches::Stretch& t : w.stretches.stretches)
+      EXPECT_EQ(t.count, 7u);
     double seconds = 0;
     EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
   }

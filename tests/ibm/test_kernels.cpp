@@ -285,19 +285,19 @@ TEST(SeparableStencil, RunsAlongXInterpolateAsTheStencil) {
     dead[g.index(x, 8, 9)] = 1;  // on A's line (ky, kz) = (1, 1): y nodes 7-10, z nodes 8-11
   g.dead = dead.data();
   Points p;
-  const auto line = [&](double x0, int count, double y, double z) {
+  const auto line = [&](Points& to, double x0, int count, double y, double z) {
     for (int i = 0; i < count; ++i) {
-      p.x.push_back(std::fmod(x0 + i, double(n)));
-      p.y.push_back(y);
-      p.z.push_back(z);
+      to.x.push_back(std::fmod(x0 + i, double(n)));
+      to.y.push_back(y);
+      to.z.push_back(z);
     }
   };
-  line(2.0, 50, 8.3, 9.6);     // A: points x = 2 .. 51, nodes x - 1 .. x + 2
-  line(3.25, 65, 40.5, 21.0);  // B
-  line(60.5, 20, 25.1, 50.7);  // C: x = 60.5 .. 79.5 -> 7.5
+  line(p, 2.0, 50, 8.3, 9.6);     // A: points x = 2 .. 51, nodes x - 1 .. x + 2
+  line(p, 3.25, 65, 40.5, 21.0);  // B
+  line(p, 60.5, 20, 25.1, 50.7);  // C: x = 60.5 .. 79.5 -> 7.5
   const Points scattered = random_points(100, 2.5, 60.0, 31);
   for (std::size_t k = 0; k < scattered.x.size(); ++k)
-    line(scattered.x[k], 1, scattered.y[k], scattered.z[k]);
+    line(p, scattered.x[k], 1, scattered.y[k], scattered.z[k]);
   const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
   const SeparableStencil sep = build_separable_stencil(g, p.x, p.y, p.z);
 
@@ -343,4 +343,21 @@ TEST(SeparableStencil, RunsAlongXInterpolateAsTheStencil) {
       ASSERT_NEAR(u.v[a][k], one.v[a][k], 1e-15) << "point " << k;  // round-off: another order
       ASSERT_EQ(one.v[a][k], two.v[a][k]) << "point " << k;
     }
+
+  // y periodic: a line whose nodes wrap in y (y = 0.5: nodes 71, 0, 1, 2) is one run too.
+  Grid periodic = g;
+  periodic.periodic[1] = true;
+  Points q;
+  line(q, 5.0, 20, 0.5, 30.3);
+  const Stencil sq = build_stencil(periodic, q.x, q.y, q.z, Kernel::peskin4);
+  const SeparableStencil sepq = build_separable_stencil(periodic, q.x, q.y, q.z);
+  ASSERT_EQ(sepq.runs.size(), 1u);
+  EXPECT_EQ(sepq.runs[0].count, 20u);
+  EXPECT_TRUE(sepq.points.empty());
+  Three uq(q.x.size()), vq(q.x.size());
+  interpolate(sq, field.lattice(), uq.out());
+  interpolate(sepq, field.lattice(), vq.out());
+  for (int a = 0; a < 3; ++a)
+    for (std::size_t k = 0; k < q.x.size(); ++k)
+      ASSERT_NEAR(uq.v[a][k], vq.v[a][k], 1e-15) << "point " << k;
 }

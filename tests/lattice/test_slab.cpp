@@ -60,14 +60,19 @@ void fill(const ibm::Grid& g, int nxw, std::vector<double>& u) {
 // boundary and across the periodic one, with both stencil forms; spreading puts each node's
 // force on the slab that owns it.
 TEST(Slab, InterpolationSharesAddUpAndSpreadingStaysOwned) {
-  const int nxw = 16, n = 12;
+  const int nxw = 30, n = 12;
   std::mt19937 rng(5);
-  std::uniform_real_distribution<double> ux(-1.0, 17.0), uyz(3.0, 8.0);
+  std::uniform_real_distribution<double> ux(-1.0, 31.0), uyz(3.0, 8.0);
   std::vector<double> x, y, z;
   for (int k = 0; k < 40; ++k) {
     x.push_back(ux(rng));
     y.push_back(uyz(rng));
     z.push_back(uyz(rng));
+  }
+  for (int k = 0; k < 24; ++k) {  // a line along x across the slabs' boundaries: runs in each
+    x.push_back(3.0 + k);
+    y.push_back(5.5);
+    z.push_back(6.2);
   }
   ibm::Grid whole;
   whole.nx = nxw;
@@ -89,7 +94,9 @@ TEST(Slab, InterpolationSharesAddUpAndSpreadingStaysOwned) {
     const ibm::Stencil s = ibm::build_stencil(g, x, y, z, ibm::Kernel::peskin4);
     ibm::interpolate(s, {{u.data(), u.data(), u.data()}},
                      {{part.data(), scratch.data(), scratch.data()}});
-    ibm::interpolate(ibm::build_separable_stencil(g, x, y, z), {{u.data(), u.data(), u.data()}},
+    const ibm::SeparableStencil sep = ibm::build_separable_stencil(g, x, y, z);
+    EXPECT_GE(sep.run_index.size(), 4u) << "slab " << r;  // the line's points inside the slab
+    ibm::interpolate(sep, {{u.data(), u.data(), u.data()}},
                      {{part_sep.data(), scratch.data(), scratch.data()}});
     for (std::size_t k = 0; k < x.size(); ++k) {
       sum[k] += part[k];

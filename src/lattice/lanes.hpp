@@ -1,0 +1,43 @@
+#pragma once
+// Short vectors for the kernels' explicit SIMD (GCC's vector extensions): Lanes<L>::D holds L
+// doubles, Lanes<L>::R L values of the fluid's precision; in_vectors_8_4_1 walks a range in
+// vectors of 8, then 4, then single lanes.
+#include <cstdint>
+#include <type_traits>
+
+#include "lattice/real.hpp"
+
+namespace lattice {
+
+template <int L>
+struct Lanes;
+template <>
+struct Lanes<1> {
+  using D = double __attribute__((vector_size(sizeof(double))));
+  using R = real __attribute__((vector_size(sizeof(real))));
+};
+template <>
+struct Lanes<4> {
+  using D = double __attribute__((vector_size(4 * sizeof(double))));
+  using R = real __attribute__((vector_size(4 * sizeof(real))));
+};
+template <>
+struct Lanes<8> {
+  using D = double __attribute__((vector_size(8 * sizeof(double))));
+  using R = real __attribute__((vector_size(8 * sizeof(real))));
+};
+
+// f(std::integral_constant<int, L>{}, x) for the x that cover [0, n): vectors of 8 while 8 fit,
+// then one of 4 if 4 fit, then single lanes; x ascending.
+template <class F>
+inline void in_vectors_8_4_1(std::uint32_t n, F&& f) {
+  std::uint32_t x = 0;
+  for (; x + 8 <= n; x += 8)
+    f(std::integral_constant<int, 8>{}, x);
+  for (; x + 4 <= n; x += 4)
+    f(std::integral_constant<int, 4>{}, x);
+  for (; x < n; ++x)
+    f(std::integral_constant<int, 1>{}, x);
+}
+
+}  // namespace lattice
