@@ -227,7 +227,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
     r.points = w.stencil.points;
     r.run_points = w.separable.run_index.size();
     r.runs = w.separable.runs.size();
-    r.stretch_nodes = w.stretches.nodes;
+    r.stretch_nodes = w.stretches.nodes();
     r.stretches = w.stretches.stretches.size();
     r.node_octets = w.node_octets.nodes();  // (a split box's shared points among them)
   }

@@ -559,7 +559,6 @@ std::vector<unsigned char> build_node_stretches(WallForcing& w) {
   };
   ns.stretches.clear();
   ns.terms.clear();
-  ns.nodes = 0;
   for (std::size_t m = 0; m < st.nodes.size();) {
     if (!whole[m]) {
       ++m;
@@ -577,7 +576,6 @@ std::vector<unsigned char> build_node_stretches(WallForcing& w) {
     ns.stretches.push_back(t);
     for (std::size_t q = m; q < last; ++q)
       in_stretch[q] = 1;
-    ns.nodes += last - m;
     m = last;
   }
   return in_stretch;

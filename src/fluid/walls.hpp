@@ -253,7 +253,12 @@ struct NodeStretches {
   std::vector<Term> terms;
   std::vector<std::uint32_t> column_begin;  // run r's columns from column_begin[r]
   std::vector<double> columns[3];           // C_r by component, reused each step
-  std::size_t nodes = 0;                    // in all stretches
+  std::size_t nodes() const {               // in all stretches
+    std::size_t n = 0;
+    for (const Stretch& t : stretches)
+      n += t.count;
+    return n;
+  }
 };
 
 // The lattice as the IBM's kernels see it (the wall's and the cells'): its sizes and row pitch, x

@@ -536,7 +536,7 @@ TEST(FastKernel, ResultsAreTheSameForAnyNumberOfThreads) {
   // flux correction's G kept at the nodes).
   ASSERT_TRUE(sims[0].walls.has_value());
   EXPECT_GT(sims[0].walls->separable.run_index.size(), 100u);
-  EXPECT_GT(sims[0].walls->stretches.nodes, 100u);
+  EXPECT_GT(sims[0].walls->stretches.nodes(), 100u);
   for (int t = 2; t <= 3; ++t) {
     const app::Simulation& one = sims[0];
     const app::Simulation& other = sims[std::size_t(t - 1)];

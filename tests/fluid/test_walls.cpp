@@ -160,7 +160,6 @@ std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
     ++seen[m];
   // Or in a stretch (NodeStretches): consecutive nodes along x.
   std::vector<unsigned char> stretched(seen.size(), 0);
-  std::size_t in_stretches = 0;
   for (const fluid::NodeStretches::Stretch& t : w.stretches.stretches) {
     EXPECT_GE(t.count, 1u);
     EXPECT_LT(t.term_begin, t.term_end);
@@ -169,9 +168,7 @@ std::size_t expect_node_octets_cover_the_nodes_once(const fluid::WallForcing& w,
       ++seen[t.m + i];
       stretched[t.m + i] = 1;
     }
-    in_stretches += t.count;
   }
-  EXPECT_EQ(in_stretches, w.stretches.nodes);
   for (int count : seen)
     EXPECT_EQ(count, 1);
   // The runs that u = u* + G goes over: every node not in a stretch once, in order, each run's
@@ -213,8 +210,8 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   // The spread too: its nodes' images (those on the mirror lines 4 at a time).
   // The straight stretch's nodes in stretches along x, the others (the constriction's) in octets.
   const std::size_t full_nodes = expect_node_octets_cover_the_nodes_once(w, box, 17);
-  EXPECT_GT(w.stretches.nodes, w.stencil.nodes.size() / 20);  // 224 of 3488: a short stretch
-  EXPECT_GT(full_nodes, (w.stencil.nodes.size() - w.stretches.nodes) * 3 / 4);
+  EXPECT_GT(w.stretches.nodes(), w.stencil.nodes.size() / 20);  // 224 of 3488: a short stretch
+  EXPECT_GT(full_nodes, (w.stencil.nodes.size() - w.stretches.nodes()) * 3 / 4);
   EXPECT_LT(full_nodes, w.node_octets.nodes());
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
   double seconds = 0;
@@ -240,8 +237,8 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
 TEST(WallForcing, FluxCorrectionKeepsTheSpreadForceAtEachNode) {
   const SmallPipe c = small_constricted_pipe();
   fluid::WallForcing w = fluid::make_wall_forcing(c.box, c.points, 6, true);
-  ASSERT_GT(w.stretches.nodes, 0u);
-  ASSERT_LT(w.stretches.nodes, w.stencil.nodes.size());
+  ASSERT_GT(w.stretches.nodes(), 0u);
+  ASSERT_LT(w.stretches.nodes(), w.stencil.nodes.size());
   fluid::Fields f(c.box.size());
   std::mt19937 rng(9);
   std::normal_distribution<double> n(0.0, 1e-3);
@@ -334,7 +331,7 @@ TEST(WallForcing, RingsWithoutTheMirrorTakeTheirRowsFourAtATime) {
   EXPECT_EQ(expect_octets_cover_their_rows_once(w), 0u);  // no octet of 8
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
   EXPECT_EQ(expect_node_octets_cover_the_nodes_once(w, box, 17), 0u);  // the spread's nodes too
-  EXPECT_GT(w.node_octets.nodes(), (w.stencil.nodes.size() - w.stretches.nodes) / 2);
+  EXPECT_GT(w.node_octets.nodes(), (w.stencil.nodes.size() - w.stretches.nodes()) / 2);
   double seconds = 0;
   EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
 }

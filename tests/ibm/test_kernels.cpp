@@ -81,6 +81,29 @@ struct Three {
   LatticeVector3 lattice() const { return {{v[0].data(), v[1].data(), v[2].data()}}; }
 };
 
+namespace {
+
+// A smooth field, NaN at the dead nodes: a dead node counted by mistake, even with a zero
+// weight, shows.
+Three nan_where_dead(const std::vector<unsigned char>& dead) {
+  Three field(dead.size());
+  for (std::size_t n = 0; n < dead.size(); ++n)
+    for (int a = 0; a < 3; ++a)
+      field.v[a][n] = dead[n] ? std::nan("") : std::cos(0.37 * double(n) + a);
+  return field;
+}
+
+// f() on `threads` OpenMP threads, the count before restored.
+template <class F>
+void on_threads(int threads, F&& f) {
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(threads);
+  f();
+  omp_set_num_threads(before);
+}
+
+}  // namespace
+
 TEST(Stencil, InterpolationIsExactForALinearField) {
   for (Kernel kernel : {Kernel::peskin4, Kernel::trilinear}) {
     const Grid g = grid(12);
@@ -220,12 +243,8 @@ TEST(Stencil, OneAndTwoThreadsSpreadIdentically) {
     for (int a = 0; a < 3; ++a)
       G.v[a][k] = std::sin(double(3 * k + std::size_t(a)));
   Three one(s.nodes.size()), two(s.nodes.size());
-  const int before = omp_get_max_threads();
-  omp_set_num_threads(1);
-  spread(s, G.in(), one.out());
-  omp_set_num_threads(2);
-  spread(s, G.in(), two.out());
-  omp_set_num_threads(before);
+  on_threads(1, [&] { spread(s, G.in(), one.out()); });
+  on_threads(2, [&] { spread(s, G.in(), two.out()); });
   for (int a = 0; a < 3; ++a)
     for (std::size_t m = 0; m < s.nodes.size(); ++m)
       ASSERT_EQ(one.v[a][m], two.v[a][m]);
@@ -261,10 +280,7 @@ TEST(SeparableStencil, InterpolatesAsTheStencil) {
       EXPECT_FALSE(q.row);  // its x nodes wrap: 15, 0, 1, 2
     }
   }
-  Three field(dead.size());
-  for (std::size_t n = 0; n < dead.size(); ++n)
-    for (int a = 0; a < 3; ++a)
-      field.v[a][n] = dead[n] ? std::nan("") : std::cos(0.37 * double(n) + a);
+  const Three field = nan_where_dead(dead);
   Three u(p.x.size()), v(p.x.size());
   interpolate(s, field.lattice(), u.out());
   interpolate(sep, field.lattice(), v.out());
@@ -326,18 +342,11 @@ TEST(SeparableStencil, RunsAlongXInterpolateAsTheStencil) {
   std::sort(counts.begin(), counts.end());
   EXPECT_EQ(counts, (std::vector<std::uint32_t>{4, 7, 10, 21, 26, 61}));
 
-  Three field(dead.size());
-  for (std::size_t m = 0; m < dead.size(); ++m)
-    for (int a = 0; a < 3; ++a)
-      field.v[a][m] = dead[m] ? std::nan("") : std::cos(0.37 * double(m) + a);
+  const Three field = nan_where_dead(dead);
   Three u(p.x.size()), one(p.x.size()), two(p.x.size());
   interpolate(s, field.lattice(), u.out());
-  const int before = omp_get_max_threads();
-  omp_set_num_threads(1);
-  interpolate(sep, field.lattice(), one.out());
-  omp_set_num_threads(2);
-  interpolate(sep, field.lattice(), two.out());
-  omp_set_num_threads(before);
+  on_threads(1, [&] { interpolate(sep, field.lattice(), one.out()); });
+  on_threads(2, [&] { interpolate(sep, field.lattice(), two.out()); });
   for (int a = 0; a < 3; ++a)
     for (std::size_t k = 0; k < p.x.size(); ++k) {
       ASSERT_NEAR(u.v[a][k], one.v[a][k], 1e-15) << "point " << k;  // round-off: another order
