@@ -93,30 +93,82 @@ fluid::Fluid drop_in_channel(const BenchOptions& o) {
   return fl;
 }
 
-// The three passes of the fast kernel, timed one by one.
-std::vector<Phase> time_fluid(const BenchOptions& o) {
+// The fields a fluid pass reads, and as many scratch fields (allocated as the fluid's: in huge
+// pages, at staggered offsets) as it writes: its streams, for perf::stream_fields.
+struct Streams {
+  std::vector<const lattice::real*> in;
+  std::vector<lattice::real*> out;
+};
+std::vector<Streams> pass_streams(const fluid::Fluid& fl, std::vector<fluid::Field>& scratch) {
+  const fluid::Fields& f = fl.now;
+  const fluid::Derived& d = fl.d;
+  auto outputs = [&](int count) {
+    std::vector<lattice::real*> out;
+    for (int j = 0; j < count; ++j)
+      out.push_back(scratch[std::size_t(j)].data());
+    return out;
+  };
+  return {// The derivatives' two passes: phi's (gx, gy, gz, chem, mu), u's (S).
+          {{f.phi.data()}, outputs(5)},
+          {{f.ux.data(), f.uy.data(), f.uz.data()}, outputs(6)},
+          // The viscous force: mu and S; V.
+          {{d.mu.data(), d.sxx.data(), d.syy.data(), d.szz.data(), d.sxy.data(), d.sxz.data(),
+            d.syz.data()},
+           outputs(3)},
+          // Collide: the state, chem, grad phi, S and V; the next state.
+          {{f.phi.data(), f.p.data(), f.ux.data(), f.uy.data(), f.uz.data(), d.chem.data(),
+            d.gx.data(), d.gy.data(), d.gz.data(), d.sxx.data(), d.syy.data(), d.szz.data(),
+            d.sxy.data(), d.sxz.data(), d.syz.data(), d.vx.data(), d.vy.data(), d.vz.data()},
+           outputs(5)}};
+}
+
+struct FluidTimes {
+  std::vector<Phase> passes;   // derivatives, viscous force, collide
+  std::vector<Phase> streams;  // each pass's streams alone, the same steps
+};
+
+// The three passes of the fast kernel, timed one by one; in the same steps, each pass's streams
+// alone (its fields read and as many written, no arithmetic), before the pass in even steps and
+// after it in odd ones (each leaves the pass's inputs in the caches for the other).
+FluidTimes time_fluid(const BenchOptions& o) {
   fluid::Fluid fl = drop_in_channel(o);
   for (int s = 0; s < 2; ++s)
     fluid::step(fl);
-  std::vector<double> t[3];
+  std::vector<fluid::Field> scratch(6, fluid::Field(fl.box.size()));
+  std::vector<double> t[3], ts[3];
   for (long s = 0; s < o.steps; ++s) {
-    auto t0 = clock_type::now();
-    fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
-    t[0].push_back(seconds_since(t0));
-    t0 = clock_type::now();
-    fluid::fast::compute_viscous_force(fl.box, fl.d);
-    t[1].push_back(seconds_since(t0));
-    t0 = clock_type::now();
-    fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
-    t[2].push_back(seconds_since(t0));
+    const std::vector<Streams> st = pass_streams(fl, scratch);
+    const std::size_t size = fl.box.size();
+    auto streams = [&](int pass) {
+      double seconds = 0;
+      for (std::size_t k = pass == 0 ? 0 : std::size_t(pass) + 1; k <= std::size_t(pass) + 1; ++k)
+        seconds += perf::stream_fields(st[k].in, st[k].out, size);
+      ts[pass].push_back(seconds);
+    };
+    auto timed = [&](int pass, auto&& run) {
+      if (s % 2 == 0) streams(pass);
+      const auto t0 = clock_type::now();
+      run();
+      t[pass].push_back(seconds_since(t0));
+      if (s % 2 == 1) streams(pass);
+    };
+    timed(0, [&] { fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d); });
+    timed(1, [&] { fluid::fast::compute_viscous_force(fl.box, fl.d); });
+    timed(2, [&] { fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next); });
     std::swap(fl.now, fl.next);
   }
   const double n = double(fl.box.nodes());
-  return {{"fluid: derivatives (Eqs. 13-16)", perf::median(t[0]), n, n * kDerivativesBytes,
-           n * kDerivativesFlops},
-          {"fluid: viscous force", perf::median(t[1]), n, n * kViscousBytes, n * kViscousFlops},
-          {"fluid: collide and stream (Eqs. 5-11)", perf::median(t[2]), n, n * kCollideBytes,
-           n * kCollideFlops}};
+  const double bytes[3] = {kDerivativesBytes, kViscousBytes, kCollideBytes};
+  const double flops[3] = {kDerivativesFlops, kViscousFlops, kCollideFlops};
+  const char* names[3] = {"fluid: derivatives (Eqs. 13-16)", "fluid: viscous force",
+                          "fluid: collide and stream (Eqs. 5-11)"};
+  FluidTimes r;
+  for (int k = 0; k < 3; ++k) {
+    r.passes.push_back({names[k], perf::median(t[k]), n, n * bytes[k], n * flops[k]});
+    // The streams move the padding of the rows too: their bytes are the whole fields'.
+    r.streams.push_back({names[k], perf::median(ts[k]), n, double(fl.box.size()) * bytes[k], 0});
+  }
+  return r;
 }
 
 Phase time_reference(const BenchOptions& o) {
@@ -256,7 +308,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << " GFLOP/s (" << perf::fma_vector_doubles() << " doubles per vector); loads from L1 "
       << fixed(m.loads_per_s / 1e9, 1) << " per ns\n";
 
-  std::vector<Phase> phases = time_fluid(o);
+  const FluidTimes fluid_times = time_fluid(o);
+  std::vector<Phase> phases = fluid_times.passes;
   Phase fluid_total{"fluid step (sum of the three passes)", 0, phases[0].nodes, 0, 0};
   for (const Phase& p : phases) {
     fluid_total.seconds += p.seconds;
@@ -300,6 +353,31 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
         << (b > 0 ? fixed(b * 1e3, 2) : "-") << " | "
         << (b > 0 ? fixed(100 * b / p.seconds, 0) + " %" : "-") << " |\n";
   }
+  // Each pass against its own streams (perf::stream_fields): how near it runs to the time the
+  // memory takes to move its fields as this layout holds them (separate arrays), whatever the
+  // triad gives for 3 streams (docs/performance.md, "Where it stands").
+  const char* fields[3] = {"4, 11", "7, 3", "18, 5"};
+  double streams_total = 0;
+  out << "\nstreams: each fluid pass's fields read and as many written, once, without its "
+         "arithmetic, in the same steps (the memory's time for the pass's traffic)\n"
+         "\n| pass | fields read, written | streams ms | GB/s | pass ms | streams / pass |\n"
+         "|---|---|---|---|---|---|\n";
+  for (int k = 0; k < 3; ++k) {
+    const Phase& s = fluid_times.streams[std::size_t(k)];
+    const Phase& p = phases[std::size_t(k)];
+    streams_total += s.seconds;
+    out << "| " << p.name << " | " << fields[k] << " | " << fixed(s.seconds * 1e3, 2) << " | "
+        << fixed(s.bytes / s.seconds / 1e9, 1) << " | " << fixed(p.seconds * 1e3, 2) << " | "
+        << fixed(100 * s.seconds / p.seconds, 0) << " % |\n";
+  }
+  out << "| " << fluid_total.name << " | 29, 19 | " << fixed(streams_total * 1e3, 2) << " | "
+      << fixed(double(fluid_times.streams[0].bytes + fluid_times.streams[1].bytes +
+                      fluid_times.streams[2].bytes) /
+                   streams_total / 1e9,
+               1)
+      << " | " << fixed(fluid_total.seconds * 1e3, 2) << " | "
+      << fixed(100 * streams_total / fluid_total.seconds, 0) << " % |\n";
+
   out << "\npipe + cell: D = " << fixed(std::min(o.ny, o.nz) - 6.4, 1) << ", "
       << std::size_t(pipe.weights) << " wall weights (" << pipe.run_points << " of the "
       << pipe.points << " points interpolated in " << pipe.runs << " runs along x), "
@@ -339,6 +417,10 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["ms_walls_correction"] = 1e3 * pipe.walls.correction;
   j["ms_cells"] = 1e3 * pipe.t.cells;
   j["fraction_of_bound_fluid"] = fluid_total.bound_seconds(m) / fluid_total.seconds;
+  j["ms_streams_derivatives"] = 1e3 * fluid_times.streams[0].seconds;
+  j["ms_streams_viscous"] = 1e3 * fluid_times.streams[1].seconds;
+  j["ms_streams_collide"] = 1e3 * fluid_times.streams[2].seconds;
+  j["fraction_of_streams_fluid"] = streams_total / fluid_total.seconds;
   j["triad_gbs"] = m.bandwidth.triad_gbs;
   j["fma_gflops"] = m.fma_gflops;
   j["loads_per_ns"] = m.loads_per_s / 1e9;

@@ -179,6 +179,58 @@ double measure_load_rate(double seconds) {
   return all_threads_rate(load_chains, kLoadsPerIteration, seconds);
 }
 
+namespace {
+
+template <class T>
+double stream_fields_impl(const std::vector<const T*>& in, const std::vector<T*>& out,
+                          std::size_t n) {
+  constexpr std::size_t kBlock = 512;
+  const auto blocks = static_cast<std::ptrdiff_t>((n + kBlock - 1) / kBlock);
+  const int reads = int(in.size()), writes = int(out.size());
+  const T* const* const src = in.data();
+  T* const* const dst = out.data();
+  const double t = now();
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t b = 0; b < blocks; ++b) {
+    const std::size_t i0 = std::size_t(b) * kBlock, len = std::min(kBlock, n - i0);
+    alignas(64) T acc[kBlock];
+    if (reads == 0) {
+      for (std::size_t k = 0; k < len; ++k)
+        acc[k] = T(0);
+    } else {
+      const T* const a = src[0] + i0;
+#pragma omp simd
+      for (std::size_t k = 0; k < len; ++k)
+        acc[k] = a[k];
+    }
+    for (int f = 1; f < reads; ++f) {
+      const T* const a = src[f] + i0;
+#pragma omp simd
+      for (std::size_t k = 0; k < len; ++k)
+        acc[k] += a[k];
+    }
+    for (int j = 0; j < writes; ++j) {
+      T* const o = dst[j] + i0;
+      const T c = T(j + 1);
+#pragma omp simd
+      for (std::size_t k = 0; k < len; ++k)
+        o[k] = acc[k] * c;
+    }
+  }
+  return now() - t;
+}
+
+}  // namespace
+
+double stream_fields(const std::vector<const double*>& in, const std::vector<double*>& out,
+                     std::size_t n) {
+  return stream_fields_impl(in, out, n);
+}
+double stream_fields(const std::vector<const float*>& in, const std::vector<float*>& out,
+                     std::size_t n) {
+  return stream_fields_impl(in, out, n);
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   const std::size_t h = v.size() / 2;

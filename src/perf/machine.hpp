@@ -28,6 +28,17 @@ int fma_vector_doubles();
 // gathers from cache (the wall's point operator) can issue them.
 double measure_load_rate(double seconds = 0.1);
 
+// Seconds of one pass over n elements of each array that reads every array of `in` once and
+// writes every array of `out` once, out_j[i] = (j + 1) (in_0[i] + in_1[i] + ...): the memory
+// traffic of a kernel that reads and writes these arrays, without its arithmetic. rbcflow bench
+// times the fluid passes' own fields so, to tell how near each pass runs to the time its
+// streams alone take on this machine (docs/performance.md). All threads, a static schedule
+// over blocks of 512 elements; `in` may be empty (the outputs then hold zeros).
+double stream_fields(const std::vector<const double*>& in, const std::vector<double*>& out,
+                     std::size_t n);
+double stream_fields(const std::vector<const float*>& in, const std::vector<float*>& out,
+                     std::size_t n);
+
 // The median of v (the mean of the two middle values for an even count; 0 for none). rbcflow
 // bench reports every phase's time per step as the median over its steps: on a shared machine
 // steps are slowed by other work (here the steps of one run spread by 20-40 %, a few by more),

@@ -35,3 +35,35 @@ TEST(LoadRate, IsPlausiblePerThread) {
   EXPECT_GT(per_ns, 0.0);  // a sanitizer build runs it at 0.05 a ns
   EXPECT_LT(per_ns, 16.0 * omp_get_max_threads());
 }
+
+// The stream probe reads every input and writes every output over the whole length (not a
+// multiple of its blocks here): out_j = (j + 1) (sum of the inputs), in both precisions.
+template <class T>
+void check_streams() {
+  const std::size_t n = 3 * 512 + 77;
+  std::vector<std::vector<T>> in(3, std::vector<T>(n)), out(2, std::vector<T>(n, T(-1)));
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t k = 0; k < in.size(); ++k)
+      in[k][i] = T(int(i % 13) + int(k));
+  std::vector<const T*> src;
+  std::vector<T*> dst;
+  for (const auto& v : in)
+    src.push_back(v.data());
+  for (auto& v : out)
+    dst.push_back(v.data());
+  EXPECT_GT(perf::stream_fields(src, dst, n), 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const T sum = T(3 * int(i % 13) + 3);
+    ASSERT_EQ(out[0][i], sum) << i;
+    ASSERT_EQ(out[1][i], 2 * sum) << i;
+  }
+  // No inputs: the outputs are zeros; no outputs: nothing written, nothing read out of range.
+  EXPECT_GE(perf::stream_fields({}, dst, n), 0.0);
+  EXPECT_EQ(out[1][n - 1], T(0));
+  EXPECT_GE(perf::stream_fields(src, {}, n), 0.0);
+}
+
+TEST(StreamFields, WritesTheSumOfTheInputsTimesJPlusOneEverywhere) {
+  check_streams<double>();
+  check_streams<float>();
+}
