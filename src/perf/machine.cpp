@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <memory>
+#include <type_traits>
 
 namespace perf {
 
@@ -181,40 +182,58 @@ double measure_load_rate(double seconds) {
 
 namespace {
 
+// A cache line of values as one vector (GCC's vector extension).
+template <class T>
+struct LineOf;
+template <>
+struct LineOf<double> {
+  typedef double type __attribute__((vector_size(64)));
+};
+template <>
+struct LineOf<float> {
+  typedef float type __attribute__((vector_size(64)));
+};
+template <class T>
+using Line = typename LineOf<T>::type;
+
 template <class T>
 double stream_fields_impl(const std::vector<const T*>& in, const std::vector<T*>& out,
                           std::size_t n) {
-  constexpr std::size_t kBlock = 512;
-  const auto blocks = static_cast<std::ptrdiff_t>((n + kBlock - 1) / kBlock);
+  // A cache line of values at a time, every array at the same index together, as the kernels
+  // read their fields: read array after array in blocks of 512, collide's 23 took 1.7-1.9
+  // times as long on this machine (docs/performance.md, part 5 (21)).
+  constexpr std::size_t kLane = 64 / sizeof(T);
+  using V = Line<T>;
   const int reads = int(in.size()), writes = int(out.size());
   const T* const* const src = in.data();
   T* const* const dst = out.data();
   const double t = now();
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t b = 0; b < blocks; ++b) {
-    const std::size_t i0 = std::size_t(b) * kBlock, len = std::min(kBlock, n - i0);
-    alignas(64) T acc[kBlock];
-    if (reads == 0) {
-      for (std::size_t k = 0; k < len; ++k)
-        acc[k] = T(0);
-    } else {
-      const T* const a = src[0] + i0;
-#pragma omp simd
-      for (std::size_t k = 0; k < len; ++k)
-        acc[k] = a[k];
+#pragma omp parallel
+  {
+    const auto threads = std::size_t(omp_get_num_threads()),
+               thread = std::size_t(omp_get_thread_num());
+    // Contiguous ranges, split on multiples of 64 elements.
+    const std::size_t i0 = n * thread / threads / 64 * 64,
+                      i1 = thread + 1 == threads ? n : n * (thread + 1) / threads / 64 * 64;
+    std::size_t i = i0;
+    for (; i + kLane <= i1; i += kLane) {
+      V acc{};
+      for (int f = 0; f < reads; ++f) {
+        V v;
+        __builtin_memcpy(&v, src[f] + i, sizeof v);
+        acc += v;
+      }
+      for (int j = 0; j < writes; ++j) {
+        const V o = acc * T(j + 1);
+        __builtin_memcpy(dst[j] + i, &o, sizeof o);
+      }
     }
-    for (int f = 1; f < reads; ++f) {
-      const T* const a = src[f] + i0;
-#pragma omp simd
-      for (std::size_t k = 0; k < len; ++k)
-        acc[k] += a[k];
-    }
-    for (int j = 0; j < writes; ++j) {
-      T* const o = dst[j] + i0;
-      const T c = T(j + 1);
-#pragma omp simd
-      for (std::size_t k = 0; k < len; ++k)
-        o[k] = acc[k] * c;
+    for (; i < i1; ++i) {
+      T acc = T(0);
+      for (int f = 0; f < reads; ++f)
+        acc += src[f][i];
+      for (int j = 0; j < writes; ++j)
+        dst[j][i] = acc * T(j + 1);
     }
   }
   return now() - t;

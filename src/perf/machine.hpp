@@ -32,8 +32,9 @@ double measure_load_rate(double seconds = 0.1);
 // writes every array of `out` once, out_j[i] = (j + 1) (in_0[i] + in_1[i] + ...): the memory
 // traffic of a kernel that reads and writes these arrays, without its arithmetic. rbcflow bench
 // times the fluid passes' own fields so, to tell how near each pass runs to the time its
-// streams alone take on this machine (docs/performance.md). All threads, a static schedule
-// over blocks of 512 elements; `in` may be empty (the outputs then hold zeros).
+// streams alone take on this machine (docs/performance.md). A cache line of every array at a
+// time, all at the same index, as the kernels read them; all threads, each a contiguous range.
+// `in` may be empty (the outputs then hold zeros).
 double stream_fields(const std::vector<const double*>& in, const std::vector<double*>& out,
                      std::size_t n);
 double stream_fields(const std::vector<const float*>& in, const std::vector<float*>& out,
