@@ -124,39 +124,42 @@ std::vector<Streams> pass_streams(const fluid::Fluid& fl, std::vector<fluid::Fie
 
 struct FluidTimes {
   std::vector<Phase> passes;   // derivatives, viscous force, collide
-  std::vector<Phase> streams;  // each pass's streams alone, the same steps
+  std::vector<Phase> streams;  // each pass's streams alone, right after the passes' steps
 };
 
-// The three passes of the fast kernel, timed one by one; in the same steps, each pass's streams
-// alone (its fields read and as many written, no arithmetic), before the pass in even steps and
-// after it in odd ones (each leaves the pass's inputs in the caches for the other).
+// The three passes of the fast kernel, timed one by one over the steps; then, as many times,
+// each pass's streams alone (its fields read and as many written, no arithmetic) on the fields
+// the last step left. In a loop of their own, so that the passes' steps run as in a run (each
+// pass finding in the caches what the one before it wrote), not with the scratch fields'
+// traffic between them.
 FluidTimes time_fluid(const BenchOptions& o) {
   fluid::Fluid fl = drop_in_channel(o);
   for (int s = 0; s < 2; ++s)
     fluid::step(fl);
-  std::vector<fluid::Field> scratch(6, fluid::Field(fl.box.size()));
   std::vector<double> t[3], ts[3];
   for (long s = 0; s < o.steps; ++s) {
-    const std::vector<Streams> st = pass_streams(fl, scratch);
-    const std::size_t size = fl.box.size();
-    auto streams = [&](int pass) {
-      double seconds = 0;
-      for (std::size_t k = pass == 0 ? 0 : std::size_t(pass) + 1; k <= std::size_t(pass) + 1; ++k)
-        seconds += perf::stream_fields(st[k].in, st[k].out, size);
-      ts[pass].push_back(seconds);
-    };
-    auto timed = [&](int pass, auto&& run) {
-      if (s % 2 == 0) streams(pass);
-      const auto t0 = clock_type::now();
-      run();
-      t[pass].push_back(seconds_since(t0));
-      if (s % 2 == 1) streams(pass);
-    };
-    timed(0, [&] { fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d); });
-    timed(1, [&] { fluid::fast::compute_viscous_force(fl.box, fl.d); });
-    timed(2, [&] { fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next); });
+    auto t0 = clock_type::now();
+    fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
+    t[0].push_back(seconds_since(t0));
+    t0 = clock_type::now();
+    fluid::fast::compute_viscous_force(fl.box, fl.d);
+    t[1].push_back(seconds_since(t0));
+    t0 = clock_type::now();
+    fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
+    t[2].push_back(seconds_since(t0));
     std::swap(fl.now, fl.next);
   }
+  std::vector<fluid::Field> scratch(6, fluid::Field(fl.box.size()));
+  const std::vector<Streams> st = pass_streams(fl, scratch);
+  // The streams of pass k: st[first[k]] .. st[first[k + 1] - 1] (the derivatives' two).
+  constexpr std::size_t first[4] = {0, 2, 3, 4};
+  for (long s = 0; s < o.steps; ++s)
+    for (std::size_t k = 0; k < 3; ++k) {
+      double seconds = 0;
+      for (std::size_t j = first[k]; j < first[k + 1]; ++j)
+        seconds += perf::stream_fields(st[j].in, st[j].out, fl.box.size());
+      ts[k].push_back(seconds);
+    }
   const double n = double(fl.box.nodes());
   const double bytes[3] = {kDerivativesBytes, kViscousBytes, kCollideBytes};
   const double flops[3] = {kDerivativesFlops, kViscousFlops, kCollideFlops};
@@ -359,7 +362,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   const char* fields[3] = {"4, 11", "7, 3", "18, 5"};
   double streams_total = 0;
   out << "\nstreams: each fluid pass's fields read and as many written, once, without its "
-         "arithmetic, in the same steps (the memory's time for the pass's traffic)\n"
+         "arithmetic, as many times right after the passes' steps (the memory's time for the "
+         "pass's traffic)\n"
          "\n| pass | fields read, written | streams ms | GB/s | pass ms | streams / pass |\n"
          "|---|---|---|---|---|---|\n";
   for (int k = 0; k < 3; ++k) {
@@ -371,8 +375,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
         << fixed(100 * s.seconds / p.seconds, 0) << " % |\n";
   }
   out << "| " << fluid_total.name << " | 29, 19 | " << fixed(streams_total * 1e3, 2) << " | "
-      << fixed(double(fluid_times.streams[0].bytes + fluid_times.streams[1].bytes +
-                      fluid_times.streams[2].bytes) /
+      << fixed((fluid_times.streams[0].bytes + fluid_times.streams[1].bytes +
+                fluid_times.streams[2].bytes) /
                    streams_total / 1e9,
                1)
       << " | " << fixed(fluid_total.seconds * 1e3, 2) << " | "

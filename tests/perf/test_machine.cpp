@@ -36,11 +36,12 @@ TEST(LoadRate, IsPlausiblePerThread) {
   EXPECT_LT(per_ns, 16.0 * omp_get_max_threads());
 }
 
-// The stream probe reads every input and writes every output over the whole length (not a
-// multiple of its blocks here): out_j = (j + 1) (sum of the inputs), in both precisions.
+// The stream probe reads every input and writes every output over the whole length, for
+// lengths shorter than a thread's range, not a multiple of a cache line of values, or none, on
+// 1 to 5 threads: out_j = (j + 1) (sum of the inputs), in both precisions; with no inputs the
+// outputs are zeros.
 template <class T>
-void check_streams() {
-  const std::size_t n = 3 * 512 + 77;
+void check_streams(std::size_t n) {
   std::vector<std::vector<T>> in(3, std::vector<T>(n)), out(2, std::vector<T>(n, T(-1)));
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t k = 0; k < in.size(); ++k)
@@ -51,19 +52,28 @@ void check_streams() {
     src.push_back(v.data());
   for (auto& v : out)
     dst.push_back(v.data());
-  EXPECT_GT(perf::stream_fields(src, dst, n), 0.0);
+  EXPECT_GE(perf::stream_fields(src, dst, n), 0.0);
   for (std::size_t i = 0; i < n; ++i) {
     const T sum = T(3 * int(i % 13) + 3);
-    ASSERT_EQ(out[0][i], sum) << i;
-    ASSERT_EQ(out[1][i], 2 * sum) << i;
+    ASSERT_EQ(out[0][i], sum) << "n " << n << ", element " << i;
+    ASSERT_EQ(out[1][i], 2 * sum) << "n " << n << ", element " << i;
   }
-  // No inputs: the outputs are zeros; no outputs: nothing written, nothing read out of range.
-  EXPECT_GE(perf::stream_fields({}, dst, n), 0.0);
-  EXPECT_EQ(out[1][n - 1], T(0));
+  perf::stream_fields({}, dst, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(out[0][i], T(0)) << "n " << n << ", element " << i;
+    ASSERT_EQ(out[1][i], T(0)) << "n " << n << ", element " << i;
+  }
   EXPECT_GE(perf::stream_fields(src, {}, n), 0.0);
 }
 
 TEST(StreamFields, WritesTheSumOfTheInputsTimesJPlusOneEverywhere) {
-  check_streams<double>();
-  check_streams<float>();
+  const int threads = omp_get_max_threads();
+  for (int t = 1; t <= 5; ++t) {
+    omp_set_num_threads(t);
+    for (const std::size_t n : {0, 1, 63, 64, 65, 200, 3 * 512 + 77}) {
+      check_streams<double>(n);
+      check_streams<float>(n);
+    }
+  }
+  omp_set_num_threads(threads);
 }
