@@ -1008,14 +1008,36 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
 // own, most of them reloaded from the stack for every store (docs/performance.md, part 5 (11)).
 // Not inlined: GCC's choice to inline some of them into collide_and_stream changed with the
 // code around them, and where it did the pass ran 1.8x slower (part 5 (13)).
+// The faces' sweep, the first to read the row's fields, goes a cache line of nodes at a time and
+// first prefetches into L1 the line kSweepPrefetchLines further of each of the 15 fields it
+// reads (the other 3 are compute_row's): its loads had waited on the L3 and memory, which the
+// hardware's prefetcher, following 15 streams, kept too few lines ahead. Collide 0.83-0.90 of
+// its time at 128 x 64 x 64 and in the paper's pipe, 2 threads; the fluid step 0.92-0.94 on
+// 1 and 2 threads (paired runs; 2 lines ahead 0.89, 16 0.89, 32 0.91-0.96:
+// docs/performance.md, part 5 (21)).
+constexpr int kSweepPrefetchLines = 8;
 template <int Cy, int S, int Part>
 __attribute__((noinline)) void sweep_row(const Box& box, const StreamConstants& k, const In f,
                                          const DerivedView<const real> d, std::size_t row,
                                          double* base, std::size_t stride) {
   if constexpr (S > 0) stride = S;
+  if constexpr ((Part & kPartFaces) != 0) {
+    const real* const fields[] = {f.phi,  f.p,   f.ux,  f.uy,  f.uz, d.gx, d.gy, d.gz,
+                                  d.chem, d.sxx, d.syy, d.szz, d.vx, d.vy, d.vz};
+    constexpr std::size_t ahead = std::size_t(kSweepPrefetchLines) * kRowAlign;
+    for (int x0 = 0; x0 < box.nx; x0 += kRowAlign) {
+      for (const real* q : fields)
+        __builtin_prefetch(q + (row + std::size_t(x0) + ahead), 0, 3);
+      const int x1 = std::min(box.nx, x0 + kRowAlign);
 #pragma omp simd
-  for (int x = 0; x < box.nx; ++x)
-    store_populations<Cy, Part>(k, load_node(f, d, row + std::size_t(x)), base + x, stride);
+      for (int x = x0; x < x1; ++x)
+        store_populations<Cy, Part>(k, load_node(f, d, row + std::size_t(x)), base + x, stride);
+    }
+  } else {
+#pragma omp simd
+    for (int x = 0; x < box.nx; ++x)
+      store_populations<Cy, Part>(k, load_node(f, d, row + std::size_t(x)), base + x, stride);
+  }
 }
 template <int Cy, int S>
 void compute_row(const Box& box, const StreamConstants& k, const In f,
