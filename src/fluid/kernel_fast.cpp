@@ -1009,11 +1009,11 @@ void wrap_columns(const Populations& pop, double* base, double dp) {
 // Not inlined: GCC's choice to inline some of them into collide_and_stream changed with the
 // code around them, and where it did the pass ran 1.8x slower (part 5 (13)).
 // The faces' sweep, the first to read the row's fields, goes a cache line of nodes at a time and
-// first prefetches into L1 the line kSweepPrefetchLines further of each of the 15 fields it
-// reads (the other 3 are compute_row's): its loads had waited on the L3 and memory, which the
-// hardware's prefetcher, following 15 streams, kept too few lines ahead. Collide 0.83-0.90 of
-// its time at 128 x 64 x 64 and in the paper's pipe, 2 threads; the fluid step 0.92-0.94 on
-// 1 and 2 threads (paired runs; 2 lines ahead 0.89, 16 0.89, 32 0.91-0.96:
+// first prefetches into L1 the line kSweepPrefetchLines further of each of the 15 fields its
+// rows of Cy = 0 read (the other 3 are compute_row's): its loads had waited on the L3 and memory,
+// which the hardware's prefetcher, following 15 streams, kept too few lines ahead. Collide
+// 0.83-0.90 of its time at 128 x 64 x 64 and in the paper's pipe, 2 threads; the fluid step
+// 0.92-0.94 on 1 and 2 threads (paired runs; 2 lines ahead 0.89, 16 0.89, 32 0.91-0.96:
 // docs/performance.md, part 5 (21)).
 constexpr int kSweepPrefetchLines = 8;
 template <int Cy, int S, int Part>
@@ -1026,8 +1026,10 @@ __attribute__((noinline)) void sweep_row(const Box& box, const StreamConstants& 
                                   d.chem, d.sxx, d.syy, d.szz, d.vx, d.vy, d.vz};
     constexpr std::size_t ahead = std::size_t(kSweepPrefetchLines) * kRowAlign;
     for (int x0 = 0; x0 < box.nx; x0 += kRowAlign) {
+      // Into the next row near a row's end; at the box's last row, not past the field's end.
+      const std::size_t m = std::min(row + std::size_t(x0) + ahead, box.size() - 1);
       for (const real* q : fields)
-        __builtin_prefetch(q + (row + std::size_t(x0) + ahead), 0, 3);
+        __builtin_prefetch(q + m, 0, 3);
       const int x1 = std::min(box.nx, x0 + kRowAlign);
 #pragma omp simd
       for (int x = x0; x < x1; ++x)
