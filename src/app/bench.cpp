@@ -125,6 +125,7 @@ std::vector<Streams> pass_streams(const fluid::Fluid& fl, std::vector<fluid::Fie
 struct FluidTimes {
   std::vector<Phase> passes;   // derivatives, viscous force, collide
   std::vector<Phase> streams;  // each pass's streams alone, right after the passes' steps
+  std::size_t read[3] = {}, written[3] = {};  // the fields each pass's streams read and wrote
 };
 
 // The three passes of the fast kernel, timed one by one over the steps; then, as many times,
@@ -160,16 +161,22 @@ FluidTimes time_fluid(const BenchOptions& o) {
         seconds += perf::stream_fields(st[j].in, st[j].out, fl.box.size());
       ts[k].push_back(seconds);
     }
+  FluidTimes r;
+  for (std::size_t k = 0; k < 3; ++k)
+    for (std::size_t j = first[k]; j < first[k + 1]; ++j) {
+      r.read[k] += st[j].in.size();
+      r.written[k] += st[j].out.size();
+    }
   const double n = double(fl.box.nodes());
   const double bytes[3] = {kDerivativesBytes, kViscousBytes, kCollideBytes};
   const double flops[3] = {kDerivativesFlops, kViscousFlops, kCollideFlops};
   const char* names[3] = {"fluid: derivatives (Eqs. 13-16)", "fluid: viscous force",
                           "fluid: collide and stream (Eqs. 5-11)"};
-  FluidTimes r;
-  for (int k = 0; k < 3; ++k) {
+  for (std::size_t k = 0; k < 3; ++k) {
     r.passes.push_back({names[k], perf::median(t[k]), n, n * bytes[k], n * flops[k]});
-    // The streams move the padding of the rows too: their bytes are the whole fields'.
-    r.streams.push_back({names[k], perf::median(ts[k]), n, double(fl.box.size()) * bytes[k], 0});
+    // What the streams moved: their fields whole, the rows' padding too.
+    const double moved = double(r.read[k] + r.written[k]) * double(fl.box.size()) * kValue;
+    r.streams.push_back({names[k], perf::median(ts[k]), n, moved, 0});
   }
   return r;
 }
@@ -359,8 +366,8 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   // Each pass against its own streams (perf::stream_fields): how near it runs to the time the
   // memory takes to move its fields as this layout holds them (separate arrays), whatever the
   // triad gives for 3 streams (docs/performance.md, "Where it stands").
-  const char* fields[3] = {"4, 11", "7, 3", "18, 5"};
-  double streams_total = 0;
+  double streams_total = 0, streams_bytes = 0;
+  std::size_t read = 0, written = 0;
   out << "\nstreams: each fluid pass's fields read and as many written, once, without its "
          "arithmetic, as many times right after the passes' steps (the memory's time for the "
          "pass's traffic)\n"
@@ -370,15 +377,15 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
     const Phase& s = fluid_times.streams[std::size_t(k)];
     const Phase& p = phases[std::size_t(k)];
     streams_total += s.seconds;
-    out << "| " << p.name << " | " << fields[k] << " | " << fixed(s.seconds * 1e3, 2) << " | "
-        << fixed(s.bytes / s.seconds / 1e9, 1) << " | " << fixed(p.seconds * 1e3, 2) << " | "
-        << fixed(100 * s.seconds / p.seconds, 0) << " % |\n";
+    streams_bytes += s.bytes;
+    read += fluid_times.read[k];
+    written += fluid_times.written[k];
+    out << "| " << p.name << " | " << fluid_times.read[k] << ", " << fluid_times.written[k] << " | "
+        << fixed(s.seconds * 1e3, 2) << " | " << fixed(s.bytes / s.seconds / 1e9, 1) << " | "
+        << fixed(p.seconds * 1e3, 2) << " | " << fixed(100 * s.seconds / p.seconds, 0) << " % |\n";
   }
-  out << "| " << fluid_total.name << " | 29, 19 | " << fixed(streams_total * 1e3, 2) << " | "
-      << fixed((fluid_times.streams[0].bytes + fluid_times.streams[1].bytes +
-                fluid_times.streams[2].bytes) /
-                   streams_total / 1e9,
-               1)
+  out << "| " << fluid_total.name << " | " << read << ", " << written << " | "
+      << fixed(streams_total * 1e3, 2) << " | " << fixed(streams_bytes / streams_total / 1e9, 1)
       << " | " << fixed(fluid_total.seconds * 1e3, 2) << " | "
       << fixed(100 * streams_total / fluid_total.seconds, 0) << " % |\n";
 

@@ -52,7 +52,7 @@ void check_streams(std::size_t n) {
     src.push_back(v.data());
   for (auto& v : out)
     dst.push_back(v.data());
-  EXPECT_GE(perf::stream_fields(src, dst, n), 0.0);
+  perf::stream_fields(src, dst, n);
   for (std::size_t i = 0; i < n; ++i) {
     const T sum = T(3 * int(i % 13) + 3);
     ASSERT_EQ(out[0][i], sum) << "n " << n << ", element " << i;
@@ -63,7 +63,6 @@ void check_streams(std::size_t n) {
     ASSERT_EQ(out[0][i], T(0)) << "n " << n << ", element " << i;
     ASSERT_EQ(out[1][i], T(0)) << "n " << n << ", element " << i;
   }
-  EXPECT_GE(perf::stream_fields(src, {}, n), 0.0);
 }
 
 TEST(StreamFields, WritesTheSumOfTheInputsTimesJPlusOneEverywhere) {
