@@ -365,6 +365,13 @@ void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& l
   u += (Packed)line * w;
 }
 
+// As add_line for the 4 values v[x[0]], .., v[x[3]] (any nodes along x).
+void add_nodes(Packed& u, const lattice::real* v, const std::uint32_t (&x)[4], const Packed& w,
+               const Lanes& live) {
+  const Packed r = {double(v[x[0]]), double(v[x[1]]), double(v[x[2]]), double(v[x[3]])};
+  u += (Packed)((Lanes)r & live) * w;
+}
+
 // The cache line after the one at v. The points go in the order of their first node, so that
 // the next points' lines lie one node further along x each (a pipe's points at one place in
 // their rings, ring after ring): 48 streams, more than the hardware's prefetchers follow (the
@@ -374,15 +381,21 @@ void prefetch_next_line(const lattice::real* v) {
   __builtin_prefetch(reinterpret_cast<const char*>(v) + 64);
 }
 
-// A point whose x nodes are a line of 4 (Point::row): the 16 lines (ky, kz) as short vectors
-// along x, the 3 components summed per lane over (kz, ky), then the lanes (0 + 1) + (2 + 3).
-// The lanes of nodes that do not count (bits of Point::live) are cleared before the product, not
-// multiplied by 0, so that a dead node's value never enters. The mask of a line is read from a
-// table (kLineMasks), the line's cleared value and its product added in one FMA (where the
-// target has FMA): about 11 instructions a line, where widening the bits to lanes and a select
-// took 21 (docs/performance.md, part 5 (13)).
-void interpolate_row(const SeparableStencil::Point& p, const lattice::real* const f[3],
-                     double out[3]) {
+// A point's 16 lines (ky, kz) as short vectors along x, the 3 components summed per lane over
+// (kz, ky), then the lanes (0 + 1) + (2 + 3). Where its x nodes are a line of 4 (Row:
+// Point::row) a line is one load of 4 consecutive values, the next cache line prefetched; else
+// (the x nodes wrap round the periodic x, or some are another slab's) the 4 values are loaded
+// one by one, at p.x[q] (0 for another slab's node: an address of this slab, its lane not
+// live). The lanes of nodes that do not count (bits of Point::live) are cleared before the
+// product, not multiplied by 0, so that a dead node's value never enters. The mask of a line is
+// read from a table (kLineMasks), the line's cleared value and its product added in one FMA
+// (where the target has FMA): about 11 instructions a line, where widening the bits to lanes
+// and a select took 21 (docs/performance.md, part 5 (13)). No branch on the bits: node by node,
+// skipping the nodes that do not count, the 468 wrapping points of the paper's pipe (2.5 %)
+// took about a sixth of the interpolation's time (part 5 (22)).
+template <bool Row>
+void interpolate_lines(const SeparableStencil::Point& p, const lattice::real* const f[3],
+                       double out[3]) {
   const Packed zero = {0, 0, 0, 0};
   Packed wx;
   std::memcpy(&wx, p.wx, sizeof wx);
@@ -392,37 +405,24 @@ void interpolate_row(const SeparableStencil::Point& p, const lattice::real* cons
       Lanes live;
       std::memcpy(&live, kLineMasks.m[(p.live >> (4 * ky + 16 * kz)) & 15u], sizeof live);
       const Packed w = (wx * p.wy[ky]) * p.wz[kz];  // Eq. 18, as build_stencil
-      const std::size_t n = p.y[ky] + p.z[kz] + p.x[0];
-      prefetch_next_line(f[0] + n);
-      prefetch_next_line(f[1] + n);
-      prefetch_next_line(f[2] + n);
-      add_line(u0, f[0] + n, w, live);
-      add_line(u1, f[1] + n, w, live);
-      add_line(u2, f[2] + n, w, live);
+      const std::size_t n = p.y[ky] + p.z[kz];
+      if constexpr (Row) {
+        const std::size_t at = n + p.x[0];
+        prefetch_next_line(f[0] + at);
+        prefetch_next_line(f[1] + at);
+        prefetch_next_line(f[2] + at);
+        add_line(u0, f[0] + at, w, live);
+        add_line(u1, f[1] + at, w, live);
+        add_line(u2, f[2] + at, w, live);
+      } else {
+        add_nodes(u0, f[0] + n, p.x, w, live);
+        add_nodes(u1, f[1] + n, p.x, w, live);
+        add_nodes(u2, f[2] + n, p.x, w, live);
+      }
     }
   out[0] = (u0[0] + u0[1]) + (u0[2] + u0[3]);
   out[1] = (u1[0] + u1[1]) + (u1[2] + u1[3]);
   out[2] = (u2[0] + u2[1]) + (u2[2] + u2[3]);
-}
-
-// Any point (the x nodes wrap, or are in part another slab's): node by node, one partial sum
-// per plane kz, added (0 + 1) + (2 + 3).
-void interpolate_nodes(const SeparableStencil::Point& p, const lattice::real* const f[3],
-                       double out[3]) {
-  double u[4][3] = {};
-  for (int ky = 0; ky < 4; ++ky)
-    for (int kx = 0; kx < 4; ++kx)
-      for (int kz = 0; kz < 4; ++kz) {  // innermost, so that the four chains interleave
-        const int bit = kx + 4 * ky + 16 * kz;
-        if (!((p.live >> bit) & 1)) continue;
-        const std::size_t n = p.y[ky] + p.z[kz] + p.x[kx];
-        const double w = p.wx[kx] * p.wy[ky] * p.wz[kz];  // Eq. 18, as build_stencil
-        u[kz][0] += f[0][n] * w;
-        u[kz][1] += f[1][n] * w;
-        u[kz][2] += f[2][n] * w;
-      }
-  for (int c = 0; c < 3; ++c)
-    out[c] = (u[0][c] + u[1][c]) + (u[2][c] + u[3][c]);
 }
 
 // A run of points (SeparableStencil::Run): L(x) for its count + 3 columns, 8 columns at a time
@@ -505,9 +505,9 @@ void interpolate(const SeparableStencil& s, LatticeVector3 field, Vector3 at_poi
       const SeparableStencil::Point& p = s.points[k];
       double u[3];
       if (p.row)
-        interpolate_row(p, f, u);
+        interpolate_lines<true>(p, f, u);
       else
-        interpolate_nodes(p, f, u);
+        interpolate_lines<false>(p, f, u);
       for (int c = 0; c < 3; ++c)
         at_points.c[c][p.index] = u[c];
     }
