@@ -389,10 +389,10 @@ void prefetch_next_line(const lattice::real* v) {
 // live). The lanes of nodes that do not count (bits of Point::live) are cleared before the
 // product, not multiplied by 0, so that a dead node's value never enters. The mask of a line is
 // read from a table (kLineMasks), the line's cleared value and its product added in one FMA
-// (where the target has FMA): about 11 instructions a line, where widening the bits to lanes
-// and a select took 21 (docs/performance.md, part 5 (13)). No branch on the bits: node by node,
-// skipping the nodes that do not count, the 468 wrapping points of the paper's pipe (2.5 %)
-// took about a sixth of the interpolation's time (part 5 (22)).
+// (where the target has FMA): about 11 instructions a line of a Row point, where widening the
+// bits to lanes and a select took 21 (docs/performance.md, part 5 (13)). No branch on the bits:
+// taken node by node, skipping the nodes that do not count, the 468 wrapping points of the
+// paper's pipe (2.5 % of its points) made the interpolation 3-6 % slower (part 5 (22)).
 template <bool Row>
 void interpolate_lines(const SeparableStencil::Point& p, const lattice::real* const f[3],
                        double out[3]) {

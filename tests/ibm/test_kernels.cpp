@@ -261,7 +261,7 @@ TEST(SeparableStencil, InterpolatesAsTheStencil) {
   p.z.push_back(7.5);
   const Stencil s = build_stencil(g, p.x, p.y, p.z, Kernel::peskin4);
   const SeparableStencil sep = build_separable_stencil(g, p.x, p.y, p.z);
-  std::size_t rows = 0;  // points taken as lines of 4 nodes along x; the others node by node
+  std::size_t rows = 0;  // points whose x nodes are a line of 4 (the others' loaded one by one)
   for (const SeparableStencil::Point& q : sep.points)
     rows += q.row ? 1 : 0;
   EXPECT_GT(rows, 250u);

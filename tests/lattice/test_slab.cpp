@@ -91,6 +91,12 @@ TEST(Slab, InterpolationSharesAddUpAndSpreadingStaysOwned) {
     g.nx = g.slab.count + 2;
     std::vector<double> u, part(x.size()), part_sep(x.size()), scratch(x.size());
     fill(g, nxw, u);
+    // The ghost planes (another slab's nodes) NaN: neither stencil form may read them, and the
+    // separable form's points with another slab's nodes load their value at local x = 0, the
+    // lane cleared.
+    for (int zz = 0; zz < g.nz; ++zz)
+      for (int yy = 0; yy < g.ny; ++yy)
+        u[g.index(0, yy, zz)] = u[g.index(g.nx - 1, yy, zz)] = std::nan("");
     const ibm::Stencil s = ibm::build_stencil(g, x, y, z, ibm::Kernel::peskin4);
     ibm::interpolate(s, {{u.data(), u.data(), u.data()}},
                      {{part.data(), scratch.data(), scratch.data()}});
