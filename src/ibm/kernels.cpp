@@ -352,24 +352,26 @@ constexpr LineMasks line_masks() {
 }
 constexpr LineMasks kLineMasks = line_masks();
 
-// Four consecutive values of a field, in double, the lanes that do not count cleared (as bits:
-// a NaN there is cleared too), times w added to u. (By reference: a vector type returned by
-// value changes the ABI without AVX.) Loaded as one vector: copied into an array and then built
-// from its elements, GCC stored the line to the stack in two 16-byte halves and read it back as
-// 32 bytes, a store that cannot be forwarded to the load: on AMD Zen 3 the interpolation took
-// 5 ms a step instead of 0.9 (docs/performance.md, part 5 (11)).
+// u += w times the values, the lanes that do not count cleared (as bits: a NaN there is cleared
+// too). (By reference: a vector type returned by value changes the ABI without AVX.)
+void add_masked(Packed& u, const Packed& values, const Packed& w, const Lanes& live) {
+  u += (Packed)((Lanes)values & live) * w;
+}
+// As add_masked for four consecutive values of a field, in double. Loaded as one vector: copied
+// into an array and then built from its elements, GCC stored the line to the stack in two
+// 16-byte halves and read it back as 32 bytes, a store that cannot be forwarded to the load: on
+// AMD Zen 3 the interpolation took 5 ms a step instead of 0.9 (docs/performance.md, part 5 (11)).
 void add_line(Packed& u, const lattice::real* v, const Packed& w, const Lanes& live) {
   RealLine r;
   std::memcpy(&r, v, sizeof r);
-  const Lanes line = (Lanes)__builtin_convertvector(r, Packed) & live;
-  u += (Packed)line * w;
+  add_masked(u, __builtin_convertvector(r, Packed), w, live);
 }
 
-// As add_line for the 4 values v[x[0]], .., v[x[3]] (any nodes along x).
+// As add_masked for the 4 values v[x[0]], .., v[x[3]] (any nodes along x; built in registers).
 void add_nodes(Packed& u, const lattice::real* v, const std::uint32_t (&x)[4], const Packed& w,
                const Lanes& live) {
-  const Packed r = {double(v[x[0]]), double(v[x[1]]), double(v[x[2]]), double(v[x[3]])};
-  u += (Packed)((Lanes)r & live) * w;
+  add_masked(u, Packed{double(v[x[0]]), double(v[x[1]]), double(v[x[2]]), double(v[x[3]])}, w,
+             live);
 }
 
 // The cache line after the one at v. The points go in the order of their first node, so that
