@@ -105,6 +105,31 @@ Box::Box(const lattice::Slab& s, int ny_, int nz_, Face fy, Face fz)
   set_dead({});
 }
 
+namespace {
+// The short edge runs of r into windows within [lo, hi), each node in one window: a window
+// begins at the first node no window holds yet (or ends at hi).
+void make_windows(Row& r, int lo, int hi) {
+  constexpr int w = Row::kWindow;
+  if (hi - lo < w) return;
+  std::vector<Row::EdgeRun> longer;
+  for (const Row::EdgeRun& e : r.edge_runs) {
+    if (e.end - e.begin >= w) {
+      longer.push_back(e);
+      continue;
+    }
+    for (int x = e.begin; x < e.end; ++x) {
+      if (r.windows.empty() || x >= r.windows.back().x + w) {
+        Row::Window next{std::max(lo, std::min(x, hi - w)), {}};
+        std::fill(std::begin(next.dead), std::end(next.dead), Row::kNotInWindow);
+        r.windows.push_back(next);
+      }
+      r.windows.back().dead[x - r.windows.back().x] = e.dead;
+    }
+  }
+  r.edge_runs = std::move(longer);
+}
+}  // namespace
+
 void Box::set_dead(std::vector<unsigned char> mask) {
   dead = std::move(mask);
   rows.assign(std::size_t(ny) * nz, Row{});
@@ -151,6 +176,7 @@ void Box::set_dead(std::vector<unsigned char> mask) {
           run_start = -1;
         }
       }
+      make_windows(r, std::max(1, x_begin()), std::min(nx - 1, x_end()));
     }
 }
 

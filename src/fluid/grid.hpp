@@ -48,6 +48,20 @@ struct Row {
     std::uint16_t dead;
   };
   std::vector<EdgeRun> edge_runs, edge_wrap;
+  // The edge nodes of runs shorter than kWindow (where a constriction's wall crosses the rows,
+  // most are runs of 1 or 2 nodes, each of another pattern), not in edge_runs: in windows of
+  // kWindow consecutive nodes, which the fast kernel takes as one vector, lane by lane with the
+  // lane's own pattern of dead neighbours. A lane whose pattern has bit 0 (kNotInWindow) is not
+  // computed there: a dead node, a bulk node, or another window's or run's. A window lies in
+  // [1, nx - 1) and in the owned planes, so that its lanes' neighbours along x are in its row;
+  // where no window fits (nx < kWindow + 2), the short runs stay in edge_runs.
+  static constexpr int kWindow = 8;
+  static constexpr std::uint16_t kNotInWindow = 1;
+  struct Window {
+    int x;  // the first lane's
+    std::uint16_t dead[kWindow];
+  };
+  std::vector<Window> windows;
   bool all_dead() const { return runs.empty() && edge.empty(); }  // no node of it carries flow
 };
 

@@ -553,23 +553,27 @@ void for_rows(const Box& box, const StencilFields& in, Fn&& fn) {
 // node(n, nb) at every live node n of the box, nb(I) its finite-difference neighbours; dead(n)
 // at the dead nodes if dead_too. The bulk of each row is one vectorised loop. in: the fields
 // whose neighbours node reads (for_rows' blocks and prefetches).
-// With bulk0 given, bulk0(row, t, x0, x1) takes the runs of nodes with no dead neighbour (away
-// from the periodic x ends) instead (t: the row's FdRow, row: the index of its x = 0).
-template <class Node, class Dead, class Bulk0 = std::nullptr_t>
+// With bulk0 given, bulk0(row, u, x0, x1, pattern) takes the runs of nodes away from the
+// periodic x ends instead: those with no dead neighbour (pattern 0, u the row's FdRow) and the
+// runs of edge nodes (Row::EdgeRun: pattern their dead neighbours, u the FdRow with_dead). row:
+// the index of the row's x = 0. Edge runs by GCC's vectorised loop over node took 2.3 times as
+// long a node as the bulk in the paper's pipe, a fifth of its fluid step for a tenth of its
+// nodes (docs/performance.md, part 5 (23)).
+// window(row, t, w) takes the windows of the row (Row::windows; t its FdRow), which without
+// bulk0 go node by node.
+template <class Node, class Dead, class Bulk0 = std::nullptr_t, class Window = std::nullptr_t>
 void for_fd_nodes(const Box& box, const StencilFields& in, Node&& node, Dead&& dead, bool dead_too,
-                  Bulk0&& bulk0 = nullptr) {
+                  Bulk0&& bulk0 = nullptr, Window&& window = nullptr) {
   for_rows(box, in, [&](int y, int z) {
     const FdRow t(box, y, z);
     const std::size_t row = box.index(0, y, z);
     const Row& r = box.row(y, z);
     auto bulk = [&](int x0, int x1, std::uint16_t pattern) __attribute__((always_inline)) {
-      if constexpr (!std::is_same_v<std::decay_t<Bulk0>, std::nullptr_t>) {
-        if (pattern == 0) {
-          bulk0(row, t, x0, x1);
-          return;
-        }
-      }
       const FdRow u = pattern == 0 ? t : t.with_dead(pattern, row);
+      if constexpr (!std::is_same_v<std::decay_t<Bulk0>, std::nullptr_t>) {
+        bulk0(row, u, x0, x1, pattern);
+        return;
+      }
 #pragma omp simd
       for (int x = x0; x < x1; ++x)
         node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
@@ -596,6 +600,21 @@ void for_fd_nodes(const Box& box, const StencilFields& in, Node&& node, Dead&& d
     }
     for (const Row::EdgeRun& e : r.edge_runs)
       bulk(e.begin, e.end, e.dead);
+    for (const Row::Window& w : r.windows) {
+      if constexpr (!std::is_same_v<std::decay_t<Window>, std::nullptr_t>) {
+        window(row, t, w);
+      } else {
+        for (int j = 0; j < Row::kWindow; ++j)
+          if (w.dead[j] != Row::kNotInWindow) {
+            const FdRow u = t.with_dead(w.dead[j], row);
+            const std::size_t x = std::size_t(w.x + j);
+            node(
+                row + x, [&](int i) __attribute__((always_inline)) {
+                  return FdNeighbour{u.at[i] + x, u.sign[i]};
+                });
+          }
+      }
+    }
     for (const Row::EdgeRun& e : r.edge_wrap)
       end(e.begin, e.dead);
     if (dead_too)
@@ -648,99 +667,197 @@ RBCFLOW_INLINE void store(real* p, const typename Lanes<L>::D& v) {
 RBCFLOW_INLINE const real* at_offset(const real* p, std::size_t bytes) {
   return reinterpret_cast<const real*>(reinterpret_cast<const char*>(p) + bytes);
 }
-// lanes(x) for x = x0, x0 + L, ... of a run with no dead neighbour; its last nodes, fewer than
-// L, taken with the nodes before them as the run's last L (those computed twice, the same
-// values); a run shorter than L node by node.
-template <int L, class Lanes, class Node>
-RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, Lanes&& lanes,
-                               Node&& node) {
+// Which lanes of a vector of nodes a pass computes, and what a lane's dead neighbours read.
+// AllLanes: every lane, with no dead neighbour but those its FdRow points at the node itself (a
+// run of one pattern, FdRow::with_dead). WindowLanes: the L lanes from a window of
+// Row::windows, each with its own pattern: a dead neighbour's value is the node's own, u
+// reversed (stand_in), as fd_neighbour gives, and the lanes not in the window keep the values
+// their fields hold (put blends them in: a node of the same row, which the same thread takes).
+struct AllLanes {
+  template <class V>
+  RBCFLOW_INLINE V neighbour(int, const V& v, const V&) const {
+    return v;
+  }
+  template <int L>
+  RBCFLOW_INLINE void put(real* p, const typename Lanes<L>::D& v) const {
+    store<L>(p, v);
+  }
+};
+// L lanes' patterns (U) and the same as lanes of 64 bits, a double's (M).
+template <int L>
+struct LaneBits;
+template <>
+struct LaneBits<4> {
+  using U = std::uint16_t __attribute__((vector_size(4 * sizeof(std::uint16_t))));
+  using M = std::int64_t __attribute__((vector_size(4 * sizeof(std::int64_t))));
+};
+template <>
+struct LaneBits<8> {
+  using U = std::uint16_t __attribute__((vector_size(8 * sizeof(std::uint16_t))));
+  using M = std::int64_t __attribute__((vector_size(8 * sizeof(std::int64_t))));
+};
+template <int L>
+struct WindowLanes {
+  using M = typename LaneBits<L>::M;
+  M bits;  // the lanes' patterns
+  explicit WindowLanes(const std::uint16_t* dead) {
+    typename LaneBits<L>::U u;
+    std::memcpy(&u, dead, sizeof u);
+    bits = __builtin_convertvector(u, M);
+  }
+  // v, or stand_in in the lanes whose neighbour along c_i is dead.
+  template <class V>
+  RBCFLOW_INLINE V neighbour(int i, const V& v, const V& stand_in) const {
+    return (bits & (std::int64_t(1) << i)) != 0 ? stand_in : v;
+  }
+  template <int L2>
+  RBCFLOW_INLINE void put(real* p, const typename Lanes<L2>::D& v) const {
+    static_assert(L2 == L);
+    typename Lanes<L>::D old;
+    load<L, false>(old, p);
+    store<L>(p, (bits & std::int64_t(Row::kNotInWindow)) == 0 ? v : old);
+  }
+};
+// f(x, WindowLanes<L>) for each vector of L lanes of window w that holds a node of it (L divides
+// Row::kWindow).
+template <int L, class F>
+RBCFLOW_INLINE void window_vectors(const Row::Window& w, F&& f) {
+  static_assert(Row::kWindow % L == 0);
+  for (int j = 0; j < Row::kWindow; j += L)
+    if (std::any_of(w.dead + j, w.dead + j + L,
+                    [](std::uint16_t b) { return b != Row::kNotInWindow; }))
+      f(w.x + j, WindowLanes<L>(w.dead + j));
+}
+
+// lanes(x) for x = x0, x0 + L, ... of a run [x0, x1); its last nodes, fewer than L, taken with
+// the nodes before them as the run's last L (those computed twice: each node's value is its
+// own, the same bits); one(x) for each node of a run shorter than L.
+template <int L, class Lanes, class One>
+RBCFLOW_INLINE void in_vectors(int x0, int x1, Lanes&& lanes, One&& one) {
   if (x1 - x0 < L) {  // too short for a vector
     for (int x = x0; x < x1; ++x)
-      node(row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
-        return FdNeighbour{t.at[i] + std::size_t(x), t.sign[i]};
-      });
+      one(x);
     return;
   }
   int x = x0;
   for (; x + L <= x1; x += L)
     lanes(x);
-  if (x < x1) lanes(x1 - L);  // the last L again: each node's value is its own, the same bits
+  if (x < x1) lanes(x1 - L);
+}
+// in_vectors for a run of a finite-difference pass, whose neighbours are t's: a run shorter
+// than L by node(n, nb).
+template <int L, class Lanes, class Node>
+RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, Lanes&& lanes,
+                               Node&& node) {
+  in_vectors<L>(
+      x0, x1, lanes, [&](int x) __attribute__((always_inline)) {
+        node(
+            row + std::size_t(x), [&](int i) __attribute__((always_inline)) {
+              return FdNeighbour{t.at[i] + std::size_t(x), t.sign[i]};
+            });
+      });
 }
 
 // The gradient of phi, chem and mu (phi_derivatives_at, the same operations in the same order)
-// on a run of a row with no dead neighbour: each neighbour's phi loaded once (GCC folded it into
-// each of the 2 to 4 sums it enters: 51 loads a 4-node step, 20 so).
+// at the L nodes from x of a row, the lanes of `lanes` (AllLanes, WindowLanes): each
+// neighbour's phi loaded once (GCC folded it into each of the 2 to 4 sums it enters: 51 loads a
+// 4-node step, 20 so).
+template <int L, class Mask>
+RBCFLOW_INLINE void phi_lanes(const FluidParams& p, const In f, const DerivedView<real> d,
+                              const FdRow& t, std::size_t row, int x, const Mask& lanes) {
+  using V = typename Lanes<L>::D;
+  const std::size_t n = row + std::size_t(x);
+  V phi;
+  load<L>(phi, f.phi + n);
+  V sum = {}, gx = sum, gy = sum, gz = sum;
+  for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    const real* q = f.phi + (t.at[I] + std::size_t(x));
+    asm("" : "+r"(q));
+    V ph;
+    load<L>(ph, q);
+    ph = lanes.neighbour(I, ph, phi);
+    sum += ph;
+    add_c<lattice::cx[I]>(gx, ph);  // Eq. 15 (times 10)
+    add_c<lattice::cy[I]>(gy, ph);
+    add_c<lattice::cz[I]>(gz, ph);
+  });
+  gx *= 0.1;
+  gy *= 0.1;
+  gz *= 0.1;
+  const V lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
+  const V grad2 = gx * gx + gy * gy + gz * gz;
+  lanes.template put<L>(d.gx + n, gx);
+  lanes.template put<L>(d.gy + n, gy);
+  lanes.template put<L>(d.gz + n, gz);
+  lanes.template put<L>(
+      d.chem + n, p0_of(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
+  lanes.template put<L>(d.mu + n, viscosity_of(p, phi));
+}
+// phi_lanes on a run of one pattern of dead neighbours (t's), L nodes at a time.
 template <class Node>
 RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const DerivedView<real> d,
                                   const FdRow& t, std::size_t row, int x0, int x1, Node&& node) {
   constexpr int L = kDerivativeLanes;
-  using V = typename Lanes<L>::D;
   auto lanes = [&](int x) __attribute__((always_inline)) {
-    V sum = {}, gx = sum, gy = sum, gz = sum;
-    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
-      constexpr int I = decltype(ic)::value;
-      const real* q = f.phi + (t.at[I] + std::size_t(x));
-      asm("" : "+r"(q));
-      V ph;
-      load<L>(ph, q);
-      sum += ph;
-      add_c<lattice::cx[I]>(gx, ph);  // Eq. 15 (times 10)
-      add_c<lattice::cy[I]>(gy, ph);
-      add_c<lattice::cz[I]>(gz, ph);
-    });
-    const std::size_t n = row + std::size_t(x);
-    V phi;
-    load<L>(phi, f.phi + n);
-    gx *= 0.1;
-    gy *= 0.1;
-    gz *= 0.1;
-    const V lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
-    const V grad2 = gx * gx + gy * gy + gz * gz;
-    store<L>(d.gx + n, gx);
-    store<L>(d.gy + n, gy);
-    store<L>(d.gz + n, gz);
-    store<L>(d.chem + n,
-           p0_of(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
-    store<L>(d.mu + n, viscosity_of(p, phi));
+    phi_lanes<L>(p, f, d, t, row, x, AllLanes{});
   };
   vector_run<L>(t, row, x0, x1, lanes, node);
 }
 
-// S by Eq. 15 (velocity_derivatives_at, the same operations in the same order) on a run of a
-// row with no dead neighbour: u's three fields at one index a neighbour, from their own first
-// elements (kept in registers). AllPlus: every sign 1 (a row away from the box walls), u * 1
-// being u.
+// S by Eq. 15 (velocity_derivatives_at, the same operations in the same order) at the L nodes
+// from x of a row, the lanes of `lanes`: u's three fields at one index a neighbour, from their
+// own first elements (kept in registers). AllPlus: every sign 1 (a row away from the box walls),
+// u * 1 being u.
+template <int L, bool AllPlus, class Mask>
+RBCFLOW_INLINE void velocity_lanes(const In f, const DerivedView<real> d, const FdRow& t,
+                                   std::size_t row, int x, const Mask& lanes) {
+  using V = typename Lanes<L>::D;
+  const std::size_t n = row + std::size_t(x);
+  V mx = {}, my = {}, mz = {};  // u reversed: a dead neighbour's stand-in (windows only)
+  if constexpr (!std::is_same_v<Mask, AllLanes>) {
+    load<L, false>(mx, f.ux + n);
+    load<L, false>(my, f.uy + n);
+    load<L, false>(mz, f.uz + n);
+    mx = -mx;
+    my = -my;
+    mz = -mz;
+  }
+  V sxx = {}, syy = sxx, szz = sxx, sxy = sxx, sxz = sxx, syz = sxx;
+  for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    // The neighbour's offset in bytes through the asm (an index there would be scaled by a
+    // shift of its own at every neighbour).
+    std::size_t b = (t.at[I] + std::size_t(x)) * sizeof(real);
+    asm("" : "+r"(b));
+    V ux, uy, uz;
+    load<L>(ux, at_offset(f.ux, b));
+    load<L>(uy, at_offset(f.uy, b));
+    load<L>(uz, at_offset(f.uz, b));
+    if constexpr (!AllPlus) {
+      ux = t.sign[I] * ux;
+      uy = t.sign[I] * uy;
+      uz = t.sign[I] * uz;
+    }
+    ux = lanes.neighbour(I, ux, mx);
+    uy = lanes.neighbour(I, uy, my);
+    uz = lanes.neighbour(I, uz, mz);
+    add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
+  });
+  lanes.template put<L>(d.sxx + n, sxx * 0.1);
+  lanes.template put<L>(d.syy + n, syy * 0.1);
+  lanes.template put<L>(d.szz + n, szz * 0.1);
+  lanes.template put<L>(d.sxy + n, sxy * 0.1);
+  lanes.template put<L>(d.sxz + n, sxz * 0.1);
+  lanes.template put<L>(d.syz + n, syz * 0.1);
+}
+// velocity_lanes on a run of one pattern of dead neighbours (t's), L nodes at a time.
 template <bool AllPlus, class Node>
 RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, const FdRow& t,
                                        std::size_t row, int x0, int x1, Node&& node) {
   constexpr int L = kDerivativeLanes;
-  using V = typename Lanes<L>::D;
   auto lanes = [&](int x) __attribute__((always_inline)) {
-    V sxx = {}, syy = sxx, szz = sxx, sxy = sxx, sxz = sxx, syz = sxx;
-    for_directions<1>([&](auto ic) __attribute__((always_inline)) {
-      constexpr int I = decltype(ic)::value;
-      // The neighbour's offset in bytes through the asm (an index there would be scaled by a
-      // shift of its own at every neighbour).
-      std::size_t b = (t.at[I] + std::size_t(x)) * sizeof(real);
-      asm("" : "+r"(b));
-      V ux, uy, uz;
-      load<L>(ux, at_offset(f.ux, b));
-      load<L>(uy, at_offset(f.uy, b));
-      load<L>(uz, at_offset(f.uz, b));
-      if constexpr (!AllPlus) {
-        ux = t.sign[I] * ux;
-        uy = t.sign[I] * uy;
-        uz = t.sign[I] * uz;
-      }
-      add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
-    });
-    const std::size_t n = row + std::size_t(x);
-    store<L>(d.sxx + n, sxx * 0.1);
-    store<L>(d.syy + n, syy * 0.1);
-    store<L>(d.szz + n, szz * 0.1);
-    store<L>(d.sxy + n, sxy * 0.1);
-    store<L>(d.sxz + n, sxz * 0.1);
-    store<L>(d.syz + n, syz * 0.1);
+    velocity_lanes<L, AllPlus>(f, d, t, row, x, AllLanes{});
   };
   vector_run<L>(t, row, x0, x1, lanes, node);
 }
@@ -817,6 +934,46 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
   }
 }
 
+// viscous_force_at's sums in short vectors at the L nodes from x of a row, the lanes of `lanes`,
+// for the nodes next to dead ones, whose dead neighbours are the node itself, so that the bulk's
+// columns do not hold: each neighbour's mu and S from its own address in the block (at the
+// stride S), the same operations in the same order, so the same bits.
+template <int L, std::ptrdiff_t S, class Mask>
+RBCFLOW_INLINE void viscous_lanes(const real* block, real* vxp, real* vyp, real* vzp,
+                                  const FdRow& t, std::size_t row, int x, const Mask& lanes) {
+  using V = typename Lanes<L>::D;
+  const std::size_t n = row + std::size_t(x);
+  V own[7] = {};  // the node's mu and S: a dead neighbour's stand-in (windows only)
+  if constexpr (!std::is_same_v<Mask, AllLanes>)
+    for (int field = 0; field < 7; ++field)
+      load<L, false>(own[field], block + n + field * S);
+  const real* q[Q];
+  for_directions<1>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    q[I] = block + (t.at[I] + std::size_t(x));
+    asm("" : "+r"(q[I]));
+  });
+  auto at = [&](int direction, int field) __attribute__((always_inline)) {
+    V v;
+    load<L, false>(v, q[direction] + field * S);
+    return lanes.neighbour(direction, v, own[field]);
+  };
+  auto column = [&](auto side) __attribute__((always_inline)) {
+    constexpr int Sx = decltype(side)::value;
+    return viscous_column<V>([&](int k, int field) __attribute__((always_inline)) {
+      return at(kColumnDirection<Sx>[k], field);
+    });
+  };
+  const ViscousColumn<V> cp = column(std::integral_constant<int, 1>{});
+  const ViscousColumn<V> cm = column(std::integral_constant<int, -1>{});
+  const std::array<V, 3> f = viscous_faces<V>([&](int k, int field) __attribute__((always_inline)) {
+    return at(kFaceDirection[k], field);
+  });
+  lanes.template put<L>(vxp + n, viscous_sum(cp.px, cm.px, cp.qx, cm.qx, f[0]));
+  lanes.template put<L>(vyp + n, viscous_sum(cp.py, cm.py, cp.qy, cm.qy, f[1]));
+  lanes.template put<L>(vzp + n, viscous_sum(cp.pz, cm.pz, cp.qz, cm.qz, f[2]));
+}
+
 }  // namespace
 
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fields,
@@ -838,17 +995,33 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
         d.mu[n] = viscosity(p, phi);
       },
       !derived.dead_derivatives,
-      [&](std::size_t row, const FdRow& t, int x0, int x1)
-          __attribute__((always_inline)) { phi_block_run(p, f, d, t, row, x0, x1, phi_node); });
+      [&](std::size_t row, const FdRow& t, int x0, int x1, std::uint16_t)
+          __attribute__((always_inline)) { phi_block_run(p, f, d, t, row, x0, x1, phi_node); },
+      [&](std::size_t row, const FdRow& t, const Row::Window& w) __attribute__((always_inline)) {
+        window_vectors<kDerivativeLanes>(
+            w, [&](int x, const auto& lanes) __attribute__((always_inline)) {
+              phi_lanes<kDerivativeLanes>(p, f, d, t, row, x, lanes);
+            });
+      });
   for_fd_nodes(
       box, StencilFields{f.ux, f.uy, f.uz}, velocity_node,
       [&](std::size_t n) { d.sxx[n] = d.syy[n] = d.szz[n] = d.sxy[n] = d.sxz[n] = d.syz[n] = 0.0; },
       !derived.dead_derivatives,
-      [&](std::size_t row, const FdRow& t, int x0, int x1) __attribute__((always_inline)) {
-        if (t.all_plus)
-          velocity_block_run<true>(f, d, t, row, x0, x1, velocity_node);
-        else
-          velocity_block_run<false>(f, d, t, row, x0, x1, velocity_node);
+      [&](std::size_t row, const FdRow& t, int x0, int x1, std::uint16_t)
+          __attribute__((always_inline)) {
+            if (t.all_plus)
+              velocity_block_run<true>(f, d, t, row, x0, x1, velocity_node);
+            else
+              velocity_block_run<false>(f, d, t, row, x0, x1, velocity_node);
+          },
+      [&](std::size_t row, const FdRow& t, const Row::Window& w) __attribute__((always_inline)) {
+        window_vectors<kDerivativeLanes>(
+            w, [&](int x, const auto& lanes) __attribute__((always_inline)) {
+              if (t.all_plus)
+                velocity_lanes<kDerivativeLanes, true>(f, d, t, row, x, lanes);
+              else
+                velocity_lanes<kDerivativeLanes, false>(f, d, t, row, x, lanes);
+            });
       });
   derived.dead_derivatives = true;
 }
@@ -864,8 +1037,24 @@ void compute_viscous_force(const Box& box, Derived& derived) {
     const real* block = derived.viscous_in.field(0);
     for_fd_nodes(
         box, in, node, dead, !derived.dead_viscous,
-        [&](std::size_t row, const FdRow& t, int x0, int x1) __attribute__((always_inline)) {
-          viscous_block_run<kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x0, x1, node);
+        [&](std::size_t row, const FdRow& t, int x0, int x1, std::uint16_t pattern)
+            __attribute__((always_inline)) {
+              if (pattern == 0) {
+                viscous_block_run<kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x0, x1, node);
+                return;
+              }
+              auto lanes = [&](int x) __attribute__((always_inline)) {
+                viscous_lanes<kViscousLanes, kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x,
+                                                           AllLanes{});
+              };
+              vector_run<kViscousLanes>(t, row, x0, x1, lanes, node);
+            },
+        [&](std::size_t row, const FdRow& t, const Row::Window& w) __attribute__((always_inline)) {
+          window_vectors<kViscousLanes>(
+              w, [&](int x, const auto& lanes) __attribute__((always_inline)) {
+                viscous_lanes<kViscousLanes, kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x,
+                                                           lanes);
+              });
         });
   } else {  // the block packed (fields too large for kBlockStride, or the reservation refused)
     for_fd_nodes(box, in, node, dead, !derived.dead_viscous);
@@ -1141,6 +1330,31 @@ RBCFLOW_INLINE void pull_node(const Out next, std::size_t n, std::ptrdiff_t gs, 
 
 // 4 lanes (256 bits) for collide's pull: 2-3 % faster than 8 on Zen 5, its loads all unaligned.
 constexpr int kPullLanes = 4;
+// pull_node at the L nodes from n in explicit short vectors, the lanes of `lanes` (AllLanes,
+// WindowLanes): src(ic, f, g) loads the populations f_I and g_I that arrive, body(ic) the body
+// force g_I gains. The same sums in the same order, so the same bits.
+template <int L, bool Body, class Src, class BodyOf, class Mask>
+RBCFLOW_INLINE void pull_lanes(const Out next, std::size_t n, Src&& src, BodyOf&& body,
+                               const Mask& lanes) {
+  using V = typename Lanes<L>::D;
+  V phi = {}, p = {}, ux = {}, uy = {}, uz = {};
+  for_directions<0>([&](auto ic) __attribute__((always_inline)) {
+    constexpr int I = decltype(ic)::value;
+    V f, g;
+    src(ic, f, g);
+    phi += f;
+    if constexpr (Body) g += body(ic);
+    p += g;
+    add_c<lattice::cx[I]>(ux, g);
+    add_c<lattice::cy[I]>(uy, g);
+    add_c<lattice::cz[I]>(uz, g);
+  });
+  lanes.template put<L>(next.phi + n, phi);
+  lanes.template put<L>(next.p + n, p * (1.0 / 3.0));
+  lanes.template put<L>(next.ux + n, ux);
+  lanes.template put<L>(next.uy + n, uy);
+  lanes.template put<L>(next.uz + n, uz);
+}
 // The pull of a run with no dead neighbour in a row away from the walls of the box, none of its
 // populations bounced back, at a stride S known at compile time: the sources of direction I lie
 // at a constant offset, (2 Q (-c_y) + I) S - c_x, from the row's own slot in plane z - c_z
@@ -1163,42 +1377,50 @@ RBCFLOW_INLINE void pull_interior(const StreamConstants& k, const Out next, std:
     const double* b1 = own[1] + x;
     const double* b2 = own[2] + x;
     asm("" : "+r"(b0), "+r"(b1), "+r"(b2));
-    V phi = {}, p = {}, ux = {}, uy = {}, uz = {};
-    for_directions<0>([&](auto ic) __attribute__((always_inline)) {
-      constexpr int I = decltype(ic)::value, cz = lattice::cz[I];
-      const double* const q = (cz == 1 ? b0 : (cz == 0 ? b1 : b2)) + offset(ic);
-      V f, g;
-      std::memcpy(&f, q, sizeof f);
-      std::memcpy(&g, q + gs, sizeof g);
-      phi += f;
-      if constexpr (Body) g += k.cb[I];
-      p += g;
-      add_c<lattice::cx[I]>(ux, g);
-      add_c<lattice::cy[I]>(uy, g);
-      add_c<lattice::cz[I]>(uz, g);
-    });
-    const std::size_t n = row + std::size_t(x);
-    store<L>(next.phi + n, phi);
-    store<L>(next.p + n, p * (1.0 / 3.0));
-    store<L>(next.ux + n, ux);
-    store<L>(next.uy + n, uy);
-    store<L>(next.uz + n, uz);
+    pull_lanes<L, Body>(
+        next, row + std::size_t(x),
+        [&](auto ic, V& f, V& g) __attribute__((always_inline)) {
+          constexpr int cz = lattice::cz[decltype(ic)::value];
+          const double* const q = (cz == 1 ? b0 : (cz == 0 ? b1 : b2)) + offset(ic);
+          std::memcpy(&f, q, sizeof f);
+          std::memcpy(&g, q + gs, sizeof g);
+        },
+        [&](auto ic) __attribute__((always_inline)) { return k.cb[decltype(ic)::value]; },
+        AllLanes{});
   };
-  if (x1 - x0 < L) {  // too short for a vector
-    for (int x = x0; x < x1; ++x)
-      pull_node<Body>(
-          next, row + std::size_t(x), gs,
-          [&](auto ic) __attribute__((always_inline)) {
-            constexpr int cz = lattice::cz[decltype(ic)::value];
-            return own[1 - cz] + (offset(ic) + x);
-          },
-          [&](auto ic) __attribute__((always_inline)) { return k.cb[decltype(ic)::value]; });
-    return;
+  in_vectors<L>(
+      x0, x1, lanes, [&](int x) __attribute__((always_inline)) {
+        pull_node<Body>(
+            next, row + std::size_t(x), gs,
+            [&](auto ic) __attribute__((always_inline)) {
+              constexpr int cz = lattice::cz[decltype(ic)::value];
+              return own[1 - cz] + (offset(ic) + x);
+            },
+            [&](auto ic) __attribute__((always_inline)) { return k.cb[decltype(ic)::value]; });
+      });
+}
+
+// Per direction, where the arrivals of the nodes of row (y, z) whose dead neighbours are `dead`
+// come from (pf[i] + x, and g at gs after it) and the body force they gain.
+RBCFLOW_INLINE void pull_sources(const Box& box, const StreamConstants& k, int y, int z,
+                                 std::uint16_t dead, const std::array<int, 3>& planes,
+                                 Populations& pop, const double* (&pf)[Q], double (&body)[Q]) {
+  const int own = y - pop.ya + 1;
+  for (int i = 0; i < Q; ++i) {
+    const int cx = lattice::cx[i], cy = lattice::cy[i], cz = lattice::cz[i];
+    // Half-way bounce-back at a wall of the box or from a dead node (its source x - c_i is the
+    // neighbour along c_opposite, bit `opposite` of `dead`): the population that left this node
+    // along -c_i, without body force (model.md §3).
+    const bool wall = box.y.outside(y, -cy) || box.z.outside(z, -cz) ||
+                      ((dead >> lattice::opposite[i]) & 1u) != 0;
+    if (wall) {
+      pf[i] = pop.at(planes[1], own, lattice::opposite[i]);
+      body[i] = 0.0;
+    } else {
+      pf[i] = pop.at(planes[std::size_t(1 - cz)], own - cy, i) - cx;
+      body[i] = k.cb[i];
+    }
   }
-  int x = x0;
-  for (; x + L <= x1; x += L)
-    lanes(x);
-  if (x < x1) lanes(x1 - L);  // the last L again: each node's sums are its own, the same bits
 }
 
 // The nodes [x0, x1) of row (y, z), dead: their pattern of dead neighbours: the moments of the
@@ -1224,32 +1446,76 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
       return;
     }
   }
-  // Per direction, where the arrivals of x come from (pf[x], and g at pf[x + gs]) and the body
-  // force they gain.
   const std::ptrdiff_t gs = std::ptrdiff_t(Q) * (S > 0 ? S : pop.stride);
   const double* pf[Q];
   double body[Q];
-  for (int i = 0; i < Q; ++i) {
-    const int cx = lattice::cx[i], cy = lattice::cy[i], cz = lattice::cz[i];
-    // Half-way bounce-back at a wall of the box or from a dead node (its source x - c_i is the
-    // neighbour along c_opposite, bit `opposite` of `dead`): the population that left this node
-    // along -c_i, without body force (model.md §3).
-    const bool wall = box.y.outside(y, -cy) || box.z.outside(z, -cz) ||
-                      ((dead >> lattice::opposite[i]) & 1u) != 0;
-    if (wall) {
-      pf[i] = pop.at(planes[1], own, lattice::opposite[i]);
-      body[i] = 0.0;
-    } else {
-      pf[i] = pop.at(planes[std::size_t(1 - cz)], own - cy, i) - cx;
-      body[i] = k.cb[i];
-    }
-  }
-#pragma omp simd
-  for (int x = x0; x < x1; ++x)
-    pull_node<Body>(
+  pull_sources(box, k, y, z, dead, planes, pop, pf, body);
+  // In explicit short vectors, each direction's address through an empty asm: GCC's
+  // vectorised loop over pull_node kept the 15 addresses as induction variables, moved between
+  // registers for every load (docs/performance.md, part 5 (23)).
+  constexpr int L = kPullLanes;
+  using V = typename Lanes<L>::D;
+  auto lanes = [&](int x) __attribute__((always_inline)) {
+    pull_lanes<L, Body>(
         next, row + std::size_t(x),
-        gs, [&](auto ic) __attribute__((always_inline)) { return pf[decltype(ic)::value] + x; },
-        [&](auto ic) __attribute__((always_inline)) { return body[decltype(ic)::value]; });
+        [&](auto ic, V& f, V& g) __attribute__((always_inline)) {
+          const double* q = pf[decltype(ic)::value] + x;
+          asm("" : "+r"(q));
+          std::memcpy(&f, q, sizeof f);
+          std::memcpy(&g, q + gs, sizeof g);
+        },
+        [&](auto ic) __attribute__((always_inline)) { return body[decltype(ic)::value]; },
+        AllLanes{});
+  };
+  in_vectors<L>(
+      x0, x1, lanes, [&](int x) __attribute__((always_inline)) {
+        pull_node<Body>(
+            next, row + std::size_t(x),
+            gs, [&](auto ic) __attribute__((always_inline)) { return pf[decltype(ic)::value] + x; },
+            [&](auto ic) __attribute__((always_inline)) { return body[decltype(ic)::value]; });
+      });
+}
+
+// The pull of a window of row (y, z) (Row::windows), lane by lane: a direction's arrival comes
+// from where it comes for a node with no dead neighbour, or is bounced back where the lane's
+// source along it is dead (its pattern's bit `opposite`), as pull_sources gives for a run of
+// that pattern; the same sums in the same order.
+template <int S, bool Body>
+RBCFLOW_INLINE void pull_window(const Box& box, const StreamConstants& k, const Out next,
+                                std::size_t row, int y, int z, const Row::Window& w,
+                                const std::array<int, 3>& planes, Populations& pop) {
+  const std::ptrdiff_t gs = std::ptrdiff_t(Q) * (S > 0 ? S : pop.stride);
+  const double* pf[Q];
+  double body[Q];
+  pull_sources(box, k, y, z, 0, planes, pop, pf, body);
+  const double* back[Q];  // bounced back: the population that left the node along -c_i
+  for (int i = 0; i < Q; ++i)
+    back[i] = pop.at(planes[1], y - pop.ya + 1, lattice::opposite[i]);
+  constexpr int L = kPullLanes;
+  using V = typename Lanes<L>::D;
+  window_vectors<L>(
+      w, [&](int x, const auto& lanes) __attribute__((always_inline)) {
+        pull_lanes<L, Body>(
+            next, row + std::size_t(x),
+            [&](auto ic, V& f, V& g) __attribute__((always_inline)) {
+              constexpr int I = decltype(ic)::value;
+              const double* q = pf[I] + x;
+              const double* b = back[I] + x;
+              asm("" : "+r"(q), "+r"(b));
+              V fb, gb;
+              std::memcpy(&f, q, sizeof f);
+              std::memcpy(&g, q + gs, sizeof g);
+              std::memcpy(&fb, b, sizeof fb);
+              std::memcpy(&gb, b + gs, sizeof gb);
+              f = lanes.neighbour(lattice::opposite[I], f, fb);
+              g = lanes.neighbour(lattice::opposite[I], g, gb);
+            },
+            [&](auto ic) __attribute__((always_inline)) {
+              constexpr int I = decltype(ic)::value;
+              return lanes.neighbour(lattice::opposite[I], V{} + body[I], V{});
+            },
+            lanes);
+      });
 }
 
 // pull_bulk at the row stride's compile-time value.
@@ -1259,6 +1525,16 @@ void pull_run(const Box& box, const StreamConstants& k, const Out next, std::siz
               Populations& pop) {
   with_fixed_stride(pop.stride, [&](auto fixed) {
     pull_bulk<decltype(fixed)::value, Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+  });
+}
+// pull_window likewise, for every window of the row.
+template <bool Body>
+void pull_windows(const Box& box, const StreamConstants& k, const Out next, std::size_t row, int y,
+                  int z, const std::vector<Row::Window>& windows, const std::array<int, 3>& planes,
+                  Populations& pop) {
+  with_fixed_stride(pop.stride, [&](auto fixed) {
+    for (const Row::Window& w : windows)
+      pull_window<decltype(fixed)::value, Body>(box, k, next, row, y, z, w, planes, pop);
   });
 }
 
@@ -1312,13 +1588,19 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
         const std::array<int, 3> planes = ensure_planes(box, k, f, d, z, pop);
         for (int y = ya; y < yb; ++y) {
           const std::size_t row = box.index(0, y, z);
-          over_row(box.row(y, z),
-                   [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
-                     if (body)
-                       pull_run<true>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
-                     else
-                       pull_run<false>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
-                   });
+          const Row& r = box.row(y, z);
+          over_row(
+              r, [&](int x0, int x1, std::uint16_t dead) __attribute__((always_inline)) {
+                if (body)
+                  pull_run<true>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+                else
+                  pull_run<false>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+              });
+          if (r.windows.empty()) continue;
+          if (body)
+            pull_windows<true>(box, k, next, row, y, z, r.windows, planes, pop);
+          else
+            pull_windows<false>(box, k, next, row, y, z, r.windows, planes, pop);
         }
       }
     }

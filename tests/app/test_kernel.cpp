@@ -19,6 +19,7 @@
 #include "fluid/phase_field.hpp"
 #include "fluid/two_phase.hpp"
 #include "io/case.hpp"
+#include "lattice/d3q15.hpp"
 #include "membrane/vec3.hpp"
 
 namespace {
@@ -312,15 +313,156 @@ TEST(FastKernel, EachPassAgreesWithTheReferenceNextToDeadNodes) {
     for (int y = 1; y + 1 < box.ny; ++y)
       for (const auto& [x0, x1] : box.row(y, z).runs)
         short_runs += x1 - x0 < 4;
+  std::size_t windows = 0;
+  for (const fluid::Row& r : box.rows)
+    windows += r.windows.size();
   std::printf(
-      "edge runs %zu (longest %zu nodes, %zu patterns), edge nodes at the x ends %zu, "
-      "interior runs under 4 nodes %zu\n",
-      runs, longest, patterns, wrapped, short_runs);
+      "edge runs %zu (longest %zu nodes, %zu patterns), windows of short ones %zu, edge nodes "
+      "at the x ends %zu, interior runs under 4 nodes %zu\n",
+      runs, longest, patterns, windows, wrapped, short_runs);
+  ASSERT_GT(windows, 10u);
   ASSERT_GT(short_runs, 0u);
   ASSERT_GT(runs, 10u);
   ASSERT_GT(patterns, 5u);
   ASSERT_GT(wrapped, 0u);
   expect_passes_agree(sim.fluid);
+}
+
+namespace {
+
+// Bit i of the pattern of node (x, y, z): its neighbour along c_i carries no flow.
+std::uint16_t dead_pattern(const fluid::Box& box, int x, int y, int z) {
+  std::uint16_t pattern = 0;
+  for (int i = 1; i < lattice::Q; ++i) {
+    const int xn = (x + lattice::cx[i] + box.nx) % box.nx;
+    if (box.is_dead(
+            box.index(xn, box.y.neighbour(y, lattice::cy[i]), box.z.neighbour(z, lattice::cz[i]))))
+      pattern = std::uint16_t(pattern | (1u << i));
+  }
+  return pattern;
+}
+
+// The windows' nodes back into edge runs of one node each (which every pass takes node by node).
+void without_windows(fluid::Box& box) {
+  for (fluid::Row& r : box.rows) {
+    for (const fluid::Row::Window& w : r.windows)
+      for (int j = 0; j < fluid::Row::kWindow; ++j)
+        if (w.dead[j] != fluid::Row::kNotInWindow)
+          r.edge_runs.push_back({w.x + j, w.x + j + 1, w.dead[j]});
+    r.windows.clear();
+  }
+}
+
+}  // namespace
+
+// Where the constriction's wall crosses the rows, most edge nodes are runs of 1 or 2 nodes, each
+// of another pattern: the fast kernel takes those (runs shorter than Row::kWindow) in windows of
+// 8 consecutive nodes, lane by lane. Every edge node is in exactly one of a long edge run, a
+// window's lanes and the nodes at the periodic x ends, with its own pattern; a window lies in
+// [1, nx - 1), where its lanes' neighbours along x are in the row. A row too short for a window
+// keeps its short runs.
+TEST(FastKernel, WindowsHoldEachShortEdgeRunNodeOnceWithItsPattern) {
+  const io::Case c = io::parse_case(kPipeWithCell, "kernel");
+  const app::Simulation sim = app::make_simulation(c);
+  const fluid::Box& box = sim.fluid.box;
+  std::size_t windows = 0, in_windows = 0, edge = 0;
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y) {
+      const fluid::Row& r = box.row(y, z);
+      std::vector<int> seen(std::size_t(box.nx), 0);
+      for (const fluid::Row::EdgeRun& e : r.edge_runs) {
+        EXPECT_GE(e.end - e.begin, fluid::Row::kWindow);
+        for (int x = e.begin; x < e.end; ++x) {
+          ++seen[std::size_t(x)];
+          EXPECT_EQ(e.dead, dead_pattern(box, x, y, z));
+        }
+      }
+      for (const fluid::Row::EdgeRun& e : r.edge_wrap)
+        ++seen[std::size_t(e.begin)];
+      for (const fluid::Row::Window& w : r.windows) {
+        ++windows;
+        EXPECT_GE(w.x, 1);
+        EXPECT_LE(w.x + fluid::Row::kWindow, box.nx - 1);
+        for (int j = 0; j < fluid::Row::kWindow; ++j) {
+          if (w.dead[j] == fluid::Row::kNotInWindow) continue;
+          ++seen[std::size_t(w.x + j)];
+          ++in_windows;
+          EXPECT_EQ(w.dead[j], dead_pattern(box, w.x + j, y, z));
+        }
+      }
+      for (const int x : r.edge) {
+        ++edge;
+        EXPECT_EQ(seen[std::size_t(x)], 1) << "edge node (" << x << ", " << y << ", " << z << ")";
+        seen[std::size_t(x)] = 0;
+      }
+      EXPECT_EQ(std::count(seen.begin(), seen.end(), 0), box.nx);  // no other node
+    }
+  std::printf("%zu windows hold %zu of the %zu edge nodes\n", windows, in_windows, edge);
+  EXPECT_GT(windows, 10u);
+  EXPECT_GT(in_windows, windows);  // some windows hold more than one node
+  // Rows of 9 nodes hold no window of 8 within [1, 8): their short runs stay runs.
+  fluid::Box narrow(9, 12, 12, fluid::Face::wall, fluid::Face::wall);
+  std::vector<unsigned char> dead(narrow.size(), 0);
+  for (int z = 0; z < narrow.nz; ++z)
+    for (int y = 0; y < narrow.ny; ++y)
+      for (int x = 0; x < narrow.nx; ++x)
+        dead[narrow.index(x, y, z)] = std::hypot(y - 5.5, z - 5.5) > 3.0 + 0.4 * x;
+  narrow.set_dead(dead);
+  std::size_t short_runs = 0;
+  for (const fluid::Row& r : narrow.rows) {
+    EXPECT_TRUE(r.windows.empty());
+    for (const fluid::Row::EdgeRun& e : r.edge_runs)
+      short_runs += e.end - e.begin < fluid::Row::kWindow;
+  }
+  EXPECT_GT(short_runs, 0u);
+}
+
+// The windows' vectors give each pass's node-by-node values, bit for bit: the same pipe with its
+// windows' nodes as runs of one node (node by node) against the windows, the derivatives, the
+// viscous force and collide (with a body force), after 30 steps of flow.
+TEST(FastKernel, WindowsGiveTheNodeByNodeValues) {
+  const io::Case c = io::parse_case(kPipeWithCell, "kernel");
+  app::Simulation sim = app::make_simulation(c);
+  for (int s = 0; s < 30; ++s)
+    app::time_step(sim);
+  const fluid::Fluid& fl = sim.fluid;
+  fluid::Box nodes = fl.box;
+  without_windows(nodes);
+  std::size_t moved = 0;
+  for (const fluid::Row& r : nodes.rows)
+    for (const fluid::Row::EdgeRun& e : r.edge_runs)
+      moved += e.end - e.begin == 1;
+  ASSERT_GT(moved, 50u);
+  fluid::FluidParams params = fl.params;  // with a body force, which a bounced-back g lacks
+  params.body_force = {1e-5, -2e-5, 3e-5};
+  const fluid::Box* boxes[2] = {&fl.box, &nodes};
+  std::vector<fluid::Derived> d;
+  std::vector<fluid::Fields> next;
+  for (const fluid::Box* box : boxes) {
+    d.emplace_back(box->size());
+    fluid::fast::compute_derivatives(*box, fl.params, fl.now, d.back());
+    fluid::fast::compute_viscous_force(*box, d.back());
+    next.emplace_back(box->size());
+    fluid::Fields now = fl.now;
+    fluid::copy_dead_state(*box, now, next.back());
+    fluid::fast::collide_and_stream(*box, params, fl.now, d.back(), next.back());
+  }
+  std::size_t differ = 0;
+  for (std::size_t n = 0; n < fl.box.size(); ++n) {
+    for (auto field :
+         {&fluid::Derived::sxx, &fluid::Derived::syy, &fluid::Derived::szz, &fluid::Derived::sxy,
+          &fluid::Derived::sxz, &fluid::Derived::syz, &fluid::Derived::mu})
+      differ += (d[0].*field)[n] != (d[1].*field)[n];
+    for (auto field :
+         {&fluid::Derived::gx, &fluid::Derived::gy, &fluid::Derived::gz, &fluid::Derived::chem,
+          &fluid::Derived::vx, &fluid::Derived::vy, &fluid::Derived::vz})
+      differ += (d[0].*field)[n] != (d[1].*field)[n];
+  }
+  EXPECT_EQ(differ, 0u);
+  for (auto field : {&fluid::Fields::phi, &fluid::Fields::p, &fluid::Fields::ux, &fluid::Fields::uy,
+                     &fluid::Fields::uz})
+    EXPECT_EQ(next[0].*field, next[1].*field);
+  EXPECT_GT(relative_difference(next[0].uz, fl.now.uz), 1e-6);  // the pass did change u
 }
 
 // The bulk of the finite-difference passes (4 nodes at a time in short vectors: phi_block_run,
