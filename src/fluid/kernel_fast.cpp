@@ -1427,26 +1427,17 @@ RBCFLOW_INLINE void pull_sources(const Box& box, const StreamConstants& k, int y
 // 15 populations pulled from pop (Eqs. 5-9), summed in registers in direction order and stored
 // once. Across the periodic x boundary of a whole box the pull reads the wrap columns.
 // g_I lies Q strides after f_I wherever f_I is pulled from (bounced back or not), so one address
-// a direction serves both: at a stride S known at compile time (Populations::fixed_strides, 0:
-// the row's own) g_I is a constant displacement from it, 15 addresses where there were 30, most
-// of them reloaded from the stack. Body: some direction has a body force (without one, adding
-// its zeros cost 15 loads and 15 additions for every 4 nodes). A run with no dead neighbour in a
-// row away from the walls of the box, at a compile-time stride, goes to pull_interior.
-template <int S, bool Body>
-RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
-                              std::size_t row, int y, int z, int x0, int x1, std::uint16_t dead,
-                              const std::array<int, 3>& planes, Populations& pop) {
-  const int own = y - pop.ya + 1;
-  if constexpr (S > 0) {
-    if (dead == 0 && !box.y.outside(y, 1) && !box.y.outside(y, -1) && !box.z.outside(z, 1) &&
-        !box.z.outside(z, -1)) {
-      const double* const slots[3] = {pop.at(planes[0], own, 0), pop.at(planes[1], own, 0),
-                                      pop.at(planes[2], own, 0)};
-      pull_interior<S, Body>(k, next, row, x0, x1, slots);
-      return;
-    }
-  }
-  const std::ptrdiff_t gs = std::ptrdiff_t(Q) * (S > 0 ? S : pop.stride);
+// a direction serves both (15 addresses where there were 30, most of them reloaded from the
+// stack). Body: some direction has a body force (without one, adding its zeros cost 15 loads
+// and 15 additions for every 4 nodes). Not inlined, and at the stride known at run time only:
+// these rows (at the walls of the box and of the pipe) are few, and a copy for each
+// compile-time stride doubled the sanitised build's compile time.
+template <bool Body>
+__attribute__((noinline)) void pull_general(const Box& box, const StreamConstants& k,
+                                            const Out next, std::size_t row, int y, int z, int x0,
+                                            int x1, std::uint16_t dead,
+                                            const std::array<int, 3>& planes, Populations& pop) {
+  const std::ptrdiff_t gs = std::ptrdiff_t(Q) * pop.stride;
   const double* pf[Q];
   double body[Q];
   pull_sources(box, k, y, z, dead, planes, pop, pf, body);
@@ -1476,15 +1467,34 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
       });
 }
 
+// pull_general, or pull_interior for a run with no dead neighbour in a row away from the walls
+// of the box at a stride S known at compile time (Populations::fixed_strides; 0: none).
+template <int S, bool Body>
+RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Out next,
+                              std::size_t row, int y, int z, int x0, int x1, std::uint16_t dead,
+                              const std::array<int, 3>& planes, Populations& pop) {
+  if constexpr (S > 0) {
+    if (dead == 0 && !box.y.outside(y, 1) && !box.y.outside(y, -1) && !box.z.outside(z, 1) &&
+        !box.z.outside(z, -1)) {
+      const int own = y - pop.ya + 1;
+      const double* const slots[3] = {pop.at(planes[0], own, 0), pop.at(planes[1], own, 0),
+                                      pop.at(planes[2], own, 0)};
+      pull_interior<S, Body>(k, next, row, x0, x1, slots);
+      return;
+    }
+  }
+  pull_general<Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
+}
+
 // The pull of a window of row (y, z) (Row::windows), lane by lane: a direction's arrival comes
 // from where it comes for a node with no dead neighbour, or is bounced back where the lane's
 // source along it is dead (its pattern's bit `opposite`), as pull_sources gives for a run of
-// that pattern; the same sums in the same order.
-template <int S, bool Body>
-RBCFLOW_INLINE void pull_window(const Box& box, const StreamConstants& k, const Out next,
-                                std::size_t row, int y, int z, const Row::Window& w,
-                                const std::array<int, 3>& planes, Populations& pop) {
-  const std::ptrdiff_t gs = std::ptrdiff_t(Q) * (S > 0 ? S : pop.stride);
+// that pattern; the same sums in the same order. (At the stride known at run time, as
+// pull_general.)
+template <bool Body>
+void pull_window(const Box& box, const StreamConstants& k, const Out next, std::size_t row, int y,
+                 int z, const Row::Window& w, const std::array<int, 3>& planes, Populations& pop) {
+  const std::ptrdiff_t gs = std::ptrdiff_t(Q) * pop.stride;
   const double* pf[Q];
   double body[Q];
   pull_sources(box, k, y, z, 0, planes, pop, pf, body);
@@ -1527,15 +1537,13 @@ void pull_run(const Box& box, const StreamConstants& k, const Out next, std::siz
     pull_bulk<decltype(fixed)::value, Body>(box, k, next, row, y, z, x0, x1, dead, planes, pop);
   });
 }
-// pull_window likewise, for every window of the row.
+// pull_window for every window of the row.
 template <bool Body>
 void pull_windows(const Box& box, const StreamConstants& k, const Out next, std::size_t row, int y,
                   int z, const std::vector<Row::Window>& windows, const std::array<int, 3>& planes,
                   Populations& pop) {
-  with_fixed_stride(pop.stride, [&](auto fixed) {
-    for (const Row::Window& w : windows)
-      pull_window<decltype(fixed)::value, Body>(box, k, next, row, y, z, w, planes, pop);
-  });
+  for (const Row::Window& w : windows)
+    pull_window<Body>(box, k, next, row, y, z, w, planes, pop);
 }
 
 }  // namespace
