@@ -1510,11 +1510,15 @@ void pull_window(const Box& box, const StreamConstants& k, const Out next, std::
             [&](auto ic, V& f, V& g) __attribute__((always_inline)) {
               constexpr int I = decltype(ic)::value;
               const double* q = pf[I] + x;
-              const double* b = back[I] + x;
-              asm("" : "+r"(q), "+r"(b));
-              V fb, gb;
+              asm("" : "+r"(q));
               std::memcpy(&f, q, sizeof f);
               std::memcpy(&g, q + gs, sizeof g);
+              // The rest particle stays (no source to bounce; bit 0 marks the lanes not in
+              // the window, not a dead neighbour).
+              if constexpr (I == 0) return;
+              const double* b = back[I] + x;
+              asm("" : "+r"(b));
+              V fb, gb;
               std::memcpy(&fb, b, sizeof fb);
               std::memcpy(&gb, b + gs, sizeof gb);
               f = lanes.neighbour(lattice::opposite[I], f, fb);
@@ -1522,6 +1526,7 @@ void pull_window(const Box& box, const StreamConstants& k, const Out next, std::
             },
             [&](auto ic) __attribute__((always_inline)) {
               constexpr int I = decltype(ic)::value;
+              if constexpr (I == 0) return V{} + body[0];
               return lanes.neighbour(lattice::opposite[I], V{} + body[I], V{});
             },
             lanes);
