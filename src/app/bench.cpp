@@ -400,11 +400,12 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << pipe.node_octets << " 8 or 4 at a time by the same symmetries), "
       << std::size_t(pipe.vertices) << " vertices; the whole step runs at "
       << fixed(100 * pipe.t.fluid / pipe.total, 0)
-      << " % of the fluid-only rate (its own fluid part's), and would at "
+      << " % of its own fluid part's rate, and would at "
       << fixed(100 * pipe.t.fluid / (pipe.total - pipe.t.walls + walls.bound_seconds(m)), 0)
       << " % with the wall forcing at its bound; at "
       << fixed(100 * fluid_total.seconds / pipe.total, 0)
-      << " % of the box's fluid step without walls (whose dead nodes the pipe skips); the cell's "
+      << " % of the fluid-only rate (the box's fluid step without walls, whose dead nodes the "
+      << "pipe skips); the cell's "
       << "stencil built in " << pipe.stencil_builds << " of " << o.steps
       << " steps (its weights updated in the others)\n";
 
