@@ -297,6 +297,36 @@ PipeTimes time_pipe(const BenchOptions& o) {
   return r;
 }
 
+// Item 5's scaling: the fluid step (fluid::step) on 1 thread and on `threads` in turn, each
+// timed step after an untimed one at its thread count, the order of the two alternating, so
+// that each pair saw the same state of the machine: a VM's speed moves within minutes, and
+// runs apart gave 1.07-2.41x for the same code (docs/performance.md, part 5 (22), (23)). The
+// pairs' ratios (their median and quartiles are printed); none for 1 thread.
+struct Scaling {
+  std::vector<double> ratio;  // sorted
+  double at(double q) const { return ratio[std::size_t(q * double(ratio.size() - 1) + 0.5)]; }
+};
+Scaling time_scaling(const BenchOptions& o, int threads) {
+  Scaling r;
+  if (threads < 2) return r;
+  fluid::Fluid fl = drop_in_channel(o);
+  for (long s = 0; s < o.steps; ++s) {
+    double t[2];
+    for (int i = 0; i < 2; ++i) {
+      const int k = s % 2 == 0 ? i : 1 - i;  // 0: one thread
+      omp_set_num_threads(k == 0 ? 1 : threads);
+      fluid::step(fl);
+      const auto t0 = clock_type::now();
+      fluid::step(fl);
+      t[k] = seconds_since(t0);
+    }
+    r.ratio.push_back(t[0] / t[1]);
+  }
+  omp_set_num_threads(threads);
+  std::sort(r.ratio.begin(), r.ratio.end());
+  return r;
+}
+
 std::string fixed(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
@@ -409,6 +439,14 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << "stencil built in " << pipe.stencil_builds << " of " << o.steps
       << " steps (its weights updated in the others)\n";
 
+  const Scaling scaling = time_scaling(o, threads);
+  if (!scaling.ratio.empty()) {
+    out << "\nthreads: the fluid step on 1 and " << threads << " threads in turn, "
+        << scaling.ratio.size() << " pairs: " << fixed(perf::median(scaling.ratio), 2)
+        << "x as fast on " << threads << " (the pairs' median; quartiles "
+        << fixed(scaling.at(0.25), 2) << "-" << fixed(scaling.at(0.75), 2) << ")\n";
+  }
+
   nlohmann::json j;
   j["size"] = {o.nx, o.ny, o.nz};
   j["threads"] = threads;
@@ -437,6 +475,7 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["fma_gflops"] = m.fma_gflops;
   j["loads_per_ns"] = m.loads_per_s / 1e9;
   j["fraction_of_bound_walls"] = walls.bound_seconds(m) / walls.seconds;
+  if (!scaling.ratio.empty()) j["speedup_fluid_threads"] = perf::median(scaling.ratio);
   out << j.dump() << "\n";
 }
 
