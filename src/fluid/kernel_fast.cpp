@@ -29,6 +29,7 @@
 #include <cstdint>
 #include <cstring>
 #include <initializer_list>
+#include <optional>
 #include <stdexcept>
 #include <type_traits>
 #include <utility>
@@ -569,7 +570,10 @@ void for_fd_nodes(const Box& box, const StencilFields& in, Node&& node, Dead&& d
     const std::size_t row = box.index(0, y, z);
     const Row& r = box.row(y, z);
     auto bulk = [&](int x0, int x1, std::uint16_t pattern) __attribute__((always_inline)) {
-      const FdRow u = pattern == 0 ? t : t.with_dead(pattern, row);
+      // The row's table itself for the bulk (not a copy of it a run); an edge run's of its own.
+      std::optional<FdRow> edge;
+      if (pattern != 0) edge = t.with_dead(pattern, row);
+      const FdRow& u = pattern == 0 ? t : *edge;
       if constexpr (!std::is_same_v<std::decay_t<Bulk0>, std::nullptr_t>) {
         bulk0(row, u, x0, x1, pattern);
         return;
@@ -1526,8 +1530,11 @@ void pull_window(const Box& box, const StreamConstants& k, const Out next, std::
             },
             [&](auto ic) __attribute__((always_inline)) {
               constexpr int I = decltype(ic)::value;
-              if constexpr (I == 0) return V{} + body[0];
-              return lanes.neighbour(lattice::opposite[I], V{} + body[I], V{});
+              // body - 0, not 0 + body: the lanes take the body force's bits, a -0 too, as
+              // pull_node's scalar does.
+              const V gain = body[I] - V{};
+              if constexpr (I == 0) return gain;
+              return lanes.neighbour(lattice::opposite[I], gain, V{});
             },
             lanes);
       });
