@@ -110,11 +110,19 @@ foreach(case channel two-layer-channel straight-circular-pipe constricted-circul
 endforeach()
 
 # The box split over MPI ranks (slabs along x): 1, 2 and 3 ranks give the same timeseries.csv
-# to 1e-12 relative, on a constricted pipe whose cell lies across the slab boundaries; a
-# checkpoint of one rank count continues on another; the image is one data set of the whole box.
+# to 1e-12 relative (1e-6 in single precision), on a constricted pipe whose cell lies across the
+# slab boundaries; a checkpoint of one rank count continues on another; the image is one data
+# set of the whole box.
 if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
   set(split_case ${CMAKE_CURRENT_SOURCE_DIR}/mpi/split-cell.toml)
-  set(compare "${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi/compare_series.py")
+  # Single precision (RBCFLOW_SINGLE): a slab's sums end in float at other nodes than the whole
+  # box's, up to 2.4e-8 relative measured; 1e-12 in double.
+  if(RBCFLOW_SINGLE)
+    set(mpi_rtol 1e-6)
+  else()
+    set(mpi_rtol 1e-12)
+  endif()
+  set(compare "${DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi/compare_series.py --rtol ${mpi_rtol}")
   set(mpi_out ${CMAKE_CURRENT_BINARY_DIR}/mpi)
   # As root OpenMPI needs both variables; --oversubscribe: more ranks than this machine's cores.
   set(mpirun "${MPIEXEC_EXECUTABLE} --oversubscribe")

@@ -5,6 +5,7 @@
 #include <initializer_list>
 #include <limits>
 #include <span>
+#include <vector>
 
 #include "lattice/d3q15.hpp"
 
@@ -39,6 +40,17 @@ inline void along_run(int a, int b, int nx, std::size_t base, int sx, Fn&& fn) {
   if (sx > 0 && b == nx) fn(nx - 1, base, -1.0);
 }
 
+// `count` rows of nx sums, zeroed, in double whatever the fields' precision (lattice/real.hpp:
+// a node's arithmetic stays in double; a single-precision build rounds only what is stored).
+// The calling thread's own, kept between calls.
+double* row_sums(int count, int nx) {
+  thread_local std::vector<double> sums;
+  const std::size_t n = std::size_t(count) * std::size_t(nx);
+  if (sums.size() < n) sums.resize(n);
+  std::fill_n(sums.begin(), n, 0.0);
+  return sums.data();
+}
+
 }  // namespace
 
 namespace reference {
@@ -50,18 +62,16 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, 
   for (int z = 0; z < box.nz; ++z) {
     for (int y = 0; y < box.ny; ++y) {
       const std::size_t row = box.index(0, y, z);
-      real* const sum = d.chem.data() + row;  // sum of the 14 neighbours' phi, for Eq. 16
-      real* const gx = d.gx.data() + row;
-      real* const gy = d.gy.data() + row;
-      real* const gz = d.gz.data() + row;
-      real* const sxx = d.sxx.data() + row;
-      real* const syy = d.syy.data() + row;
-      real* const szz = d.szz.data() + row;
-      real* const sxy = d.sxy.data() + row;
-      real* const sxz = d.sxz.data() + row;
-      real* const syz = d.syz.data() + row;
-      for (int x = 0; x < nx; ++x)
-        sum[x] = gx[x] = gy[x] = gz[x] = sxx[x] = syy[x] = szz[x] = sxy[x] = sxz[x] = syz[x] = 0;
+      double* const sum = row_sums(10, nx);  // sum of the 14 neighbours' phi, for Eq. 16
+      double* const gx = sum + nx;
+      double* const gy = gx + nx;
+      double* const gz = gy + nx;
+      double* const sxx = gz + nx;
+      double* const syy = sxx + nx;
+      double* const szz = syy + nx;
+      double* const sxy = szz + nx;
+      double* const sxz = sxy + nx;
+      double* const syz = sxz + nx;
       // The neighbour m along c_i of node x, where u has the sign s.
       auto add = [&](int x, std::size_t m, double s, int i) {
         const double ex = cx[i], ey = cy[i], ez = cz[i];
@@ -92,21 +102,23 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, 
         }
       }
       for (int x = 0; x < nx; ++x) {
-        gx[x] /= 10.0;
-        gy[x] /= 10.0;
-        gz[x] /= 10.0;
-        sxx[x] /= 10.0;
-        syy[x] /= 10.0;
-        szz[x] /= 10.0;
-        sxy[x] /= 10.0;
-        sxz[x] /= 10.0;
-        syz[x] /= 10.0;
-        const double phi = f.phi[row + x];
+        const std::size_t n = row + std::size_t(x);
+        const double g[3] = {gx[x] / 10.0, gy[x] / 10.0, gz[x] / 10.0};
+        d.gx[n] = real(g[0]);
+        d.gy[n] = real(g[1]);
+        d.gz[n] = real(g[2]);
+        d.sxx[n] = real(sxx[x] / 10.0);
+        d.syy[n] = real(syy[x] / 10.0);
+        d.szz[n] = real(szz[x] / 10.0);
+        d.sxy[n] = real(sxy[x] / 10.0);
+        d.sxz[n] = real(sxz[x] / 10.0);
+        d.syz[n] = real(syz[x] / 10.0);
+        const double phi = f.phi[n];
         const double lap = (sum[x] - 14.0 * phi) / 5.0;  // Eq. 16
-        const double grad2 = gx[x] * gx[x] + gy[x] * gy[x] + gz[x] * gz[x];
+        const double grad2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
         // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
-        sum[x] = p0(p.phase, phi) - kappa * phi * lap - kappa / 6.0 * grad2;
-        d.mu[row + x] = viscosity(p, phi);
+        d.chem[n] = real(p0(p.phase, phi) - kappa * phi * lap - kappa / 6.0 * grad2);
+        d.mu[n] = real(viscosity(p, phi));
       }
     }
   }
@@ -120,11 +132,9 @@ void compute_viscous_force(const Box& box, Derived& d) {
   for (int z = 0; z < box.nz; ++z) {
     for (int y = 0; y < box.ny; ++y) {
       const std::size_t row = box.index(0, y, z);
-      real* const vx = d.vx.data() + row;
-      real* const vy = d.vy.data() + row;
-      real* const vz = d.vz.data() + row;
-      for (int x = 0; x < nx; ++x)
-        vx[x] = vy[x] = vz[x] = 0.0;
+      double* const vx = row_sums(3, nx);
+      double* const vy = vx + nx;
+      double* const vz = vy + nx;
       auto add = [&](int x, std::size_t m, int i) {
         const double ex = cx[i], ey = cy[i], ez = cz[i], mu = d.mu[m];
         // V_a = sum_b d_b (mu S_ab): Eq. 15 applied to mu S (times 10).
@@ -144,9 +154,9 @@ void compute_viscous_force(const Box& box, Derived& d) {
           add(x, fd_neighbour(box, x, y, z, i).m, i);
       }
       for (int x = 0; x < nx; ++x) {
-        vx[x] /= 10.0;
-        vy[x] /= 10.0;
-        vz[x] /= 10.0;
+        d.vx[row + x] = real(vx[x] / 10.0);
+        d.vy[row + x] = real(vy[x] / 10.0);
+        d.vz[row + x] = real(vz[x] / 10.0);
       }
     }
   }
@@ -202,13 +212,11 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
     for (int y = 0; y < box.ny; ++y) {
       // One row along x at a time; each node sums its 15 arrivals in the order i = 0..14.
       const std::size_t row = box.index(0, y, z);
-      real* const phi = next.phi.data() + row;  // Eq. 7
-      real* const g0 = next.p.data() + row;     // Eq. 8 (divided by 3 below)
-      real* const gx = next.ux.data() + row;    // Eq. 9
-      real* const gy = next.uy.data() + row;
-      real* const gz = next.uz.data() + row;
-      for (int x = 0; x < nx; ++x)
-        phi[x] = g0[x] = gx[x] = gy[x] = gz[x] = 0.0;
+      double* const phi = row_sums(5, nx);  // Eq. 7
+      double* const g0 = phi + nx;          // Eq. 8 (divided by 3 below)
+      double* const gx = g0 + nx;           // Eq. 9
+      double* const gy = gx + nx;
+      double* const gz = gy + nx;
       // Adds the population f^c, g^c of direction `ie` at node m to node x as arrival along i.
       auto arrive = [&](int x, std::size_t m, int i, int ie, const std::array<double, 3>& fo,
                         double extra_g) {
@@ -259,12 +267,19 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
           }
         }
       }
-      for (int x = 0; x < nx; ++x)
-        g0[x] /= 3.0;
+      for (int x = 0; x < nx; ++x) {
+        const std::size_t n = row + std::size_t(x);
+        next.phi[n] = real(phi[x]);
+        next.p[n] = real(g0[x] / 3.0);
+        next.ux[n] = real(gx[x]);
+        next.uy[n] = real(gy[x]);
+        next.uz[n] = real(gz[x]);
+      }
       for (int x : r.dead) {  // dead nodes keep their state (at rest)
-        phi[x] = f.phi[row + x];
-        g0[x] = f.p[row + x];
-        gx[x] = gy[x] = gz[x] = 0.0;
+        const std::size_t n = row + std::size_t(x);
+        next.phi[n] = f.phi[n];
+        next.p[n] = f.p[n];
+        next.ux[n] = next.uy[n] = next.uz[n] = 0.0;
       }
     }
   }

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "../fluid/steady.hpp"
+#include "../precision/tolerance.hpp"
 #include "app/simulation.hpp"
 #include "cli_run.hpp"
 #include "coupling/coupling.hpp"
@@ -119,7 +120,9 @@ TEST(CellRuns, DeformedCellRelaxesTowardsItsReferenceShape) {
   const Relaxation r = relax("time_centred");
   EXPECT_LT(r.end, 0.5 * r.start);
   EXPECT_LT(r.worst_volume, 0.01);
-  EXPECT_LT(r.phi_drift, 1e-10);
+  // Σφ conserved to round-off; in single each node's φ is rounded to float at every step (3.2e-9
+  // measured over the 2000 steps).
+  EXPECT_LT(r.phi_drift, rbcflow_test::tolerance(1e-10, 3e-8));
 }
 
 // The paper's literal Eq. 25 (vertices carried by u(t)): the same cell inflates instead, because

@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "../precision/tolerance.hpp"
 #include "app/simulation.hpp"
 #include "fluid/phase_field.hpp"
 #include "fluid/two_phase.hpp"
@@ -24,6 +25,20 @@
 
 namespace {
 
+using rbcflow_test::tolerance;
+
+// The fast kernel against the reference over whole steps: their round-off differs and grows with
+// the steps. In double 1e-12 relative (item 3 of issue 6); in single float's round-off, 5e8 times
+// double's, grows alike: 5e-4 (the single build measures up to 9e-5, the drop over 100 steps).
+constexpr double kSteps = tolerance(1e-12, 5e-4);
+// Σφ of the two, relative: 1e-12 in double; the single build measures up to 5e-9 (each node's φ
+// rounded to float at every step).
+constexpr double kSumPhi = tolerance(1e-12, 5e-8);
+// One pass from the same state: both sum a node's terms in double, and single stores the result
+// as float, rounded (the derivatives and the viscous force give the same bits there, collide
+// differs by 1e-7).
+constexpr double kPass = tolerance(1e-14, 2.5e-7);
+
 // Largest |a - b| over the largest |b|, of one field; infinite where a or b is NaN.
 template <class A>
 double relative_difference(const A& a, const A& b) {
@@ -31,8 +46,8 @@ double relative_difference(const A& a, const A& b) {
   for (std::size_t n = 0; n < a.size(); ++n) {
     if (std::isnan(double(a[n])) || std::isnan(double(b[n])))
       return std::numeric_limits<double>::infinity();
-    diff = std::max(diff, std::abs(a[n] - b[n]));
-    scale = std::max(scale, std::abs(b[n]));
+    diff = std::max(diff, std::abs(double(a[n]) - double(b[n])));
+    scale = std::max(scale, std::abs(double(b[n])));
   }
   return scale > 0 ? diff / scale : diff;
 }
@@ -48,8 +63,8 @@ double state_difference(const fluid::Fields& a, const fluid::Fields& b) {
   double du = 0, u = 0;
   for (const auto& [fa, fb] : {std::pair{&a.ux, &b.ux}, {&a.uy, &b.uy}, {&a.uz, &b.uz}}) {
     for (std::size_t n = 0; n < fa->size(); ++n) {
-      du = std::max(du, std::abs((*fa)[n] - (*fb)[n]));
-      u = std::max(u, std::abs((*fb)[n]));
+      du = std::max(du, std::abs(double((*fa)[n]) - double((*fb)[n])));
+      u = std::max(u, std::abs(double((*fb)[n])));
     }
   }
   return std::max({relative_difference(a.phi, b.phi), relative_difference(a.p, b.p), du / u});
@@ -157,7 +172,7 @@ std::pair<app::Simulation, app::Simulation> simulate_both(const io::Case& c, int
 TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
   const fluid::Fluid start = four_tile_channel();
   const auto [a, b] = step_both(start, 20);
-  EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
+  EXPECT_LE(fields_difference(b.now, a.now), kSteps);
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);  // the steps changed the flow
 }
 
@@ -170,7 +185,7 @@ TEST(FastKernel, RowBelowAndAboveATileAgreesWithTheReference) {
   const auto [a, b] = step_both(start, 10);
   // u_y is 20 times smaller than u_x here (7.5e-5 against 1.6e-3), and its round-off alone is
   // 1e-12 of its own size: each component is judged by the velocity's size (5e-14).
-  EXPECT_LE(state_difference(b.now, a.now), 1e-12);
+  EXPECT_LE(state_difference(b.now, a.now), kSteps);
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);
 }
 
@@ -182,17 +197,17 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   fluid::Derived a(box.size()), b(box.size());
   fluid::reference::compute_derivatives(box, fl.params, fl.now, a);
   fluid::fast::compute_derivatives(box, fl.params, fl.now, b);
-  EXPECT_LE(relative_difference(b.chem, a.chem), 1e-14);
-  EXPECT_LE(relative_difference(b.gx, a.gx), 1e-14);
-  EXPECT_LE(relative_difference(b.gz, a.gz), 1e-14);
-  EXPECT_LE(relative_difference(b.sxy, a.sxy), 1e-14);
-  EXPECT_LE(relative_difference(b.szz, a.szz), 1e-14);
+  EXPECT_LE(relative_difference(b.chem, a.chem), kPass);
+  EXPECT_LE(relative_difference(b.gx, a.gx), kPass);
+  EXPECT_LE(relative_difference(b.gz, a.gz), kPass);
+  EXPECT_LE(relative_difference(b.sxy, a.sxy), kPass);
+  EXPECT_LE(relative_difference(b.szz, a.szz), kPass);
   EXPECT_EQ(b.mu, a.mu);
   fluid::reference::compute_viscous_force(box, a);
   fluid::fast::compute_viscous_force(box, b);
-  EXPECT_LE(relative_difference(b.vx, a.vx), 1e-14);
-  EXPECT_LE(relative_difference(b.vy, a.vy), 1e-14);
-  EXPECT_LE(relative_difference(b.vz, a.vz), 1e-14);
+  EXPECT_LE(relative_difference(b.vx, a.vx), kPass);
+  EXPECT_LE(relative_difference(b.vy, a.vy), kPass);
+  EXPECT_LE(relative_difference(b.vz, a.vz), kPass);
   // The bulk of the fast viscous pass reads mu and S at the block's compile-time stride; with a
   // stride of their own (as a field too large for it gets) the pass takes them field by field,
   // node by node: the same operations, so the same values. (Where the block could not be
@@ -225,7 +240,8 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   // 1e-17 in the populations is 1e-14 relative in u; u_y and u_z, smaller in the drop
   // than u_x, cancel further and differ by up to 1.2e-13 of their own size (each component
   // judged by its own largest value, as fields_difference does).
-  EXPECT_LE(fields_difference(rb, ra), 2e-13);
+  // (In single, 1e-7: a float's rounding.)
+  EXPECT_LE(fields_difference(rb, ra), tolerance(2e-13, 5e-7));
   EXPECT_GT(relative_difference(ra.ux, fl.now.ux), 1e-6);  // the pass did change the fields
 }
 
@@ -572,14 +588,14 @@ min_diameter = 5.0
   const auto [a, b] = simulate_both(c, 10);
   EXPECT_EQ(fluid::fast::collide_tiles(a.fluid.box).largest, 2);
   ASSERT_FALSE(a.fluid.box.dead.empty());
-  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), 1e-12);
+  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), kSteps);
   EXPECT_GT(fluid::max_speed(a.fluid.box, a.fluid.now), 1e-5);  // the pipe flows
 }
 
 TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
   const auto [a, b] = step_both(drop_in_channel(), 100);
-  EXPECT_LE(fields_difference(b.now, a.now), 1e-12);
-  EXPECT_NEAR(fluid::total_phi(b), fluid::total_phi(a), 1e-12 * fluid::total_phi(a));
+  EXPECT_LE(fields_difference(b.now, a.now), kSteps);
+  EXPECT_NEAR(fluid::total_phi(b), fluid::total_phi(a), kSumPhi * fluid::total_phi(a));
 }
 
 TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
@@ -590,11 +606,11 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3e", d);
   RecordProperty("relative_difference", buf);
-  EXPECT_LE(d, 1e-12);
+  EXPECT_LE(d, kSteps);
   double dx = 0;
   for (std::size_t j = 0; j < a.membranes.cells[0].x.size(); ++j)
     dx = std::max(dx, membrane::norm(b.membranes.cells[0].x[j] - a.membranes.cells[0].x[j]));
-  EXPECT_LE(dx, 1e-12);
+  EXPECT_LE(dx, tolerance(1e-12, 1e-7));  // lattice units; single measures 6e-9
   // The fast kernel wrote the dead nodes' derived values once (Derived::dead_derivatives): after
   // 100 steps they are still the reference's, written every step.
   const fluid::Box& box = a.fluid.box;
@@ -603,8 +619,8 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
   for (std::size_t n = 0; n < box.size(); ++n) {
     if (!box.is_dead(n)) continue;
     ++dead;
-    dead_chem = std::max(dead_chem, std::abs(b.fluid.d.chem[n] - a.fluid.d.chem[n]));
-    dead_mu = std::max(dead_mu, std::abs(b.fluid.d.mu[n] - a.fluid.d.mu[n]));
+    dead_chem = std::max(dead_chem, std::abs(double(b.fluid.d.chem[n]) - a.fluid.d.chem[n]));
+    dead_mu = std::max(dead_mu, std::abs(double(b.fluid.d.mu[n]) - a.fluid.d.mu[n]));
   }
   ASSERT_GT(dead, 100u);
   EXPECT_LE(dead_chem, 1e-15);
@@ -637,7 +653,7 @@ TEST(FastKernel, DeadNodesHoldTheirStateInBothBuffers) {
   EXPECT_EQ(differ, 0u);
   EXPECT_NE(b.fluid.next.phi[box.index(0, 0, 0)], 0.0);  // the state, not zeros compared
   EXPECT_NEAR(fluid::total_phi(b.fluid), fluid::total_phi(a.fluid),
-              1e-12 * fluid::total_phi(a.fluid));
+              kSumPhi * fluid::total_phi(a.fluid));
 }
 
 // Collide's tiles of rows at the paper's size and at the bench's: 4 of 14 and 16 rows (3 planes of

@@ -26,6 +26,15 @@ using membrane::Vec3;
 
 namespace {
 
+// v rounded to a multiple of 2^-20: exact in the lattice's fields in either precision (|v| < 16),
+// and sums of a few such values too, so that a test of exact reproduction holds in single.
+double dyadic(double v) {
+  return std::round(v * 1048576.0) / 1048576.0;
+}
+Vec3 dyadic(const Vec3& v) {
+  return {dyadic(v.x), dyadic(v.y), dyadic(v.z)};
+}
+
 coupling::Cell make_test_cell(Shape shape, double diameter, const Vec3& center, int n = 3) {
   membrane::Mesh mesh = membrane::octahedron_sphere(n);
   std::vector<Vec3> x0 = membrane::make_shape(mesh, shape, diameter, center, {1, 0, 0});
@@ -188,7 +197,7 @@ TEST(Coupling, InterpolationReproducesUniformAndLinearFlows) {
   deform(m.cells[0], 1.1, 0.3, 12);
   coupling::spread_membrane_forces(m, fl);
 
-  const Vec3 a{0.0123, -0.0047, 0.0031};
+  const Vec3 a = dyadic(Vec3{0.0123, -0.0047, 0.0031});
   std::fill(fl.now.ux.begin(), fl.now.ux.end(), a.x);
   std::fill(fl.now.uy.begin(), fl.now.uy.end(), a.y);
   std::fill(fl.now.uz.begin(), fl.now.uz.end(), a.z);
@@ -208,8 +217,9 @@ TEST(Coupling, InterpolationReproducesUniformAndLinearFlows) {
 
   // u = a + B x on the node coordinates: the cell's stencil (x in 10..15) does not reach the wrap.
   coupling::spread_membrane_forces(m, fl);
-  const double B[3][3] = {
-      {1.1e-3, -0.4e-3, 0.7e-3}, {0.2e-3, 0.9e-3, -1.3e-3}, {-0.6e-3, 0.5e-3, 0.8e-3}};
+  const double B[3][3] = {{dyadic(1.1e-3), dyadic(-0.4e-3), dyadic(0.7e-3)},
+                          {dyadic(0.2e-3), dyadic(0.9e-3), dyadic(-1.3e-3)},
+                          {dyadic(-0.6e-3), dyadic(0.5e-3), dyadic(0.8e-3)}};
   for (int z = 0; z < box.nz; ++z)
     for (int y = 0; y < box.ny; ++y)
       for (int x = 0; x < box.nx; ++x) {
@@ -265,14 +275,15 @@ TEST(Coupling, MembraneFlagsAreTheCornersOfTheCellsHoldingAVertex) {
 
   fluid::step(fl);
   for (std::size_t n : expected)
-    ASSERT_EQ(fl.d.mu[n], m.viscosity) << n;
+    ASSERT_EQ(fl.d.mu[n], fluid::real(m.viscosity)) << n;
   std::size_t others = 0;
   for (int z = 0; z < box.nz; ++z)
     for (int y = 0; y < box.ny; ++y)
       for (int x = 0; x < box.nx; ++x)
         if (const std::size_t n = box.index(x, y, z);
             !std::binary_search(expected.begin(), expected.end(), n)) {
-          ASSERT_EQ(fl.d.mu[n], p.mu_outer) << n;  // phi = phi_min everywhere before the step
+          ASSERT_EQ(fl.d.mu[n], fluid::real(p.mu_outer))
+              << n;  // phi = phi_min everywhere before the step
           ++others;
         }
   EXPECT_EQ(others + expected.size(), box.nodes());
@@ -373,15 +384,15 @@ TEST(Coupling, InitialPhaseHoldsTheCellVolume) {
             // Every vertex lies within D / 2 of the centre, so the cell does too.
             if (membrane::norm(node - center) < 0.5 * diameter &&
                 membrane::winding_number(c.mesh, c.x, node) > 0.5) {
-              ASSERT_EQ(phi, co.phi_max) << x << " " << y << " " << z;
+              ASSERT_EQ(phi, double(fluid::real(co.phi_max))) << x << " " << y << " " << z;
               ++inside;
             } else {
-              ASSERT_EQ(phi, co.phi_min) << x << " " << y << " " << z;
+              ASSERT_EQ(phi, double(fluid::real(co.phi_min))) << x << " " << y << " " << z;
               ++outside;
             }
           } else {
-            EXPECT_GE(phi, co.phi_min);
-            EXPECT_LE(phi, co.phi_max);
+            EXPECT_GE(phi, double(fluid::real(co.phi_min)));
+            EXPECT_LE(phi, double(fluid::real(co.phi_max)));
             ++between;
           }
         }
@@ -411,7 +422,7 @@ TEST(Coupling, InitialPhaseAcrossThePeriodicXBoundary) {
     for (int z = 0; z < box.nz; ++z)
       for (int y = 0; y < box.ny; ++y)
         for (int x = 0; x < box.nx; ++x)
-          worst = std::max(worst, std::abs(across.now.phi[box.index(x, y, z)] -
+          worst = std::max(worst, std::abs(double(across.now.phi[box.index(x, y, z)]) -
                                            middle.now.phi[box.index((x + 12) % 24, y, z)]));
     EXPECT_LT(worst, 1e-9);
   }
@@ -493,7 +504,7 @@ TEST(Coupling, TimeCentredVelocityAddsHalfTheCollisionsMomentum) {
   OneCell c;
   fluid::Fluid& fl = c.fl;
   Membranes& m = c.m;
-  const Vec3 a{0.0123, -0.0047, 0.0031}, v{2e-4, -3e-4, 5e-5};
+  const Vec3 a = dyadic(Vec3{0.0123, -0.0047, 0.0031}), v = dyadic(Vec3{2e-4, -3e-4, 5e-5});
   const std::array<double, 3> body = {1e-5, 0.0, -2e-5};
   std::fill(fl.now.ux.begin(), fl.now.ux.end(), a.x);
   std::fill(fl.now.uy.begin(), fl.now.uy.end(), a.y);

@@ -22,7 +22,7 @@ long run_to_steady(const fluid::Field& ux, Step&& step, double tol, long max_ste
     double change = 0, scale = 0;
     for (std::size_t n = 0; n < before.size(); ++n) {
       change = std::max(change, std::abs(ux[n] - before[n]));
-      scale = std::max(scale, std::abs(ux[n]));
+      scale = std::max(scale, std::abs(double(ux[n])));
     }
     if (change <= tol * scale) break;
     before.assign(ux.begin(), ux.end());

@@ -5,6 +5,7 @@
 #include <numbers>
 #include <string>
 
+#include "../precision/tolerance.hpp"
 #include "app/simulation.hpp"
 #include "fluid/analytic.hpp"
 #include "fluid/walls.hpp"
@@ -13,6 +14,10 @@
 using testing_support::run_to_steady;
 
 namespace {
+
+// The flow's mirror asymmetry about the constriction's middle, of its peak: round-off, 1e-10 in
+// double; in single the fields' float rounding, 7e-8 measured.
+constexpr double kAsymmetry = rbcflow_test::tolerance(1e-10, 1e-6);
 
 struct PipeRun {
   io::Case c;
@@ -154,7 +159,7 @@ ConstrictionFlow gentle_constriction(bool flux_correction) {
 TEST(PipeFlow, GentleConstrictionFollowsLubricationTheory) {
   const ConstrictionFlow f = gentle_constriction(false);
   EXPECT_NEAR(f.q / f.q_theory, 1.0, 0.10);
-  EXPECT_LT(f.asymmetry, 1e-10);
+  EXPECT_LT(f.asymmetry, kAsymmetry);
   EXPECT_GT(f.spread, 0.05);
   EXPECT_LT(f.spread, 0.10);
 }
@@ -164,7 +169,7 @@ TEST(PipeFlow, FluxCorrectionMakesTheFluxTheSameThroughEverySection) {
   const ConstrictionFlow f = gentle_constriction(true);
   EXPECT_LT(f.spread, 0.01);
   EXPECT_NEAR(f.q / f.q_theory, 1.0, 0.10);
-  EXPECT_LT(f.asymmetry, 1e-10);
+  EXPECT_LT(f.asymmetry, kAsymmetry);
 }
 
 TEST(PipeFlow, PapersSteepConstrictionRunsStably) {

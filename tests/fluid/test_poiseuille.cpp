@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "../precision/tolerance.hpp"
 #include "fluid/analytic.hpp"
 #include "fluid/two_phase.hpp"
 #include "steady.hpp"
@@ -59,7 +60,8 @@ TEST(Poiseuille, BodyForceGivesTheSameProfileAsThePressureDrop) {
   run_to_steady(by_force, 1e-13, 400000);
   const double diff = l2_error(profile_y(by_pressure), profile_y(by_force));
   std::printf("pressure drop against body force: relative L2 difference %.3e\n", diff);
-  EXPECT_LT(diff, 1e-8);
+  // In single the two steady states are float's, each within its round-off: 1.8e-6 measured.
+  EXPECT_LT(diff, rbcflow_test::tolerance(1e-8, 1e-5));
 }
 
 TEST(Poiseuille, WallsAlongZGiveTheSameProfileAsWallsAlongY) {

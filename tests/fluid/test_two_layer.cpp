@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "../precision/tolerance.hpp"
 #include "fluid/analytic.hpp"
 #include "fluid/two_phase.hpp"
 #include "steady.hpp"
@@ -71,7 +72,7 @@ TEST(TwoPhase, FlatInterfaceKeepsItsPlateausPositionAndMass) {
       "flat interface, 2000 steps: sum(phi) drift %.2e, plateaus %.2e / %.2e, "
       "moved %.3f (%.4f in the last 1000 steps)\n",
       drift, worst_inner, worst_outer, moved, moving);
-  EXPECT_LT(drift, 1e-12);
+  EXPECT_LT(drift, rbcflow_test::tolerance(1e-12, 1e-5));  // single: 1.3e-6, φ rounded to float
   EXPECT_LT(worst_inner, 0.01);
   EXPECT_LT(worst_outer, 0.01);
   EXPECT_LT(moved, 0.1);
@@ -114,5 +115,5 @@ TEST(TwoPhase, FluidAtRestStaysExactlyAtRest) {
   for (int z = 0; z < box.nz; ++z)
     for (int y = 0; y < box.ny; ++y)
       for (int x = 0; x < box.nx; ++x)
-        ASSERT_EQ(uniform.now.phi[box.index(x, y, z)], uniform.params.coexistence.phi_min);
+        ASSERT_EQ(uniform.now.phi[box.index(x, y, z)], real(uniform.params.coexistence.phi_min));
 }

@@ -7,10 +7,15 @@
 #include <cmath>
 #include <random>
 
+#include "../precision/tolerance.hpp"
 #include "fluid/walls.hpp"
 #include "geometry/pipe.hpp"
 
 namespace {
+
+// Point space against the lattice's iterations, relative: 1e-13 in double; in single the
+// lattice's u* + G is rounded to float at each iteration, 6e-8 of u (measured: up to 5.8e-8).
+constexpr double kPointSpace = rbcflow_test::tolerance(1e-13, 5e-7);
 
 // Eqs. 20-24 literally: spread G onto the nodes, u = u* + G, interpolate, G -= U; L times.
 void forcing_on_the_lattice(fluid::WallForcing& w, fluid::Fields& f) {
@@ -68,8 +73,8 @@ double relative_difference(fluid::WallForcing& w, const fluid::Box& box, double*
       EXPECT_TRUE(std::isnan(f.ux[m]) && std::isnan(f.uy[m]) && std::isnan(f.uz[m]));
       continue;
     }
-    worst = std::max({worst, std::abs(f.ux[m] - g.ux[m]), std::abs(f.uy[m] - g.uy[m]),
-                      std::abs(f.uz[m] - g.uz[m])});
+    worst = std::max({worst, std::abs(double(f.ux[m]) - g.ux[m]),
+                      std::abs(double(f.uy[m]) - g.uy[m]), std::abs(double(f.uz[m]) - g.uz[m])});
     scale = std::max(scale, std::abs(double(g.ux[m])));
   }
   EXPECT_GT(scale, 1e-3);
@@ -216,7 +221,7 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
   EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
   double seconds = 0;
   const double difference = relative_difference(w, box, &seconds);
-  EXPECT_LT(difference, 1e-13);
+  EXPECT_LT(difference, kPointSpace);
   // Its three parts timed (rbcflow bench reports them), within the whole call.
   const fluid::WallForcing::Times& t = w.last_times;
   EXPECT_GT(t.interpolation, 0.0);
@@ -258,7 +263,8 @@ TEST(WallForcing, FluxCorrectionKeepsTheSpreadForceAtEachNode) {
       largest = std::max(largest, std::abs(du));
     }
   EXPECT_GT(largest, 1e-4);
-  EXPECT_LT(worst, 1e-17);  // u* + G rounded: half an ulp of u's 1e-3
+  // u* + G rounded: half an ulp of u's 1e-3 (of float's up to 8e-3 in single: 1.2e-10 measured)
+  EXPECT_LT(worst, rbcflow_test::tolerance(1e-17, 5e-10));
 }
 
 TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
@@ -288,7 +294,7 @@ TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
     for (const fluid::NodeStretches::Stretch& t : w.stretches.stretches)
       EXPECT_EQ(t.count, 7u);
     double seconds = 0;
-    EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
+    EXPECT_LT(relative_difference(w, box, &seconds), kPointSpace);
   }
 }
 
@@ -310,7 +316,7 @@ TEST(WallForcing, RingsThatDifferSlightlyStayRowsOfA) {
   EXPECT_GT(w.rings.rows(), 0u);
   EXPECT_GT(w.rings.general.size() + w.octets.rows(), w.stencil.points / 3);
   double seconds = 0;
-  EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
+  EXPECT_LT(relative_difference(w, box, &seconds), kPointSpace);
 }
 
 // Rings turned by 0.1 rad each keep the section's quarter turns (point s to s + n/4) but not its
@@ -333,7 +339,7 @@ TEST(WallForcing, RingsWithoutTheMirrorTakeTheirRowsFourAtATime) {
   EXPECT_EQ(expect_node_octets_cover_the_nodes_once(w, box, 17), 0u);  // the spread's nodes too
   EXPECT_GT(w.node_octets.nodes(), (w.stencil.nodes.size() - w.stretches.nodes()) / 2);
   double seconds = 0;
-  EXPECT_LT(relative_difference(w, box, &seconds), 1e-13);
+  EXPECT_LT(relative_difference(w, box, &seconds), kPointSpace);
 }
 
 // The constriction's rows 8 or 4 at a time need A unchanged by the section's quarter turn. A
@@ -378,7 +384,7 @@ TEST(WallForcing, SectionsSymmetriesTakeTheConstrictionsRowsEightAtATimeWhereThe
     EXPECT_EQ(w.rings.rows() + w.octets.rows() + w.rings.general.size(), w.stencil.points);
     EXPECT_GT(c.quads ? w.octets.rows() : w.rings.general.size(), w.stencil.points / 3);
     double seconds = 0;
-    EXPECT_LT(relative_difference(w, box, &seconds), 1e-13) << c.cy << " " << c.cz;
+    EXPECT_LT(relative_difference(w, box, &seconds), kPointSpace) << c.cy << " " << c.cz;
   }
 }
 

@@ -78,7 +78,13 @@ struct Three {
       : v{std::vector<double>(n), std::vector<double>(n), std::vector<double>(n)} {}
   Vector3 out() { return {{v[0].data(), v[1].data(), v[2].data()}}; }
   ConstVector3 in() const { return {{v[0].data(), v[1].data(), v[2].data()}}; }
-  LatticeVector3 lattice() const { return {{v[0].data(), v[1].data(), v[2].data()}}; }
+  // The field in the lattice's precision (a copy, rounded where the fluid is single).
+  LatticeVector3 lattice() const {
+    for (int c = 0; c < 3; ++c)
+      r[c].assign(v[c].begin(), v[c].end());
+    return {{r[0].data(), r[1].data(), r[2].data()}};
+  }
+  mutable std::vector<lattice::real> r[3];
 };
 
 namespace {
@@ -109,8 +115,10 @@ TEST(Stencil, InterpolationIsExactForALinearField) {
     const Grid g = grid(12);
     const Points p = random_points(50, 3.0, 8.0, 5);
     const Stencil s = build_stencil(g, p.x, p.y, p.z, kernel);
-    // A different linear field in each component.
-    const double coef[3][4] = {{0.3, 0.7, -1.1, 0.2}, {-2.0, 0.1, 0.4, 1.5}, {1.0, -0.6, 0.0, 0.9}};
+    // A different linear field in each component, its coefficients dyadic: the nodes' values are
+    // exact in a float lattice too (-DRBCFLOW_SINGLE=ON).
+    const double coef[3][4] = {
+        {0.3125, 0.6875, -1.125, 0.1875}, {-2.0, 0.125, 0.375, 1.5}, {1.0, -0.625, 0.0, 0.875}};
     Three field(std::size_t(12 * 12 * 12));
     for (int z = 0; z < 12; ++z)
       for (int y = 0; y < 12; ++y)
@@ -139,7 +147,7 @@ TEST(Stencil, SpreadingConservesForceAndIsTheAdjointOfInterpolation) {
     for (double& v : G.v[a])
       v = n(rng);
     for (double& v : field.v[a])
-      v = n(rng);
+      v = double(lattice::real(n(rng)));  // the lattice's values (float in single)
   }
   Three spread_G(s.nodes.size()), u(p.x.size());
   spread(s, G.in(), spread_G.out());

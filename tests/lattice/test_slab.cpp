@@ -44,7 +44,7 @@ TEST(Slab, BoxRowsHoldTheOwnedPlanesOnly) {
 namespace {
 
 // u(x) = a smooth periodic function of the global node, on the whole box or on a slab.
-void fill(const ibm::Grid& g, int nxw, std::vector<double>& u) {
+void fill(const ibm::Grid& g, int nxw, std::vector<lattice::real>& u) {
   u.assign(std::size_t(g.nx) * g.ny * g.nz, 0.0);
   for (int z = 0; z < g.nz; ++z)
     for (int y = 0; y < g.ny; ++y)
@@ -77,7 +77,7 @@ TEST(Slab, InterpolationSharesAddUpAndSpreadingStaysOwned) {
   ibm::Grid whole;
   whole.nx = nxw;
   whole.ny = whole.nz = n;
-  std::vector<double> uw;
+  std::vector<lattice::real> uw;
   fill(whole, nxw, uw);
   const ibm::Stencil sw = ibm::build_stencil(whole, x, y, z, ibm::Kernel::peskin4);
   std::vector<double> at_whole(x.size()), zero(x.size(), 0.0);
@@ -89,7 +89,8 @@ TEST(Slab, InterpolationSharesAddUpAndSpreadingStaysOwned) {
     ibm::Grid g = whole;
     g.slab = lattice::split_x(nxw, 3, r);
     g.nx = g.slab.count + 2;
-    std::vector<double> u, part(x.size()), part_sep(x.size()), scratch(x.size());
+    std::vector<lattice::real> u;
+    std::vector<double> part(x.size()), part_sep(x.size()), scratch(x.size());
     fill(g, nxw, u);
     // The ghost planes (another slab's nodes) NaN: neither stencil form may read them, and the
     // separable form's points with another slab's nodes load their value at local x = 0, the
