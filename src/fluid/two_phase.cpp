@@ -242,7 +242,8 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
             box.index(0, box.y.neighbour(y, -cy[i]), box.z.neighbour(z, -cz[i]));
         // Crossing the periodic x boundary: outlet -> inlet gains 3 E_i dp, back loses it.
         const double jump_g = 3.0 * lattice::E[i] * dp;
-        for (const auto& [a, b] : r.runs) {
+        for (const std::pair<int, int>& run : r.runs) {
+          const int a = run.first, b = run.second;  // (not bound: clang 14 cannot capture those)
           if (wall) {
 #pragma omp simd
             for (int x = a; x < b; ++x)
