@@ -29,15 +29,19 @@ using rbcflow_test::tolerance;
 
 // The fast kernel against the reference over whole steps: their round-off differs and grows with
 // the steps. In double 1e-12 relative (item 3 of issue 6); in single float's round-off, 5e8 times
-// double's, grows alike: 5e-4 (the single build measures up to 9e-5, the drop over 100 steps).
-constexpr double kSteps = tolerance(1e-12, 5e-4);
+// double's, grows alike, by how much depends on the flow: each test's single bound is about 10
+// times what the single build measures there (said at each).
+constexpr double steps(double in_single) {
+  return tolerance(1e-12, in_single);
+}
 // Σφ of the two, relative: 1e-12 in double; the single build measures up to 5e-9 (each node's φ
 // rounded to float at every step).
 constexpr double kSumPhi = tolerance(1e-12, 5e-8);
 // One pass from the same state: both sum a node's terms in double, and single stores the result
-// as float, rounded (the derivatives and the viscous force give the same bits there, collide
-// differs by 1e-7).
-constexpr double kPass = tolerance(1e-14, 2.5e-7);
+// as float, rounded: at most an ulp of the field's largest value apart (the derivatives and the
+// viscous force give the same bits there in the cases below; collide differs by 1e-7, its own
+// bound at its test).
+constexpr double kPass = tolerance(1e-14, 1.2e-7);
 
 // Largest |a - b| over the largest |b|, of one field; infinite where a or b is NaN.
 template <class A>
@@ -172,7 +176,7 @@ std::pair<app::Simulation, app::Simulation> simulate_both(const io::Case& c, int
 TEST(FastKernel, ManyTilesPeriodicYAgreeWithTheReference) {
   const fluid::Fluid start = four_tile_channel();
   const auto [a, b] = step_both(start, 20);
-  EXPECT_LE(fields_difference(b.now, a.now), kSteps);
+  EXPECT_LE(fields_difference(b.now, a.now), steps(4e-5));       // single: 4.1e-6
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);  // the steps changed the flow
 }
 
@@ -185,7 +189,7 @@ TEST(FastKernel, RowBelowAndAboveATileAgreesWithTheReference) {
   const auto [a, b] = step_both(start, 10);
   // u_y is 20 times smaller than u_x here (7.5e-5 against 1.6e-3), and its round-off alone is
   // 1e-12 of its own size: each component is judged by the velocity's size (5e-14).
-  EXPECT_LE(state_difference(b.now, a.now), kSteps);
+  EXPECT_LE(state_difference(b.now, a.now), steps(2.5e-5));  // single: 2.3e-6
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);
 }
 
@@ -588,13 +592,14 @@ min_diameter = 5.0
   const auto [a, b] = simulate_both(c, 10);
   EXPECT_EQ(fluid::fast::collide_tiles(a.fluid.box).largest, 2);
   ASSERT_FALSE(a.fluid.box.dead.empty());
-  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), kSteps);
+  // single: 1.4e-39, the same bits but at values near zero (one float ulp allowed)
+  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), steps(1.2e-7));
   EXPECT_GT(fluid::max_speed(a.fluid.box, a.fluid.now), 1e-5);  // the pipe flows
 }
 
 TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
   const auto [a, b] = step_both(drop_in_channel(), 100);
-  EXPECT_LE(fields_difference(b.now, a.now), kSteps);
+  EXPECT_LE(fields_difference(b.now, a.now), steps(5e-4));  // single: 8.8e-5
   EXPECT_NEAR(fluid::total_phi(b), fluid::total_phi(a), kSumPhi * fluid::total_phi(a));
 }
 
@@ -606,7 +611,7 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3e", d);
   RecordProperty("relative_difference", buf);
-  EXPECT_LE(d, kSteps);
+  EXPECT_LE(d, steps(2e-6));  // single: 2.0e-7
   double dx = 0;
   for (std::size_t j = 0; j < a.membranes.cells[0].x.size(); ++j)
     dx = std::max(dx, membrane::norm(b.membranes.cells[0].x[j] - a.membranes.cells[0].x[j]));
