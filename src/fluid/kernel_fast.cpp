@@ -638,14 +638,21 @@ void for_fd_nodes(const Box& box, const StencilFields& in, Node&& node, Dead&& d
 // on Zen 5 8 lanes took the derivatives 8-9 % faster and the viscous force 12-18 % slower
 // (docs/performance.md, part 5 (16); by columns, 4 and 8 lanes took it about as long, part 5
 // (18)); GCC 12 takes the machine's -march=native as preferring 256 bits, so that only the
-// explicit vectors are 512 bits wide.
+// explicit vectors are 512 bits wide. In single precision the viscous force takes 8 lanes too:
+// its 7 fields at 14 neighbours are each converted to double, and 8 lanes of float (256 bits
+// read, 512 converted) take half the conversion instructions a node; its pass 24-28 % shorter
+// than with 4 lanes (docs/performance.md, part 5 (24)).
 using lattice::Lanes;
 #ifdef __AVX512F__
 constexpr int kDerivativeLanes = 8;
 #else
 constexpr int kDerivativeLanes = 4;
 #endif
+#if defined(RBCFLOW_SINGLE) && defined(__AVX512F__)
+constexpr int kViscousLanes = 8;
+#else
 constexpr int kViscousLanes = 4;
+#endif
 // (Vectors by reference: by value, a build without AVX warns of an ABI change.)
 // Hold: the value loaded once and kept in a register. GCC 12 otherwise folds the load into each
 // operation that uses it: phi enters 2 to 4 sums, 51 loads in a 4-node step of the phi bulk
