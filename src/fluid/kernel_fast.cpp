@@ -1340,7 +1340,13 @@ RBCFLOW_INLINE void pull_node(const Out next, std::size_t n, std::ptrdiff_t gs, 
 }
 
 // 4 lanes (256 bits) for collide's pull: 2-3 % faster than 8 on Zen 5, its loads all unaligned.
+// In single precision 8 (its 5 stores 256 bits of float each): collide 3-9 % shorter there
+// (docs/performance.md, part 5 (24)).
+#ifdef RBCFLOW_SINGLE
+constexpr int kPullLanes = 8;
+#else
 constexpr int kPullLanes = 4;
+#endif
 // pull_node at the L nodes from n in explicit short vectors, the lanes of `lanes` (AllLanes,
 // WindowLanes): src(ic, f, g) loads the populations f_I and g_I that arrive, body(ic) the body
 // force g_I gains. The same sums in the same order, so the same bits.
