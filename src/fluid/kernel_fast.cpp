@@ -1340,9 +1340,9 @@ RBCFLOW_INLINE void pull_node(const Out next, std::size_t n, std::ptrdiff_t gs, 
 }
 
 // 4 lanes (256 bits) for collide's pull: 2-3 % faster than 8 on Zen 5, its loads all unaligned.
-// In single precision 8 (its 5 stores 256 bits of float each): collide 3-9 % shorter there
-// (docs/performance.md, part 5 (24)).
-#ifdef RBCFLOW_SINGLE
+// In single precision with AVX-512, 8 (its 5 stores 256 bits of float each): collide 3-9 %
+// shorter there (docs/performance.md, part 5 (24)); as kViscousLanes, only what was measured.
+#if defined(RBCFLOW_SINGLE) && defined(__AVX512F__)
 constexpr int kPullLanes = 8;
 #else
 constexpr int kPullLanes = 4;
