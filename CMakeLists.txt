@@ -33,8 +33,8 @@ if(RBCFLOW_NATIVE AND NOT RBCFLOW_SANITIZE)
   add_compile_options(-march=native)
 endif()
 if(RBCFLOW_SINGLE)
-  # The fields are stored in float and a node's arithmetic is done in double: every store
-  # narrows, by design.
+  # The fields are stored in float; collide's arithmetic is done in double (the finite-difference
+  # passes' in float, lattice/real.hpp): every store narrows, by design.
   add_compile_definitions(RBCFLOW_SINGLE)
   add_compile_options(-Wno-float-conversion)
 endif()

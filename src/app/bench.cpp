@@ -24,7 +24,8 @@ namespace {
 // Work per node of the fast fluid passes, counted from src/fluid/kernel_fast.cpp (adds,
 // multiplies and divides; an FMA counts 2). Bytes: every field a pass reads or writes, once per
 // node (neighbours from cache), write-allocate not counted (as the triad's bandwidth).
-// The fields' precision sets the bytes (lattice::real); the arithmetic is in double either way.
+// The fields' precision sets the bytes (lattice::real); the arithmetic is in double, but for the
+// finite-difference passes' in a single build (float: lattice::fd_real).
 constexpr double kValue = sizeof(lattice::real);
 constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
 // The viscous force by columns (kernel_fast.cpp): per node one column's sums (60: 3 products,

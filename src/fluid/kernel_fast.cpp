@@ -22,6 +22,8 @@
 //  * before a loop starts a row, the lines that it is the first to read and that the hardware's
 //    prefetcher would fetch late (the streams of many fields at once) are prefetched into L1, a
 //    row ahead (for_rows) or a sweep ahead (compute_row).
+//  * the finite-difference passes compute in fd_real, the fields' own type (float in a single
+//    build, no conversion at the 14 neighbours: lattice/real.hpp), collide in double;
 // tests/app/test_kernel.cpp checks the fast passes against the reference to 1e-12 relative.
 #include <algorithm>
 #include <array>
@@ -65,15 +67,15 @@ RBCFLOW_INLINE void for_directions(Fn&& fn) {
 }
 
 // a += c v for a lattice component c in {-1, 0, 1} known at compile time (a: a register, or a
-// field of the fluid's precision, added to in double; or short vectors of doubles, a and v).
+// field of the fluid's precision, added to in double; or short vectors, a and v).
 template <int C, class T, class V>
 RBCFLOW_INLINE void add_c(T& a, V v) {
   if constexpr (C == 1) a = T(a + v);
   if constexpr (C == -1) a = T(a - v);
 }
 // c0 v0 + c1 v1 + ... for constants c in {-1, 0, 1}, begun at the first nonzero term: not
-// 0 + v, which the compiler must keep as an add (0 + -0 is +0), one vector add a term. T: double,
-// or a short vector of doubles.
+// 0 + v, which the compiler must keep as an add (0 + -0 is +0), one vector add a term. T: double
+// or float, or a short vector of them.
 template <int C0, int... C, class T, class... V>
 RBCFLOW_INLINE T signed_sum(T v0, V... v) {
   if constexpr (sizeof...(C) == 0) {
@@ -95,7 +97,7 @@ RBCFLOW_INLINE double dot_c(double wx, double wy, double wz) {
   return signed_sum<lattice::cx[I], lattice::cy[I], lattice::cz[I]>(wx, wy, wz);
 }
 // The sums of S (Eq. 15, times 10) with the neighbour along c_I, where u is (ux, uy, uz):
-// S_ab = d_b u_a + d_a u_b. T: double, or a short vector of doubles (the same operations).
+// S_ab = d_b u_a + d_a u_b. T: fd_real, or a short vector of it (the same operations).
 template <int I, class T>
 RBCFLOW_INLINE void add_strain(T& sxx, T& syy, T& szz, T& sxy, T& sxz, T& syz, const T& ux,
                                const T& uy, const T& uz) {
@@ -165,77 +167,104 @@ struct FdNeighbour {
 // part 5 (12)); the two read and write disjoint fields, so that the memory moved is the same.
 // (Two sweeps of each row within one pass, the streams as many at once, were no faster.)
 // The gradient of phi (Eq. 15), the scalar of Eq. 10 (with the Laplacian, Eq. 16) and mu.
+// The Laplacian's sum in float is of the neighbours' differences from the node (each exact where
+// the two are within a factor 2, Sterbenz), not of their values less 14 phi: in the bulk of a
+// phase the 14 values nearly cancel 14 phi, and their sum's round-off put chem 2.2e-6 of its
+// largest value off the reference's (the differences: 2.0e-7, tests/app/test_kernel.cpp). In
+// double the sum of the values stays, as before (the same bits).
+inline constexpr bool kLaplacianOfDifferences = std::is_same_v<lattice::fd_real, float>;
 template <class Nb>
 RBCFLOW_INLINE void phi_derivatives_at(const FluidParams& p, const In f, const DerivedView<real> d,
                                        std::size_t n, Nb&& nb) {
-  double sum = 0, gx = 0, gy = 0, gz = 0;
+  using T = lattice::fd_real;
+  const T phi = f.phi[n];
+  T sum = 0, gx = 0, gy = 0, gz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
-    const double ph = f.phi[nb(I).m];
-    sum += ph;
+    const T ph = f.phi[nb(I).m];
+    sum += kLaplacianOfDifferences ? ph - phi : ph;
     add_c<lattice::cx[I]>(gx, ph);  // Eq. 15 (times 10)
     add_c<lattice::cy[I]>(gy, ph);
     add_c<lattice::cz[I]>(gz, ph);
   });
   // Products with 1/10 and 1/5, not divisions (within an ulp of the reference's quotients): 10
   // vector divisions a node fewer (the pass about 5 % faster, docs/performance.md).
-  const double phi = f.phi[n];
-  gx *= 0.1;
-  gy *= 0.1;
-  gz *= 0.1;
-  const double lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
-  const double grad2 = gx * gx + gy * gy + gz * gz;
+  gx *= T(0.1);
+  gy *= T(0.1);
+  gz *= T(0.1);
+  const T lap = (kLaplacianOfDifferences ? sum : sum - T(14) * phi) * T(0.2);  // Eq. 16
+  const T grad2 = gx * gx + gy * gy + gz * gz;
   d.gx[n] = gx;
   d.gy[n] = gy;
   d.gz[n] = gz;
-  // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2.
-  d.chem[n] = p0(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2;
-  d.mu[n] = viscosity(p, phi);
+  // The scalar of Eq. 10: p0(phi) - kappa phi lap(phi) - kappa/6 |grad phi|^2; it and mu, the
+  // node's own functions of phi, in double (p0's two terms nearly cancel).
+  const double phid = phi;
+  d.chem[n] =
+      p0(p.phase, phid) - p.phase.kappa * phid * double(lap) - p.phase.kappa / 6.0 * double(grad2);
+  d.mu[n] = viscosity(p, phid);
 }
 
 // S = grad u + grad u^T by Eq. 15, u with the sign of each neighbour (model.md §3).
 template <class Nb>
 RBCFLOW_INLINE void velocity_derivatives_at(const In f, const DerivedView<real> d, std::size_t n,
                                             Nb&& nb) {
-  double sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
+  using T = lattice::fd_real;
+  T sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
     const FdNeighbour k = nb(I);
-    const double ux = k.sign * f.ux[k.m], uy = k.sign * f.uy[k.m], uz = k.sign * f.uz[k.m];
+    const T sign = T(k.sign);
+    const T ux = sign * f.ux[k.m], uy = sign * f.uy[k.m], uz = sign * f.uz[k.m];
     add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
   });
-  d.sxx[n] = sxx * 0.1;
-  d.syy[n] = syy * 0.1;
-  d.szz[n] = szz * 0.1;
-  d.sxy[n] = sxy * 0.1;
-  d.sxz[n] = sxz * 0.1;
-  d.syz[n] = syz * 0.1;
+  d.sxx[n] = sxx * T(0.1);
+  d.syy[n] = syy * T(0.1);
+  d.szz[n] = szz * T(0.1);
+  d.sxy[n] = sxy * T(0.1);
+  d.sxz[n] = sxz * T(0.1);
+  d.syz[n] = syz * T(0.1);
 }
 
 // a b + c, one FMA where the build targets them. Where a sum's two terms are both products,
 // GCC fuses one of them, and which one it chose differed between the node-by-node code and the
 // bulk's vectors (different bits); written so, every product is fused by choice, not by
-// GCC's. T: double, or a short vector of doubles (Lanes).
+// GCC's. T: double or float, or a short vector of them (Lanes).
+RBCFLOW_INLINE double fma_of(double a, double b, double c) {
+  return __builtin_fma(a, b, c);
+}
+RBCFLOW_INLINE float fma_of(float a, float b, float c) {
+  return __builtin_fmaf(a, b, c);
+}
 template <class T>
 RBCFLOW_INLINE T mul_add(T a, T b, T c) {
+  using E [[maybe_unused]] = lattice::element_t<T>;  // (unused without FMA)
 #if defined(__FMA__)
-  if constexpr (std::is_same_v<T, double>) {
-    return __builtin_fma(a, b, c);
+  if constexpr (std::is_same_v<T, E>) {
+    return fma_of(a, b, c);
 #ifdef __AVX512F__
-  } else if constexpr (sizeof(T) == 64) {
+  } else if constexpr (std::is_same_v<E, double> && sizeof(T) == 64) {
     return T(_mm512_fmadd_pd(__m512d(a), __m512d(b), __m512d(c)));
+  } else if constexpr (std::is_same_v<E, float> && sizeof(T) == 64) {
+    return T(_mm512_fmadd_ps(__m512(a), __m512(b), __m512(c)));
 #endif
-  } else {
+  } else if constexpr (std::is_same_v<E, double>) {
     static_assert(sizeof(T) == 32);
     return T(_mm256_fmadd_pd(__m256d(a), __m256d(b), __m256d(c)));
+  } else if constexpr (sizeof(T) == 16) {
+    static_assert(std::is_same_v<E, float>);
+    return T(_mm_fmadd_ps(__m128(a), __m128(b), __m128(c)));
+  } else {
+    static_assert(std::is_same_v<E, float> && sizeof(T) == 32);
+    return T(_mm256_fmadd_ps(__m256(a), __m256(b), __m256(c)));
   }
-#elif defined(__FP_FAST_FMA)  // FMA in hardware, not x86's (AArch64, POWER): lane by lane
-  if constexpr (std::is_same_v<T, double>) {
-    return __builtin_fma(a, b, c);
+#elif defined(__FP_FAST_FMA) || defined(__FP_FAST_FMAF)  // FMA in hardware, not x86's: by lane
+  if constexpr (std::is_same_v<T, E>) {
+    return fma_of(a, b, c);
   } else {
     T r;
-    for (std::size_t i = 0; i < sizeof(T) / sizeof(double); ++i)
-      r[i] = __builtin_fma(a[i], b[i], c[i]);
+    for (std::size_t i = 0; i < sizeof(T) / sizeof(E); ++i)
+      r[i] = fma_of(E(a[i]), E(b[i]), E(c[i]));
     return r;
   }
 #else
@@ -317,7 +346,7 @@ RBCFLOW_INLINE std::array<T, 3> viscous_faces(At&& at) {
 // faces' f.
 template <class T>
 RBCFLOW_INLINE T viscous_sum(T pp, T pm, T qp, T qm, T f) {
-  return ((pp - pm) + (qp + qm) + f) * 0.1;
+  return ((pp - pm) + (qp + qm) + f) * lattice::element_t<T>(0.1);
 }
 // The directions of a column's nodes as seen from the node beside it: the face along c_x = Sx,
 // then the corners with c_x = Sx in the column's order.
@@ -329,18 +358,18 @@ inline constexpr int kFaceDirection[4] = {2, 4, 5, 6};  // +y, -y, +z, -z
 // V at node n from its 14 neighbours nb(I), the bulk's grouping (above).
 template <class Nb>
 RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, Nb&& nb) {
+  using T = lattice::fd_real;
   auto column = [&](auto side) __attribute__((always_inline)) {
     constexpr int Sx = decltype(side)::value;
-    return viscous_column<double>([&](int k, int field) __attribute__((always_inline)) {
-      return double(viscous_field(d, field)[nb(kColumnDirection<Sx>[k]).m]);
+    return viscous_column<T>([&](int k, int field) __attribute__((always_inline)) {
+      return T(viscous_field(d, field)[nb(kColumnDirection<Sx>[k]).m]);
     });
   };
-  const ViscousColumn<double> cp = column(std::integral_constant<int, 1>{});
-  const ViscousColumn<double> cm = column(std::integral_constant<int, -1>{});
-  const std::array<double, 3> f =
-      viscous_faces<double>([&](int k, int field) __attribute__((always_inline)) {
-        return double(viscous_field(d, field)[nb(kFaceDirection[k]).m]);
-      });
+  const ViscousColumn<T> cp = column(std::integral_constant<int, 1>{});
+  const ViscousColumn<T> cm = column(std::integral_constant<int, -1>{});
+  const std::array<T, 3> f = viscous_faces<T>([&](int k, int field) __attribute__((always_inline)) {
+    return T(viscous_field(d, field)[nb(kFaceDirection[k]).m]);
+  });
   d.vx[n] = viscous_sum(cp.px, cm.px, cp.qx, cm.qx, f[0]);
   d.vy[n] = viscous_sum(cp.py, cm.py, cp.qy, cm.qy, f[1]);
   d.vz[n] = viscous_sum(cp.pz, cm.pz, cp.qz, cm.qz, f[2]);
@@ -638,10 +667,11 @@ void for_fd_nodes(const Box& box, const StencilFields& in, Node&& node, Dead&& d
 // on Zen 5 8 lanes took the derivatives 8-9 % faster and the viscous force 12-18 % slower
 // (docs/performance.md, part 5 (16); by columns, 4 and 8 lanes took it about as long, part 5
 // (18)); GCC 12 takes the machine's -march=native as preferring 256 bits, so that only the
-// explicit vectors are 512 bits wide. In single precision the viscous force takes 8 lanes too:
-// its 7 fields at 14 neighbours are each converted to double, and 8 lanes of float (256 bits
-// read, 512 converted) take half the conversion instructions a node; its pass 24-28 % shorter
-// than with 4 lanes (docs/performance.md, part 5 (24)).
+// explicit vectors are 512 bits wide. In single precision the viscous force takes 8 lanes too
+// (256 bits of float): while its sums were in double, each of its 7 fields at 14 neighbours
+// converted, 8 lanes (256 bits read, 512 converted) took half the conversion instructions a node
+// and its pass 24-28 % shorter than 4 (docs/performance.md, part 5 (24)); since part 5 (25) the
+// finite-difference passes sum in float (lattice/real.hpp), with no conversion at all.
 using lattice::Lanes;
 #ifdef __AVX512F__
 constexpr int kDerivativeLanes = 8;
@@ -658,19 +688,21 @@ constexpr int kViscousLanes = 4;
 // operation that uses it: phi enters 2 to 4 sums, 51 loads in a 4-node step of the phi bulk
 // where 20 hold them. In the viscous bulk holding took 83 loads and 207 instructions where
 // folding took 113 and 164, and it ran 3-14 % slower: there the compiler's choice stands.
-template <int L, bool Hold = true>
-RBCFLOW_INLINE void load(typename Lanes<L>::D& v, const real* p) {
+// V: L doubles (Lanes<L>::D) or L values of fd_real (Lanes<L>::F; the fields' own type, no
+// conversion).
+template <int L, bool Hold = true, class V>
+RBCFLOW_INLINE void load(V& v, const real* p) {
   typename Lanes<L>::R r;
   std::memcpy(&r, p, sizeof r);
-  v = __builtin_convertvector(r, typename Lanes<L>::D);
+  v = __builtin_convertvector(r, V);
 #ifdef __AVX512F__
   if constexpr (Hold) asm("" : "+v"(v));
 #elif defined(__AVX__)
   if constexpr (Hold) asm("" : "+x"(v));
 #endif
 }
-template <int L>
-RBCFLOW_INLINE void store(real* p, const typename Lanes<L>::D& v) {
+template <int L, class V>
+RBCFLOW_INLINE void store(real* p, const V& v) {
   const auto r = __builtin_convertvector(v, typename Lanes<L>::R);
   std::memcpy(p, &r, sizeof r);
 }
@@ -689,44 +721,56 @@ struct AllLanes {
   RBCFLOW_INLINE V neighbour(int, const V& v, const V&) const {
     return v;
   }
-  template <int L>
-  RBCFLOW_INLINE void put(real* p, const typename Lanes<L>::D& v) const {
+  template <int L, class V>
+  RBCFLOW_INLINE void put(real* p, const V& v) const {
     store<L>(p, v);
   }
 };
-// L lanes' patterns (U) and the same as lanes of 64 bits, a double's (M).
+// L lanes' patterns (U) and the same as lanes of 64 and of 32 bits, a double's (M) and a
+// float's (M32): a selection between vectors takes a mask of their lanes' width.
 template <int L>
 struct LaneBits;
 template <>
 struct LaneBits<4> {
   using U = std::uint16_t __attribute__((vector_size(4 * sizeof(std::uint16_t))));
   using M = std::int64_t __attribute__((vector_size(4 * sizeof(std::int64_t))));
+  using M32 = std::int32_t __attribute__((vector_size(4 * sizeof(std::int32_t))));
 };
 template <>
 struct LaneBits<8> {
   using U = std::uint16_t __attribute__((vector_size(8 * sizeof(std::uint16_t))));
   using M = std::int64_t __attribute__((vector_size(8 * sizeof(std::int64_t))));
+  using M32 = std::int32_t __attribute__((vector_size(8 * sizeof(std::int32_t))));
 };
 template <int L>
 struct WindowLanes {
-  using M = typename LaneBits<L>::M;
-  M bits;  // the lanes' patterns
+  typename LaneBits<L>::M bits;      // the lanes' patterns
+  typename LaneBits<L>::M32 bits32;  // the same, for vectors of floats
   explicit WindowLanes(const std::uint16_t* dead) {
     typename LaneBits<L>::U u;
     std::memcpy(&u, dead, sizeof u);
-    bits = __builtin_convertvector(u, M);
+    bits = __builtin_convertvector(u, typename LaneBits<L>::M);
+    bits32 = __builtin_convertvector(u, typename LaneBits<L>::M32);
+  }
+  // The patterns as lanes of V's width.
+  template <class V>
+  RBCFLOW_INLINE auto bits_for() const {
+    if constexpr (sizeof(lattice::element_t<V>) == 8)
+      return bits;
+    else
+      return bits32;
   }
   // v, or stand_in in the lanes whose neighbour along c_i is dead.
   template <class V>
   RBCFLOW_INLINE V neighbour(int i, const V& v, const V& stand_in) const {
-    return (bits & (std::int64_t(1) << i)) != 0 ? stand_in : v;
+    return (bits_for<V>() & (1 << i)) != 0 ? stand_in : v;
   }
-  template <int L2>
-  RBCFLOW_INLINE void put(real* p, const typename Lanes<L2>::D& v) const {
+  template <int L2, class V>
+  RBCFLOW_INLINE void put(real* p, const V& v) const {
     static_assert(L2 == L);
-    typename Lanes<L>::D old;
+    V old;
     load<L, false>(old, p);
-    store<L>(p, (bits & std::int64_t(Row::kNotInWindow)) == 0 ? v : old);
+    store<L>(p, (bits_for<V>() & Row::kNotInWindow) == 0 ? v : old);
   }
 };
 // f(x, WindowLanes<L>) for each vector of L lanes of window w that holds a node of it (L divides
@@ -776,7 +820,8 @@ RBCFLOW_INLINE void vector_run(const FdRow& t, std::size_t row, int x0, int x1, 
 template <int L, class Mask>
 RBCFLOW_INLINE void phi_lanes(const FluidParams& p, const In f, const DerivedView<real> d,
                               const FdRow& t, std::size_t row, int x, const Mask& lanes) {
-  using V = typename Lanes<L>::D;
+  using V = typename Lanes<L>::F;
+  using E = lattice::fd_real;
   const std::size_t n = row + std::size_t(x);
   V phi;
   load<L>(phi, f.phi + n);
@@ -788,22 +833,25 @@ RBCFLOW_INLINE void phi_lanes(const FluidParams& p, const In f, const DerivedVie
     V ph;
     load<L>(ph, q);
     ph = lanes.neighbour(I, ph, phi);
-    sum += ph;
+    sum += kLaplacianOfDifferences ? ph - phi : ph;
     add_c<lattice::cx[I]>(gx, ph);  // Eq. 15 (times 10)
     add_c<lattice::cy[I]>(gy, ph);
     add_c<lattice::cz[I]>(gz, ph);
   });
-  gx *= 0.1;
-  gy *= 0.1;
-  gz *= 0.1;
-  const V lap = (sum - 14.0 * phi) * 0.2;  // Eq. 16
+  gx *= E(0.1);
+  gy *= E(0.1);
+  gz *= E(0.1);
+  const V lap = (kLaplacianOfDifferences ? sum : sum - E(14) * phi) * E(0.2);  // Eq. 16
   const V grad2 = gx * gx + gy * gy + gz * gz;
   lanes.template put<L>(d.gx + n, gx);
   lanes.template put<L>(d.gy + n, gy);
   lanes.template put<L>(d.gz + n, gz);
-  lanes.template put<L>(
-      d.chem + n, p0_of(p.phase, phi) - p.phase.kappa * phi * lap - p.phase.kappa / 6.0 * grad2);
-  lanes.template put<L>(d.mu + n, viscosity_of(p, phi));
+  using D = typename Lanes<L>::D;
+  const D phid = __builtin_convertvector(phi, D), lapd = __builtin_convertvector(lap, D),
+          grad2d = __builtin_convertvector(grad2, D);
+  lanes.template put<L>(d.chem + n, p0_of(p.phase, phid) - p.phase.kappa * phid * lapd -
+                                        p.phase.kappa / 6.0 * grad2d);
+  lanes.template put<L>(d.mu + n, viscosity_of(p, phid));
 }
 // phi_lanes on a run of one pattern of dead neighbours (t's), L nodes at a time.
 template <class Node>
@@ -823,7 +871,8 @@ RBCFLOW_INLINE void phi_block_run(const FluidParams& p, const In f, const Derive
 template <int L, bool AllPlus, class Mask>
 RBCFLOW_INLINE void velocity_lanes(const In f, const DerivedView<real> d, const FdRow& t,
                                    std::size_t row, int x, const Mask& lanes) {
-  using V = typename Lanes<L>::D;
+  using V = typename Lanes<L>::F;
+  using E = lattice::fd_real;
   const std::size_t n = row + std::size_t(x);
   V mx = {}, my = {}, mz = {};  // u reversed: a dead neighbour's stand-in (windows only)
   if constexpr (!std::is_same_v<Mask, AllLanes>) {
@@ -846,21 +895,22 @@ RBCFLOW_INLINE void velocity_lanes(const In f, const DerivedView<real> d, const 
     load<L>(uy, at_offset(f.uy, b));
     load<L>(uz, at_offset(f.uz, b));
     if constexpr (!AllPlus) {
-      ux = t.sign[I] * ux;
-      uy = t.sign[I] * uy;
-      uz = t.sign[I] * uz;
+      const E sign = E(t.sign[I]);
+      ux = sign * ux;
+      uy = sign * uy;
+      uz = sign * uz;
     }
     ux = lanes.neighbour(I, ux, mx);
     uy = lanes.neighbour(I, uy, my);
     uz = lanes.neighbour(I, uz, mz);
     add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
   });
-  lanes.template put<L>(d.sxx + n, sxx * 0.1);
-  lanes.template put<L>(d.syy + n, syy * 0.1);
-  lanes.template put<L>(d.szz + n, szz * 0.1);
-  lanes.template put<L>(d.sxy + n, sxy * 0.1);
-  lanes.template put<L>(d.sxz + n, sxz * 0.1);
-  lanes.template put<L>(d.syz + n, syz * 0.1);
+  lanes.template put<L>(d.sxx + n, sxx * E(0.1));
+  lanes.template put<L>(d.syy + n, syy * E(0.1));
+  lanes.template put<L>(d.szz + n, szz * E(0.1));
+  lanes.template put<L>(d.sxy + n, sxy * E(0.1));
+  lanes.template put<L>(d.sxz + n, sxz * E(0.1));
+  lanes.template put<L>(d.syz + n, syz * E(0.1));
 }
 // velocity_lanes on a run of one pattern of dead neighbours (t's), L nodes at a time.
 template <bool AllPlus, class Node>
@@ -885,13 +935,14 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
                                       const FdRow& t, std::size_t row, int x0, int x1,
                                       Node&& node) {
   constexpr int L = kViscousLanes;
-  using V = typename Lanes<L>::D;
+  using V = typename Lanes<L>::F;
+  using E = lattice::fd_real;
   // The column's rows: the row's own, then the corners' (c_x = 1: at[I] is the row's x = 0
   // plus 1); the faces' rows along y and z.
   const std::size_t rows[5] = {row, t.at[7] - 1, t.at[10] - 1, t.at[11] - 1, t.at[14] - 1};
   const std::size_t faces[4] = {t.at[2], t.at[4], t.at[5], t.at[6]};
   constexpr int width = kColumnBlock + 2;  // the block's columns and the one beyond each end
-  alignas(64) double sums[6][width];
+  alignas(64) E sums[6][width];
   const int blocks = (x1 - x0 + kColumnBlock - 1) / kColumnBlock;
   const int size = (x1 - x0 + blocks - 1) / std::max(blocks, 1);
   for (int xa = x0; xa < x1; xa += size) {
@@ -952,7 +1003,7 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
 template <int L, std::ptrdiff_t S, class Mask>
 RBCFLOW_INLINE void viscous_lanes(const real* block, real* vxp, real* vyp, real* vzp,
                                   const FdRow& t, std::size_t row, int x, const Mask& lanes) {
-  using V = typename Lanes<L>::D;
+  using V = typename Lanes<L>::F;
   const std::size_t n = row + std::size_t(x);
   V own[7] = {};  // the node's mu and S: a dead neighbour's stand-in (windows only)
   if constexpr (!std::is_same_v<Mask, AllLanes>)

@@ -40,8 +40,9 @@ inline void along_run(int a, int b, int nx, std::size_t base, int sx, Fn&& fn) {
   if (sx > 0 && b == nx) fn(nx - 1, base, -1.0);
 }
 
-// `count` rows of nx sums, zeroed, in double whatever the fields' precision (lattice/real.hpp:
-// a node's arithmetic stays in double; a single-precision build rounds only what is stored).
+// `count` rows of nx sums, zeroed, in double whatever the fields' precision: the reference sums
+// every node's terms in double in any build and rounds only what it stores (the oracle of the
+// fast kernel, whose finite-difference passes sum in float in a single build: lattice/real.hpp).
 // The calling thread's own, kept between calls.
 double* row_sums(int count, int nx) {
   thread_local std::vector<double> sums;

@@ -1,9 +1,11 @@
 #pragma once
 // Short vectors for the kernels' explicit SIMD (GCC's vector extensions): Lanes<L>::D holds L
-// doubles, Lanes<L>::R L values of the fluid's precision; in_vectors_8_4_1 walks a range in
+// doubles, Lanes<L>::R L values of the fluid's precision, Lanes<L>::F L of the finite-difference
+// passes' arithmetic (fd_real); element_t is a lane's type; in_vectors_8_4_1 walks a range in
 // vectors of 8, then 4, then single lanes.
 #include <cstdint>
 #include <type_traits>
+#include <utility>
 
 #include "lattice/real.hpp"
 
@@ -15,17 +17,33 @@ template <>
 struct Lanes<1> {
   using D = double __attribute__((vector_size(sizeof(double))));
   using R = real __attribute__((vector_size(sizeof(real))));
+  using F = fd_real __attribute__((vector_size(sizeof(fd_real))));
 };
 template <>
 struct Lanes<4> {
   using D = double __attribute__((vector_size(4 * sizeof(double))));
   using R = real __attribute__((vector_size(4 * sizeof(real))));
+  using F = fd_real __attribute__((vector_size(4 * sizeof(fd_real))));
 };
 template <>
 struct Lanes<8> {
   using D = double __attribute__((vector_size(8 * sizeof(double))));
   using R = real __attribute__((vector_size(8 * sizeof(real))));
+  using F = fd_real __attribute__((vector_size(8 * sizeof(fd_real))));
 };
+
+// The type of a lane of T: T itself for a scalar (double, float), the element's for a short
+// vector, so that a template on either can write its constants in the type it computes in.
+template <class T, class = void>
+struct element {
+  using type = T;
+};
+template <class T>
+struct element<T, std::void_t<decltype(std::declval<T>()[0])>> {
+  using type = std::remove_cvref_t<decltype(std::declval<T>()[0])>;
+};
+template <class T>
+using element_t = typename element<T>::type;
 
 // f(std::integral_constant<int, L>{}, x) for the x that cover [0, n): vectors of 8 while 8 fit,
 // then one of 4 if 4 fit, then single lanes; x ascending.

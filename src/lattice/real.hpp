@@ -1,11 +1,23 @@
 #pragma once
-// The floating-point type of the fluid's fields: double, or float in a build configured with
-// -DRBCFLOW_SINGLE=ON (half the bytes per node). The arithmetic of a node, the membrane, the
-// wall's weights and forces, and every sum over the box stay in double.
+// The floating-point types of the fluid: real, that of its fields, double, or float in a build
+// configured with -DRBCFLOW_SINGLE=ON (half the bytes per node); fd_real, that of the fast
+// kernel's finite-difference sums over a node's 14 neighbours (Eqs. 13-16 and the viscous force),
+// the fields' own. The rest of a node's arithmetic (collide and stream, Eqs. 5-11; chem and mu,
+// the node's own functions of phi), the reference kernel's, the membrane, the wall's weights and
+// forces, and every sum over the box stay in double.
+//
+// Why those sums may be float where the fields are: their terms are the stored values, and each
+// sum is rounded to float where it is stored anyway; summed in float they are a few float ulps
+// off the double sums (the Laplacian's taken as differences from the node, whose 14 values
+// nearly cancel 14 phi: kernel_fast.cpp), against converting every neighbour's value to double,
+// which took the two passes 30-40 % longer (docs/performance.md, part 5 (25)). Collide sums 15
+// populations of size p into moments 10^3 times smaller (u), where float's round-off would not
+// be the fields' own: it stays in double.
 namespace lattice {
 #ifdef RBCFLOW_SINGLE
 using real = float;
 #else
 using real = double;
 #endif
+using fd_real = real;
 }  // namespace lattice

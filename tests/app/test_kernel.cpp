@@ -37,11 +37,12 @@ constexpr double steps(double in_single) {
 // Σφ of the two, relative: 1e-12 in double; the single build measures up to 5e-9 (each node's φ
 // rounded to float at every step).
 constexpr double kSumPhi = tolerance(1e-12, 5e-8);
-// One pass from the same state: both sum a node's terms in double, and single stores the result
-// as float, rounded: at most an ulp of the field's largest value apart (the derivatives and the
-// viscous force give the same bits there in the cases below; collide differs by 1e-7, its own
-// bound at its test).
-constexpr double kPass = tolerance(1e-14, 1.2e-7);
+// One pass from the same state. In double both sum a node's terms in double. In single the
+// reference still does, and rounds what it stores, while the fast finite-difference passes sum
+// in float (lattice/real.hpp): up to 2.8e-7 of the field's largest value apart in the cases
+// below, a few float ulps (collide, in double in both, differs by 1e-7: its own bound at its
+// test).
+constexpr double kPass = tolerance(1e-14, 1e-6);
 
 // Largest |a - b| over the largest |b|, of one field; infinite where a or b is NaN.
 template <class A>
@@ -189,7 +190,7 @@ TEST(FastKernel, RowBelowAndAboveATileAgreesWithTheReference) {
   const auto [a, b] = step_both(start, 10);
   // u_y is 20 times smaller than u_x here (7.5e-5 against 1.6e-3), and its round-off alone is
   // 1e-12 of its own size: each component is judged by the velocity's size (5e-14).
-  EXPECT_LE(state_difference(b.now, a.now), steps(2.5e-5));  // single: 2.3e-6
+  EXPECT_LE(state_difference(b.now, a.now), steps(2.5e-5));  // single: 3.2e-6
   EXPECT_GT(relative_difference(a.now.uy, start.now.uy), 1e-3);
 }
 
@@ -592,14 +593,14 @@ min_diameter = 5.0
   const auto [a, b] = simulate_both(c, 10);
   EXPECT_EQ(fluid::fast::collide_tiles(a.fluid.box).largest, 2);
   ASSERT_FALSE(a.fluid.box.dead.empty());
-  // single: 1.4e-39, the same bits but at values near zero (one float ulp allowed)
-  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), steps(1.2e-7));
+  // single: 2.0e-7 (the finite differences summed in float)
+  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), steps(2e-6));
   EXPECT_GT(fluid::max_speed(a.fluid.box, a.fluid.now), 1e-5);  // the pipe flows
 }
 
 TEST(FastKernel, DropInChannelOver100StepsAgreesWithTheReference) {
   const auto [a, b] = step_both(drop_in_channel(), 100);
-  EXPECT_LE(fields_difference(b.now, a.now), steps(5e-4));  // single: 8.8e-5
+  EXPECT_LE(fields_difference(b.now, a.now), steps(5e-4));  // single: 8.0e-5
   EXPECT_NEAR(fluid::total_phi(b), fluid::total_phi(a), kSumPhi * fluid::total_phi(a));
 }
 

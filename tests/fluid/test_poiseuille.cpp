@@ -73,7 +73,9 @@ TEST(Poiseuille, WallsAlongZGiveTheSameProfileAsWallsAlongY) {
   }
   for (int j = 0; j < 12; ++j) {
     const double u = fy.now.ux[by.index(1, j, 0)];
-    EXPECT_NEAR(u, fz.now.ux[bz.index(1, 0, j)], 1e-13 * u) << j;  // summation order differs
+    // The summation order differs. In single a float ulp (7e-8 of u measured): the finite
+    // differences are summed in float (lattice/real.hpp).
+    EXPECT_NEAR(u, fz.now.ux[bz.index(1, 0, j)], rbcflow_test::tolerance(1e-13, 5e-7) * u) << j;
   }
 }
 
