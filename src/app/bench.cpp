@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "app/simulation.hpp"
@@ -27,7 +28,9 @@ namespace {
 // The fields' precision sets the bytes (lattice::real); the arithmetic is in double, but for the
 // finite-difference passes' in a single build (float: lattice::fd_real).
 constexpr double kValue = sizeof(lattice::real);
-constexpr double kDerivativesFlops = 240, kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
+// (In float the Laplacian sums the 14 differences from the node: 12 flops more, kernel_fast.cpp.)
+constexpr double kDerivativesFlops = std::is_same_v<lattice::fd_real, float> ? 252 : 240;
+constexpr double kDerivativesBytes = 15 * kValue;  // reads phi, u; writes 11
 // The viscous force by columns (kernel_fast.cpp): per node one column's sums (60: 3 products,
 // then per corner 3 FMAs into P and 3 signed sums and FMAs into Q), its 4 faces (21) and V from
 // the columns on both sides (12).

@@ -66,8 +66,9 @@ RBCFLOW_INLINE void for_directions(Fn&& fn) {
   unroll_impl<First>(fn, std::make_integer_sequence<int, Q - First>{});
 }
 
-// a += c v for a lattice component c in {-1, 0, 1} known at compile time (a: a register, or a
-// field of the fluid's precision, added to in double; or short vectors, a and v).
+// a += c v for a lattice component c in {-1, 0, 1} known at compile time (a: a register, of
+// double or of fd_real, or a field of the fluid's precision, added to in double; or short
+// vectors, a and v).
 template <int C, class T, class V>
 RBCFLOW_INLINE void add_c(T& a, V v) {
   if constexpr (C == 1) a = T(a + v);
@@ -158,7 +159,7 @@ struct DerivedView {
 // A neighbour for a finite difference: its index and the sign u takes there (model.md §3).
 struct FdNeighbour {
   std::size_t m;
-  double sign;
+  lattice::fd_real sign;  // +-1, exact in float: no conversion where a sum uses it
 };
 
 // Eqs. 13-16 at node n from its 14 neighbours nb(I) (I = 1..14), in two passes over the box
@@ -214,8 +215,7 @@ RBCFLOW_INLINE void velocity_derivatives_at(const In f, const DerivedView<real> 
   for_directions<1>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
     const FdNeighbour k = nb(I);
-    const T sign = T(k.sign);
-    const T ux = sign * f.ux[k.m], uy = sign * f.uy[k.m], uz = sign * f.uz[k.m];
+    const T ux = k.sign * f.ux[k.m], uy = k.sign * f.uy[k.m], uz = k.sign * f.uz[k.m];
     add_strain<I>(sxx, syy, szz, sxy, sxz, syz, ux, uy, uz);
   });
   d.sxx[n] = sxx * T(0.1);
@@ -479,7 +479,7 @@ RBCFLOW_INLINE void store_populations(const StreamConstants& k, const NodeFields
 // of its dead neighbours point at the node itself with u reversed (fd_neighbour).
 struct FdRow {
   std::size_t at[Q];
-  double sign[Q];
+  lattice::fd_real sign[Q];
   bool all_plus = true;  // every sign 1: a row away from the box walls (most of them)
   FdRow(const Box& box, int y, int z) {
     for (int i = 0; i < Q; ++i) {
@@ -663,7 +663,8 @@ void for_fd_nodes(const Box& box, const StencilFields& in, Node&& node, Dead&& d
 // it as one register: otherwise it forms every field's address at every neighbour as an
 // induction variable of its own (42 for u, 98 for mu and S) and reloads them from the stack,
 // as in the plain loop; and a loop with an asm in it is not vectorised, hence the vectors.
-// L = 4 (256 bits of doubles), or 8 (512 bits) for the derivatives where the core has AVX-512:
+// L = 4 (256 bits of doubles; of floats 128, in a single build without AVX-512, not measured),
+// or 8 (512 bits) for the derivatives where the core has AVX-512:
 // on Zen 5 8 lanes took the derivatives 8-9 % faster and the viscous force 12-18 % slower
 // (docs/performance.md, part 5 (16); by columns, 4 and 8 lanes took it about as long, part 5
 // (18)); GCC 12 takes the machine's -march=native as preferring 256 bits, so that only the
@@ -895,10 +896,9 @@ RBCFLOW_INLINE void velocity_lanes(const In f, const DerivedView<real> d, const 
     load<L>(uy, at_offset(f.uy, b));
     load<L>(uz, at_offset(f.uz, b));
     if constexpr (!AllPlus) {
-      const E sign = E(t.sign[I]);
-      ux = sign * ux;
-      uy = sign * uy;
-      uz = sign * uz;
+      ux = t.sign[I] * ux;
+      uy = t.sign[I] * uy;
+      uz = t.sign[I] * uz;
     }
     ux = lanes.neighbour(I, ux, mx);
     uy = lanes.neighbour(I, uy, my);
@@ -928,7 +928,7 @@ RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, co
 // S (Derived::viscous_in): the 7 fields at constant offsets from one address a node. In blocks
 // of up to kColumnBlock nodes: first the sums of the block's columns and the one beside each
 // of its ends (viscous_column, on the nodes' own x, not x +- 1), into an array on the stack
-// (6.2 KB, in L1); then each node's V from the columns on either side and its 4 faces.
+// (6.2 KB in double, in L1); then each node's V from the columns on either side and its 4 faces.
 constexpr int kColumnBlock = 128;
 template <std::ptrdiff_t S, class Node>
 RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,

@@ -9,9 +9,9 @@
 // Why those sums may be float where the fields are: their terms are the stored values, and each
 // sum is rounded to float where it is stored anyway; summed in float they are a few float ulps
 // off the double sums (the Laplacian's taken as differences from the node, whose 14 values
-// nearly cancel 14 phi: kernel_fast.cpp), against converting every neighbour's value to double,
-// which took the two passes 30-40 % longer (docs/performance.md, part 5 (25)). Collide sums 15
-// populations of size p into moments 10^3 times smaller (u), where float's round-off would not
+// nearly cancel 14 phi: kernel_fast.cpp), and the two passes take 25-49 % less time than they
+// did converting every neighbour's value to double (docs/performance.md, part 5 (25)). Collide sums
+// 15 populations of size p into moments 10^3 times smaller (u), where float's round-off would not
 // be the fields' own: it stays in double.
 namespace lattice {
 #ifdef RBCFLOW_SINGLE
