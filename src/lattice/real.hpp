@@ -10,9 +10,10 @@
 // sum is rounded to float where it is stored anyway; summed in float they are a few float ulps
 // off the double sums (the Laplacian's taken as differences from the node, whose 14 values
 // nearly cancel 14 phi: kernel_fast.cpp), and the two passes take 25-49 % less time than they
-// did converting every neighbour's value to double (docs/performance.md, part 5 (25)). Collide sums
-// 15 populations of size p into moments 10^3 times smaller (u), where float's round-off would not
-// be the fields' own: it stays in double.
+// did converting every neighbour's value to double (docs/performance.md, part 5 (25)). Collide
+// stays in double: its outputs are the next state, and its populations formed in float (with
+// E_i, F_i rounded to float, whose sums are then not exactly 1 and 0) put the straight pipe
+// 20-40 times further off double's run, Sigma phi drifting faster (part 5 (25), tried).
 namespace lattice {
 #ifdef RBCFLOW_SINGLE
 using real = float;
