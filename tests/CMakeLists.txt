@@ -150,11 +150,25 @@ if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
            COMMAND sh -c "rm -rf ${mpi_out}/r13 && $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 60 --out ${mpi_out}/r13 && ${mpirun} -np 3 $<TARGET_FILE:rbcflow> run --restart ${mpi_out}/r13/checkpoint.bin --out ${mpi_out}/r13 --quiet --threads 1 --steps 100 && ${compare} ${mpi_out}/one/timeseries.csv ${mpi_out}/r13/timeseries.csv --min-rows 6")
   set_tests_properties(mpi.restart_2_ranks_on_1 mpi.restart_1_on_3_ranks PROPERTIES
                        FIXTURES_REQUIRED mpi_one)
-  # What a split box cannot do is bad input, said once (rank 0), exit 2.
+  # A checkpoint continued on 2 ranks into another folder: the rows up to it come from the
+  # series beside it, so that the new folder's series is the whole run's.
+  add_test(NAME mpi.restart_on_2_ranks_into_another_folder
+           COMMAND sh -c "rm -rf ${mpi_out}/r12a ${mpi_out}/r12b && $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 60 --out ${mpi_out}/r12a && ${mpirun} -np 2 $<TARGET_FILE:rbcflow> run --restart ${mpi_out}/r12a/checkpoint.bin --out ${mpi_out}/r12b --quiet --threads 1 --steps 100 && ${compare} ${mpi_out}/one/timeseries.csv ${mpi_out}/r12b/timeseries.csv --min-rows 6")
+  set_tests_properties(mpi.restart_on_2_ranks_into_another_folder PROPERTIES
+                       FIXTURES_REQUIRED mpi_one)
+  # What a split box cannot do is bad input, said once (rank 0), exit 2. (With a pass regular
+  # expression CTest ignores the exit code: the echo says it.)
   add_test(NAME mpi.flux_correction_refused_exit_2
-           COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --steps 2 --set pipe.flux_correction=true --out ${mpi_out}/refused; test $? -eq 2")
+           COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --steps 2 --set pipe.flux_correction=true --out ${mpi_out}/refused; echo exit $?")
   set_tests_properties(mpi.flux_correction_refused_exit_2 PROPERTIES
-                       PASS_REGULAR_EXPRESSION "pipe.flux_correction = true: allowed only on one rank")
+                       PASS_REGULAR_EXPRESSION "pipe.flux_correction = true: allowed only on one rank.*exit 2")
+  # Rank 0's writes that fail alone (here an output folder it cannot make) stop every rank,
+  # exit 1: the other ranks did not wait for it in the first step's exchange (they hung until
+  # killed before).
+  add_test(NAME mpi.unwritable_output_stops_every_rank_exit_1
+           COMMAND sh -c "mkdir -p ${mpi_out} && touch ${mpi_out}/a-file && ${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 20 --out ${mpi_out}/a-file/out; echo exit $?")
+  set_tests_properties(mpi.unwritable_output_stops_every_rank_exit_1 PROPERTIES TIMEOUT 60
+                       PASS_REGULAR_EXPRESSION "cannot create output directory.*exit 1")
   get_property(mpi_tests DIRECTORY PROPERTY TESTS)
   list(FILTER mpi_tests INCLUDE REGEX "^mpi\\.")
   set_tests_properties(${mpi_tests} PROPERTIES LABELS mpi ENVIRONMENT "${mpi_env}")

@@ -326,7 +326,10 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   try {
     if (sweep_cmd->parsed()) return run_sweep(sweep_options, out, err);
     RunOptions ro;
-    if (!o.restart.empty()) ro.restart = load_restart(o);
+    if (!o.restart.empty()) {
+      ro.restart = load_restart(o);
+      ro.restart_file = o.restart;
+    }
     const io::Case c = load(o, ro.restart ? &*ro.restart : nullptr);
     if (check_cmd->parsed())
       return check(c, o.case_file.empty() ? "built-in default" : o.case_file, out);

@@ -632,10 +632,15 @@ void Runner::snapshot() {
   if (!sim_.membranes.cells.empty()) {
     io::write_file_atomic(opt_.out_dir / numbered("cell", step, "vtp"), cells_vtp(sim_.membranes));
   }
+  // The snapshots in this folder (a run restarted into another folder has its earlier ones in
+  // the first folder).
   std::vector<io::SeriesEntry> entries;
+  const auto add = [&](double s, const std::string& file, int part) {
+    if (std::filesystem::exists(opt_.out_dir / file)) entries.push_back({s, file, part});
+  };
   for (double s : rec_.snapshots) {
-    entries.push_back({s, numbered("fluid", long(s), "vti"), 0});
-    if (!sim_.membranes.cells.empty()) entries.push_back({s, numbered("cell", long(s), "vtp"), 1});
+    add(s, numbered("fluid", long(s), "vti"), 0);
+    if (!sim_.membranes.cells.empty()) add(s, numbered("cell", long(s), "vtp"), 1);
   }
   io::write_file_atomic(opt_.out_dir / "series.pvd", io::collection_pvd(entries));
 }
@@ -782,33 +787,48 @@ int Runner::run() {
   StopSignals signals;
   const std::vector<std::string> columns = series_columns(ncells, units_.has_value());
   std::optional<io::CsvAppender> series;  // rank 0 writes every file
+  const std::filesystem::path series_file = opt_.out_dir / "timeseries.csv";
   if (opt_.restart) {  // everything that can refuse the checkpoint comes before any write
     restore_state(*opt_.restart, sim_);
     rec_ = restore_record(*opt_.restart, ncells);
-    gather_whole();
-    // Rows up to the checkpoint on the output grid: a last row off the grid (a run that ended
-    // there) is not one the uninterrupted run would have.
-    const long kept = sim_.step - sim_.step % c_.run.output_every;
-    if (root_) {
-      series.emplace(
-          io::CsvAppender::resume(opt_.out_dir / "timeseries.csv", columns, double(kept)));
-      io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
-    }
   } else {
-    gather_whole();
-    if (root_) {
-      io::ensure_directory(opt_.out_dir);
-      io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
-      rec_.phi_initial = fluid::total_phi(box, whole_now());
-      series.emplace(opt_.out_dir / "timeseries.csv", columns);
-    }
     rec_.max_gamma.assign(ncells, -std::numeric_limits<double>::infinity());
     rec_.max_ux = rec_.max_gamma;
   }
-  if (!opt_.quiet && root_) log_start();
-  if (!opt_.restart) {
-    if (root_) series->row(series_row(cell_states()));
-    if (c_.run.snapshot_every > 0) snapshot();
+  gather_whole();
+  // Rank 0's writes can fail alone (a folder it cannot make, a full disk): the ranks agree on
+  // it before the first step, so that the others do not wait for it in the steps' exchanges.
+  std::string setup_error;
+  try {
+    if (root_) {
+      io::ensure_directory(opt_.out_dir);
+      if (opt_.restart) {
+        // Into another folder: the rows up to the checkpoint from the series beside it, so
+        // that this folder's series is the whole run's.
+        const std::filesystem::path beside = opt_.restart_file.parent_path() / "timeseries.csv";
+        if (!std::filesystem::exists(series_file) && std::filesystem::exists(beside))
+          io::write_file_atomic(series_file, io::read_file(beside));
+        // Rows up to the checkpoint on the output grid: a last row off the grid (a run that
+        // ended there) is not one the uninterrupted run would have.
+        const long kept = sim_.step - sim_.step % c_.run.output_every;
+        series.emplace(io::CsvAppender::resume(series_file, columns, double(kept)));
+      } else {
+        rec_.phi_initial = fluid::total_phi(box, whole_now());
+        series.emplace(series_file, columns);
+      }
+      io::write_file_atomic(opt_.out_dir / "case.toml", io::to_toml(c_));
+    }
+    if (!opt_.quiet && root_) log_start();
+    if (!opt_.restart) {
+      if (root_) series->row(series_row(cell_states()));
+      if (c_.run.snapshot_every > 0) snapshot();
+    }
+  } catch (const std::exception& e) {
+    setup_error = e.what();
+  }
+  if (const std::string e = agree(setup_error); !e.empty()) {
+    err_ << "rbcflow: " << e << "\n";
+    return 1;
   }
 
   io::Checkpoint last_good = checkpoint();
@@ -834,7 +854,6 @@ int Runner::run() {
         failure = agree(root_ ? health(cells) : "");  // never write a bad state
         if (!failure.empty()) break;
         if (output_step) {  // the maxima of the rows, so that a restart samples the same steps
-          if (root_) series->row(series_row(cells));
           if (every(c_.run.output_every))
             rec_.add_row(cells, sim_.volume_correction);
           else  // the last step, off the grid
@@ -842,6 +861,7 @@ int Runner::run() {
         }
         std::string io_error;  // rank 0's writes fail alone; all ranks stop together
         try {
+          if (output_step && root_) series->row(series_row(cells));
           if (snapshot_step) snapshot();
           last_good = checkpoint();
           if (checkpoint_step) write_checkpoint(last_good);
@@ -865,22 +885,32 @@ int Runner::run() {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   const std::filesystem::path ckpt = opt_.out_dir / checkpoint_name;
+  // The last state that passed the checks, then the summary, which gathers the final state (every
+  // rank takes part): the checkpoint's write, rank 0's alone, may fail (the failure may be that
+  // it cannot write), and is said after the gather, so that no rank is left waiting in it.
+  std::string checkpoint_error;
+  try {
+    write_checkpoint(last_good);
+  } catch (const std::exception& e) {
+    checkpoint_error = e.what();
+  }
+  const bool saved = checkpoint_error.empty();
+  if (failure.empty() && !saved)
+    failure = checkpoint_error + " (at step " + std::to_string(sim_.step) + ")";
+  write_summary(failure.empty() ? status : "failed", failure, wall);
   if (!failure.empty()) {
-    write_checkpoint(last_good);  // the last state that passed the checks
-    write_summary("failed", failure, wall);
     err_ << "rbcflow: run failed: " << failure << "; the last good state (step "
-         << last_good.integer("step") << ") is in " << ckpt.string() << "\n";
+         << last_good.integer("step") << ") "
+         << (saved ? "is in " + ckpt.string() : "could not be written: " + checkpoint_error)
+         << "\n";
     return 1;
   }
-  write_checkpoint(last_good);
   if (status == "interrupted") {
-    write_summary(status, "", wall);
     err_ << "rbcflow: interrupted by " << (stop_signal == SIGINT ? "SIGINT" : "SIGTERM")
          << " at step " << sim_.step << "; continue with: rbcflow run --restart " << ckpt.string()
          << "\n";
     return 1;
   }
-  write_summary(status, "", wall);  // gathers the final state
   if (!root_) return 0;
   const fluid::Fields& now = whole_now();
   const auto [cy, cz] = axis_of(c_);

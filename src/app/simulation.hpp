@@ -78,6 +78,7 @@ struct RunOptions {
   bool progress = false;
   std::string case_label;                 // where the case came from, for the log
   std::optional<io::Checkpoint> restart;  // continue from this checkpoint
+  std::filesystem::path restart_file;     // its file (the series beside it seeds another --out)
   fluid::Exchange* exchange = nullptr;    // MPI ranks sharing the run (nullptr: one process)
 };
 

@@ -330,6 +330,43 @@ TEST(CellRuns, RestartContinuesBitForBit) {
   EXPECT_NE(other.err.find("another case"), std::string::npos) << other.err;
 }
 
+// A restart into another folder (--out) makes it, carries the rows up to the checkpoint over from
+// the series beside the checkpoint and goes on: that folder's series is the uninterrupted run's.
+// Its series.pvd lists the snapshots it holds; the first folder is left as it was.
+TEST(CellRuns, RestartIntoAnotherFolderCarriesTheSeriesOn) {
+  const std::filesystem::path dir = scratch("restart-elsewhere");
+  const std::filesystem::path file = small_case(dir, 2e-3);
+  const std::string a = (dir / "whole").string(), b = (dir / "first").string(),
+                    c = (dir / "then" / "second").string();
+  ASSERT_EQ(cli({"run", file.string(), "--out", a, "--quiet", "--threads", "2"}).code, 0);
+  ASSERT_EQ(
+      cli({"run", file.string(), "--out", b, "--quiet", "--steps", "30", "--threads", "2"}).code,
+      0);
+  const std::string first_series = io::read_file(b + "/timeseries.csv");
+  const cli_test::Result r =
+      cli({"run", "--restart", b + "/checkpoint.bin", "--out", c, "--steps", "60", "--quiet"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(io::read_file(a + "/timeseries.csv"), io::read_file(c + "/timeseries.csv"));
+  EXPECT_EQ(io::read_file(b + "/timeseries.csv"), first_series);
+  EXPECT_EQ(io::read_checkpoint(b + "/checkpoint.bin").integer("step"), 30);
+  EXPECT_EQ(io::read_checkpoint(c + "/checkpoint.bin").integer("step"), 60);
+  const std::string pvd = io::read_file(c + "/series.pvd");
+  EXPECT_NE(pvd.find("cell_00000060.vtp"), std::string::npos) << pvd;
+  EXPECT_EQ(pvd.find("fluid_00000030.vti"), std::string::npos) << pvd;  // in the first folder
+  EXPECT_NE(io::read_file(b + "/series.pvd").find("fluid_00000030.vti"), std::string::npos);
+}
+
+// An output folder that cannot be made is said in one line, exit 1, before any step.
+TEST(CellRuns, AnOutputFolderThatCannotBeMadeFailsWithExitOne) {
+  const std::filesystem::path dir = scratch("unwritable-out");
+  const std::filesystem::path file = small_case(dir, 2e-3);
+  const std::string out = (dir / "case.toml" / "out").string();  // below a file
+  const cli_test::Result r = cli({"run", file.string(), "--out", out, "--quiet"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(cli_test::lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("cannot create output directory"), std::string::npos) << r.err;
+}
+
 // With coupling.volume_correction the restart is exact as well, and the correction's size, which
 // the summary reports over the output steps, is the same across the split.
 TEST(CellRuns, RestartWithTheVolumeCorrectionContinuesBitForBit) {
