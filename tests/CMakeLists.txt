@@ -169,6 +169,24 @@ if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
            COMMAND sh -c "mkdir -p ${mpi_out} && touch ${mpi_out}/a-file && ${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 20 --out ${mpi_out}/a-file/out; echo exit $?")
   set_tests_properties(mpi.unwritable_output_stops_every_rank_exit_1 PROPERTIES TIMEOUT 60
                        PASS_REGULAR_EXPRESSION "cannot create output directory.*exit 1")
+  # A sweep's runs are processes of their own, a bench times one: on more than one rank both
+  # are refused, exit 2. Under mpirun -np 1 a sweep runs, its runs started without the
+  # launcher's variables (with them each run failed in MPI_Init and the sweep hung).
+  foreach(cmd sweep bench)
+    if(cmd STREQUAL sweep)
+      set(args "${split_case} --param fluid.pressure_drop=1e-4,2e-4 --set run.steps=10 --out ${mpi_out}/sweep2")
+    else()
+      set(args "--size 16,24,24 --steps 1")
+    endif()
+    add_test(NAME mpi.${cmd}_refused_on_2_ranks_exit_2
+             COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> ${cmd} ${args}; echo exit $?")
+    set_tests_properties(mpi.${cmd}_refused_on_2_ranks_exit_2 PROPERTIES TIMEOUT 60
+                         PASS_REGULAR_EXPRESSION "${cmd} under mpirun with 2 ranks: allowed only on one rank.*exit 2")
+  endforeach()
+  add_test(NAME mpi.sweep_under_mpirun_on_1_rank_runs
+           COMMAND sh -c "rm -rf ${mpi_out}/sweep1 && ${mpirun} -np 1 $<TARGET_FILE:rbcflow> sweep ${split_case} --param fluid.pressure_drop=1e-4,2e-4 --set run.steps=10 --out ${mpi_out}/sweep1; echo exit $?")
+  set_tests_properties(mpi.sweep_under_mpirun_on_1_rank_runs PROPERTIES TIMEOUT 60
+                       PASS_REGULAR_EXPRESSION "2 completed, 0 failed.*exit 0")
   get_property(mpi_tests DIRECTORY PROPERTY TESTS)
   list(FILTER mpi_tests INCLUDE REGEX "^mpi\\.")
   set_tests_properties(${mpi_tests} PROPERTIES LABELS mpi ENVIRONMENT "${mpi_env}")

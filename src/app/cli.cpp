@@ -306,6 +306,15 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   }
 
   if (mesh_cmd->parsed()) return run_mesh_command(mesh_options, out, err);
+  // Under mpirun every rank runs the command: a sweep's runs are processes of their own (each
+  // rank ran the whole sweep into the same folders, its runs failed to start MPI, and the ranks
+  // hung), and a bench times one process.
+  if (exchange && (sweep_cmd->parsed() || bench_cmd->parsed())) {
+    err << "rbcflow: " << (sweep_cmd->parsed() ? "sweep" : "bench") << " under mpirun with "
+        << exchange->ranks() << " ranks: allowed only on one rank (run it without mpirun"
+        << (sweep_cmd->parsed() ? "; --jobs runs several of its cases at once" : "") << ")\n";
+    return exit_bad_input;
+  }
   if (bench_cmd->parsed()) {
     int n[3] = {0, 0, 0};
     char tail = 0;

@@ -4,15 +4,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fcntl.h>
 #include <chrono>
 #include <cmath>
-#include <fcntl.h>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 #include "app/simulation.hpp"
@@ -100,6 +101,28 @@ bool finished_before(const Run& r) {
   }
 }
 
+// The environment of a sweep's run: this process's, less what an MPI launcher (mpirun, Open MPI's
+// PMIx) sets for its own ranks. A sweep started under `mpirun -np 1` passed them on, and each run
+// took itself for a rank of that job, failed in MPI_Init and left the sweep waiting; without
+// them a run starts as a process of its own, as from a shell. (The user's own OMPI_MCA_
+// settings and OMPI_ALLOW_RUN_AS_ROOT* stay.)
+bool set_by_mpi_launcher(std::string_view var) {
+  const auto starts = [&](std::string_view p) { return var.substr(0, p.size()) == p; };
+  if (starts("PMIX_")) return true;
+  if (starts("OMPI_ALLOW_RUN_AS_ROOT")) return false;
+  if (starts("OMPI_MCA_"))
+    return starts("OMPI_MCA_orte_") || starts("OMPI_MCA_ess") || starts("OMPI_MCA_pmix") ||
+           starts("OMPI_MCA_initial_wdir") || starts("OMPI_MCA_shmem_RUNTIME_QUERY_hint");
+  return starts("OMPI_");
+}
+std::vector<char*> run_environment() {
+  std::vector<char*> env;
+  for (char** e = environ; *e != nullptr; ++e)
+    if (!set_by_mpi_launcher(*e)) env.push_back(*e);
+  env.push_back(nullptr);
+  return env;
+}
+
 pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
   std::vector<char*> argv;
   for (const std::string& a : args)
@@ -110,7 +133,8 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
   posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&actions, 1, 2);
   pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  std::vector<char*> env = run_environment();
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), env.data());
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) throw io::OutputError("cannot start '" + args[0] + "' for a sweep run");
   return pid;
