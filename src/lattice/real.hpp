@@ -13,7 +13,10 @@
 // did converting every neighbour's value to double (docs/performance.md, part 5 (25)). Collide
 // stays in double: its outputs are the next state, and its populations formed in float (with
 // E_i, F_i rounded to float, whose sums are then not exactly 1 and 0) put the straight pipe
-// 20-40 times further off double's run, Sigma phi drifting faster (part 5 (25), tried).
+// 20-40 times further off double's run, Sigma phi drifting faster (part 5 (25), tried); and g
+// formed in float, even over exact weights, carries a float's rounding of p into u, its error
+// growing with |p| / |u|: 2.4e-5 of u in the kernel tests' drop (p = 0.1), against 5e-7 asserted
+// (part 5 (26), tried, and no faster with the tiles in double).
 namespace lattice {
 #ifdef RBCFLOW_SINGLE
 using real = float;
