@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <CLI/CLI.hpp>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -36,6 +37,20 @@ struct Options {
   bool quiet = false;
   std::string restart;
 };
+
+// An integer option's check: one line naming the value and what is allowed. (CLI11's
+// PositiveNumber said "Value 0 not in range 0.000000 to 1797...", a 300-digit bound.)
+CLI::Validator integer_at_least(long least, const std::string& name) {
+  return CLI::Validator(
+      [least](std::string& text) -> std::string {
+        long v = 0;
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+        if (ec == std::errc() && ptr == end && v >= least) return "";
+        return "'" + text + "': allowed is an integer >= " + std::to_string(least);
+      },
+      name);
+}
 
 // The case from the file (or, with --restart and no file, the checkpoint's case; else the
 // built-in default), with --set, --steps, --threads, --out.
@@ -231,9 +246,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
       ->type_name("KEY=VALUE")
       ->allow_extra_args(false);  // one value per --set: a case file after it stays the case
   run_cmd->add_option("--steps", o.steps, "number of time steps (run.steps)")
-      ->check(CLI::PositiveNumber);
+      ->check(integer_at_least(1, "POSITIVE"));
   run_cmd->add_option("--threads", o.threads, "OpenMP threads, 0 = all cores (run.threads)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(integer_at_least(0, "NONNEGATIVE"));
   run_cmd
       ->add_option("--restart", o.restart,
                    "continue exactly from a checkpoint (without CASE: the checkpoint's case)")
@@ -261,12 +276,13 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
       ->allow_extra_args(false);
   sweep_cmd->add_option("--out", sweep_options.out, "folder of the runs (default: output.directory)");
   sweep_cmd->add_option("--jobs", sweep_options.jobs, "runs at once (default 1)")
-      ->check(CLI::PositiveNumber);
-  sweep_cmd->add_option("--threads", sweep_options.threads,
-                        "OpenMP threads of all runs together, 0 = all cores (divided among the jobs)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(integer_at_least(1, "POSITIVE"));
+  sweep_cmd
+      ->add_option("--threads", sweep_options.threads,
+                   "OpenMP threads of all runs together, 0 = all cores (divided among the jobs)")
+      ->check(integer_at_least(0, "NONNEGATIVE"));
   sweep_cmd->add_option("--steps", sweep_options.steps, "time steps of every run (run.steps)")
-      ->check(CLI::PositiveNumber);
+      ->check(integer_at_least(1, "POSITIVE"));
 
   MeshOptions mesh_options;
   CLI::App* mesh_cmd = add_mesh_command(cli, mesh_options);
@@ -279,9 +295,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   bench_cmd->add_option("--size", bench_size, "box NX,NY,NZ (default 128,64,64)")
       ->type_name("NX,NY,NZ");
   bench_cmd->add_option("--steps", bench_options.steps, "steps per phase (default 20)")
-      ->check(CLI::PositiveNumber);
+      ->check(integer_at_least(1, "POSITIVE"));
   bench_cmd->add_option("--threads", bench_threads, "OpenMP threads, 0 = all cores")
-      ->check(CLI::NonNegativeNumber);
+      ->check(integer_at_least(0, "NONNEGATIVE"));
 
   if (!args.empty() && !args[0].empty() && args[0][0] != '-' && args[0] != "run" &&
       args[0] != "check" && args[0] != "mesh" && args[0] != "bench" && args[0] != "sweep") {
