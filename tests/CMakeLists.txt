@@ -12,7 +12,7 @@ endfunction()
 rbcflow_test(test_lattice unit lattice/test_d3q15.cpp lattice/test_slab.cpp)
 rbcflow_test(test_fluid_unit unit fluid/test_phase_field.cpp fluid/test_analytic.cpp
              fluid/test_fields.cpp
-             fluid/test_walls.cpp fluid/test_tiles.cpp)
+             fluid/test_walls.cpp fluid/test_tiles.cpp fluid/test_rounding.cpp)
 rbcflow_test(test_fluid_numerics numerics fluid/test_poiseuille.cpp fluid/test_two_layer.cpp
              fluid/test_stability.cpp)
 rbcflow_test(test_pipe_flow numerics fluid/test_pipe_flow.cpp)

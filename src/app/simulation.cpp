@@ -65,7 +65,8 @@ nlohmann::json number_or_null(double v) {
 
 constexpr double speed_limit = 0.1;       // |u| beyond this is outside the low-Mach regime
 // sum(phi) is conserved to round-off (model.md §2): of double, or of float fields, whose every
-// store rounds phi by up to 6e-8 relative (measured drift: docs/performance.md, single precision).
+// store rounds phi stochastically (fluid/rounding.hpp: unbiased, so that the drift is a random
+// walk; measured: docs/validation.md, single precision).
 constexpr double phi_drift_limit = sizeof(lattice::real) == sizeof(double) ? 1e-8 : 1e-4;
 
 }  // namespace
@@ -175,6 +176,7 @@ void time_step(Simulation& s, StepTimes* times) {
   const bool cells = !s.membranes.cells.empty();
   if (cells) coupling::spread_membrane_forces(s.membranes, s.fluid);  // 1. F_j(t) -> grid
   lap(&StepTimes::cells);
+  s.fluid.steps = std::uint64_t(s.step);  // phi's rounding's seed: a restart's the same
   fluid::step(s.fluid);  // 3. Eqs. 5-16 with F
   lap(&StepTimes::fluid);
   if (cells) {  // 2. U_j from u(t) (now in `next`) and V + F

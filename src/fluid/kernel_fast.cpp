@@ -42,6 +42,7 @@
 #include <immintrin.h>
 #endif
 
+#include "fluid/rounding.hpp"
 #include "fluid/tiles.hpp"
 #include "fluid/two_phase.hpp"
 #include "lattice/d3q15.hpp"
@@ -382,6 +383,12 @@ constexpr int kPartF = 1, kPartG = 2, kPartFaces = 4, kPartCorners = 8;
 struct StreamConstants {
   double kappa, rest_trace, pressure_drop;
   double cb[Q];  // 3 E_i c_i . body_force
+  // phi's stochastic rounding in a single build (fluid/rounding.hpp): the step's seed, and a
+  // node's global index (z ny + y) nx + x as row_key(y, z) + local x.
+  std::uint64_t seed = 0, key_y = 0, key_z = 0, key_x = 0;
+  std::uint64_t row_key(int y, int z) const {
+    return std::uint64_t(z) * key_z + std::uint64_t(y) * key_y + key_x;
+  }
 };
 
 // A node's fields as collide and stream needs them, loaded once into registers: the node's 30
@@ -1370,7 +1377,7 @@ std::array<int, 3> ensure_planes(const Box& box, const StreamConstants& k, const
 // arrives (g_I at gs after it), body(I) the body force g_I gains.
 template <bool Body, class Src, class BodyOf>
 RBCFLOW_INLINE void pull_node(const Out next, std::size_t n, std::ptrdiff_t gs, Src&& src,
-                              BodyOf&& body) {
+                              BodyOf&& body, std::uint64_t key, std::uint64_t seed) {
   double phi = 0.0, p = 0.0, ux = 0.0, uy = 0.0, uz = 0.0;
   for_directions<0>([&](auto ic) __attribute__((always_inline)) {
     constexpr int I = decltype(ic)::value;
@@ -1383,6 +1390,7 @@ RBCFLOW_INLINE void pull_node(const Out next, std::size_t n, std::ptrdiff_t gs, 
     add_c<lattice::cy[I]>(uy, g);
     add_c<lattice::cz[I]>(uz, g);
   });
+  if constexpr (kStochasticPhi) phi = round_stochastic(phi, key, seed);  // exact in float
   next.phi[n] = real(phi);
   next.p[n] = real(p * (1.0 / 3.0));
   next.ux[n] = real(ux);
@@ -1403,7 +1411,7 @@ constexpr int kPullLanes = 4;
 // force g_I gains. The same sums in the same order, so the same bits.
 template <int L, bool Body, class Src, class BodyOf, class Mask>
 RBCFLOW_INLINE void pull_lanes(const Out next, std::size_t n, Src&& src, BodyOf&& body,
-                               const Mask& lanes) {
+                               const Mask& lanes, std::uint64_t key, std::uint64_t seed) {
   using V = typename Lanes<L>::D;
   V phi = {}, p = {}, ux = {}, uy = {}, uz = {};
   for_directions<0>([&](auto ic) __attribute__((always_inline)) {
@@ -1417,6 +1425,12 @@ RBCFLOW_INLINE void pull_lanes(const Out next, std::size_t n, Src&& src, BodyOf&
     add_c<lattice::cy[I]>(uy, g);
     add_c<lattice::cz[I]>(uz, g);
   });
+  if constexpr (kStochasticPhi) {  // pull_node's, lane by lane: exact in float
+    typename Lanes<L>::K keys;
+    for (int i = 0; i < L; ++i)
+      keys[i] = key + std::uint64_t(i);
+    phi = round_stochastic(phi, keys, seed);
+  }
   lanes.template put<L>(next.phi + n, phi);
   lanes.template put<L>(next.p + n, p * (1.0 / 3.0));
   lanes.template put<L>(next.ux + n, ux);
@@ -1432,7 +1446,7 @@ RBCFLOW_INLINE void pull_lanes(const Out next, std::size_t n, Src&& src, BodyOf&
 // sums in the same order as pull_bulk's (pull_node), so the same bits.
 template <int S, bool Body>
 RBCFLOW_INLINE void pull_interior(const StreamConstants& k, const Out next, std::size_t row, int x0,
-                                  int x1, const double* const (&own)[3]) {
+                                  int x1, const double* const (&own)[3], std::uint64_t rk) {
   constexpr int L = kPullLanes;
   using V = typename Lanes<L>::D;
   constexpr std::ptrdiff_t gs = std::ptrdiff_t(Q) * S;
@@ -1454,7 +1468,7 @@ RBCFLOW_INLINE void pull_interior(const StreamConstants& k, const Out next, std:
           std::memcpy(&g, q + gs, sizeof g);
         },
         [&](auto ic) __attribute__((always_inline)) { return k.cb[decltype(ic)::value]; },
-        AllLanes{});
+        AllLanes{}, rk + std::uint64_t(x), k.seed);
   };
   in_vectors<L>(
       x0, x1, lanes, [&](int x) __attribute__((always_inline)) {
@@ -1464,7 +1478,8 @@ RBCFLOW_INLINE void pull_interior(const StreamConstants& k, const Out next, std:
               constexpr int cz = lattice::cz[decltype(ic)::value];
               return own[1 - cz] + (offset(ic) + x);
             },
-            [&](auto ic) __attribute__((always_inline)) { return k.cb[decltype(ic)::value]; });
+            [&](auto ic) __attribute__((always_inline)) { return k.cb[decltype(ic)::value]; },
+            rk + std::uint64_t(x), k.seed);
       });
 }
 
@@ -1509,6 +1524,7 @@ __attribute__((noinline)) void pull_general(const Box& box, const StreamConstant
   const double* pf[Q];
   double body[Q];
   pull_sources(box, k, y, z, dead, planes, pop, pf, body);
+  const std::uint64_t rk = k.row_key(y, z);
   // In explicit short vectors, each direction's address through an empty asm: GCC's
   // vectorised loop over pull_node kept the 15 addresses as induction variables, moved between
   // registers for every load (docs/performance.md, part 5 (23)).
@@ -1524,14 +1540,15 @@ __attribute__((noinline)) void pull_general(const Box& box, const StreamConstant
           std::memcpy(&g, q + gs, sizeof g);
         },
         [&](auto ic) __attribute__((always_inline)) { return body[decltype(ic)::value]; },
-        AllLanes{});
+        AllLanes{}, rk + std::uint64_t(x), k.seed);
   };
   in_vectors<L>(
       x0, x1, lanes, [&](int x) __attribute__((always_inline)) {
         pull_node<Body>(
             next, row + std::size_t(x),
             gs, [&](auto ic) __attribute__((always_inline)) { return pf[decltype(ic)::value] + x; },
-            [&](auto ic) __attribute__((always_inline)) { return body[decltype(ic)::value]; });
+            [&](auto ic) __attribute__((always_inline)) { return body[decltype(ic)::value]; },
+            rk + std::uint64_t(x), k.seed);
       });
 }
 
@@ -1547,7 +1564,7 @@ RBCFLOW_INLINE void pull_bulk(const Box& box, const StreamConstants& k, const Ou
       const int own = y - pop.ya + 1;
       const double* const slots[3] = {pop.at(planes[0], own, 0), pop.at(planes[1], own, 0),
                                       pop.at(planes[2], own, 0)};
-      pull_interior<S, Body>(k, next, row, x0, x1, slots);
+      pull_interior<S, Body>(k, next, row, x0, x1, slots, k.row_key(y, z));
       return;
     }
   }
@@ -1569,6 +1586,7 @@ void pull_window(const Box& box, const StreamConstants& k, const Out next, std::
   const double* back[Q];  // bounced back: the population that left the node along -c_i
   for (int i = 0; i < Q; ++i)
     back[i] = pop.at(planes[1], y - pop.ya + 1, lattice::opposite[i]);
+  const std::uint64_t rk = k.row_key(y, z);
   constexpr int L = kPullLanes;
   using V = typename Lanes<L>::D;
   window_vectors<L>(
@@ -1600,7 +1618,7 @@ void pull_window(const Box& box, const StreamConstants& k, const Out next, std::
               if constexpr (I == 0) return gain;
               return lanes.neighbour(lattice::opposite[I], gain, V{});
             },
-            lanes);
+            lanes, rk + std::uint64_t(x), k.seed);
       });
 }
 
@@ -1643,7 +1661,7 @@ Tiles collide_tiles(const Box& box) {
 }
 
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fields,
-                        const Derived& derived, Fields& next_fields) {
+                        const Derived& derived, Fields& next_fields, std::uint64_t step) {
   const In f(fields);
   const DerivedView<const real> d(derived);
   const Out next(next_fields);
@@ -1652,6 +1670,11 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
     k.cb[i] = 3.0 * lattice::E[i] *
               (lattice::cx[i] * p.body_force[0] + lattice::cy[i] * p.body_force[1] +
                lattice::cz[i] * p.body_force[2]);
+  // The node's global index (reference::collide_and_stream's): x - halo + first for a slab.
+  k.seed = rounding_seed(step);
+  k.key_y = std::uint64_t(box.slab.split() ? box.slab.period : box.nx);
+  k.key_z = k.key_y * std::uint64_t(box.ny);
+  k.key_x = std::uint64_t(box.slab.first) - std::uint64_t(box.slab.halo);
   const bool body = std::any_of(std::begin(k.cb), std::end(k.cb), [](double c) { return c != 0.0; });
   const Tiles tiles = collide_tiles(box);
   // Where the threads outnumber the tiles, or do not divide them, each tile's planes go in

@@ -7,6 +7,7 @@
 #include <span>
 #include <vector>
 
+#include "fluid/rounding.hpp"
 #include "lattice/d3q15.hpp"
 
 namespace fluid {
@@ -202,7 +203,8 @@ inline Populations equilibrium(int i, std::size_t m, double kappa, double rest_t
 }  // namespace
 
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
-                        Fields& next) {
+                        Fields& next, std::uint64_t step) {
+  const std::uint64_t seed = rounding_seed(step);
   const double kappa = p.phase.kappa;
   const double rest_trace = p.exact_pressure_moment ? 0.25 : 0.0;  // see FluidParams
   const std::array<double, 3> force = p.body_force, no_force = {0.0, 0.0, 0.0};
@@ -271,7 +273,14 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
       }
       for (int x = 0; x < nx; ++x) {
         const std::size_t n = row + std::size_t(x);
-        next.phi[n] = real(phi[x]);
+        if constexpr (kStochasticPhi) {  // fluid/rounding.hpp: the node's global index
+          const std::uint64_t key = (std::uint64_t(z) * std::uint64_t(box.ny) + std::uint64_t(y)) *
+                                        std::uint64_t(box.slab.split() ? box.slab.period : nx) +
+                                    std::uint64_t(box.slab.global(x));
+          next.phi[n] = real(round_stochastic(phi[x], key, seed));
+        } else {
+          next.phi[n] = real(phi[x]);
+        }
         next.p[n] = real(g0[x] / 3.0);
         next.ux[n] = real(gx[x]);
         next.uy[n] = real(gy[x]);
@@ -338,9 +347,10 @@ void step(Fluid& fluid) {
     d.vz[m.nodes[k]] += m.fz[k];
   }
   exchange_ghosts(fluid, {d.vx.data(), d.vy.data(), d.vz.data()});
-  (fast ? fast::collide_and_stream : reference::collide_and_stream)(fluid.box, fluid.params,
-                                                                    fluid.now, fluid.d, fluid.next);
+  (fast ? fast::collide_and_stream : reference::collide_and_stream)(
+      fluid.box, fluid.params, fluid.now, fluid.d, fluid.next, fluid.steps);
   std::swap(fluid.now, fluid.next);
+  ++fluid.steps;
 }
 
 void copy_dead_state(const Box& box, Fields& f, Fields& next) {

@@ -3,6 +3,7 @@
 // model.md §2: the populations f^c_i, g^c_i are functions of the macroscopic fields, so one
 // step is  derivatives -> viscous force -> pull-stream of f^c, g^c -> new phi, p, u.
 #include <array>
+#include <cstdint>
 #include <vector>
 
 #include "fluid/exchange.hpp"
@@ -53,6 +54,10 @@ struct Fluid {
   // Both buffers hold the dead nodes' state (phi and p as they were, u = 0), which no pass
   // changes: the fast collide then leaves dead nodes alone (step() sets this at its first call).
   bool dead_state_in_both = false;
+  // Steps taken, which seeds phi's stochastic rounding in a single build (fluid/rounding.hpp):
+  // a run sets it to its own step before each (app::time_step), so that a restart continues
+  // with the same bits.
+  std::uint64_t steps = 0;
 
   Fluid(const Box& b, const FluidParams& p);
 };
@@ -78,8 +83,10 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, 
 void compute_viscous_force(const Box& box, Derived& d);
 // Eqs. 5-11 with the box boundaries of model.md §3: next(x) = moments of f^c_i, g^c_i pulled
 // from x - c_i (periodic x with the pressure jump, bounce-back or periodic y and z).
+// step: the step's number, which seeds phi's stochastic rounding in a single build
+// (fluid/rounding.hpp; in double phi is stored as it is).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
-                        Fields& next);
+                        Fields& next, std::uint64_t step = 0);
 }  // namespace reference
 namespace fast {  // the same three passes, the same contracts, except that
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d);
@@ -87,7 +94,7 @@ void compute_viscous_force(const Box& box, Derived& d);
 // collide leaves the dead nodes of next as they are: they must hold the dead state already
 // (copy_dead_state; step() does this once, Fluid::dead_state_in_both).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
-                        Fields& next);
+                        Fields& next, std::uint64_t step = 0);
 // The tiles of rows that collide sweeps along z (each in chunks of planes, plane_chunks): the
 // same for any number of threads.
 Tiles collide_tiles(const Box& box);

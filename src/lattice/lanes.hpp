@@ -1,8 +1,8 @@
 #pragma once
 // Short vectors for the kernels' explicit SIMD (GCC's vector extensions): Lanes<L>::D holds L
-// doubles, Lanes<L>::R L values of the fluid's precision, Lanes<L>::F L of the finite-difference
-// passes' arithmetic (fd_real); element_t is a lane's type; in_vectors_8_4_1 walks a range in
-// vectors of 8, then 4, then single lanes.
+// doubles (Lanes<L>::K L uint64), Lanes<L>::R L values of the fluid's precision, Lanes<L>::F L of
+// the finite-difference passes' arithmetic (fd_real); element_t is a lane's type; in_vectors_8_4_1
+// walks a range in vectors of 8, then 4, then single lanes.
 #include <cstdint>
 #include <type_traits>
 #include <utility>
@@ -16,18 +16,21 @@ struct Lanes;
 template <>
 struct Lanes<1> {
   using D = double __attribute__((vector_size(sizeof(double))));
+  using K = std::uint64_t __attribute__((vector_size(sizeof(std::uint64_t))));
   using R = real __attribute__((vector_size(sizeof(real))));
   using F = fd_real __attribute__((vector_size(sizeof(fd_real))));
 };
 template <>
 struct Lanes<4> {
   using D = double __attribute__((vector_size(4 * sizeof(double))));
+  using K = std::uint64_t __attribute__((vector_size(4 * sizeof(std::uint64_t))));
   using R = real __attribute__((vector_size(4 * sizeof(real))));
   using F = fd_real __attribute__((vector_size(4 * sizeof(fd_real))));
 };
 template <>
 struct Lanes<8> {
   using D = double __attribute__((vector_size(8 * sizeof(double))));
+  using K = std::uint64_t __attribute__((vector_size(8 * sizeof(std::uint64_t))));
   using R = real __attribute__((vector_size(8 * sizeof(real))));
   using F = fd_real __attribute__((vector_size(8 * sizeof(fd_real))));
 };

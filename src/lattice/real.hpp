@@ -4,7 +4,9 @@
 // kernel's finite-difference sums over a node's 14 neighbours (Eqs. 13-16 and the viscous force),
 // the fields' own. The rest of a node's arithmetic (collide and stream, Eqs. 5-11; chem and mu,
 // the node's own functions of phi), the reference kernel's, the membrane, the wall's weights and
-// forces, and every sum over the box stay in double.
+// forces, and every sum over the box stay in double. phi's store rounds stochastically in a
+// single build (fluid/rounding.hpp): rounded to the nearest float its slow changes were lost and
+// Sum phi wandered by up to 7e-5 in the paper's pipe.
 //
 // Why those sums may be float where the fields are: their terms are the stored values, and each
 // sum is rounded to float where it is stored anyway; summed in float they are a few float ulps

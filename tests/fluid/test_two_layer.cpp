@@ -72,7 +72,9 @@ TEST(TwoPhase, FlatInterfaceKeepsItsPlateausPositionAndMass) {
       "flat interface, 2000 steps: sum(phi) drift %.2e, plateaus %.2e / %.2e, "
       "moved %.3f (%.4f in the last 1000 steps)\n",
       drift, worst_inner, worst_outer, moved, moving);
-  EXPECT_LT(drift, rbcflow_test::tolerance(1e-12, 1e-5));  // single: 1.3e-6, φ rounded to float
+  // Single: 3.05e-9 with phi's stochastic rounding to float (fluid/rounding.hpp); rounded to the
+  // nearest float it drifted 1.3e-6, its slow changes in the plateaus lost at every step.
+  EXPECT_LT(drift, rbcflow_test::tolerance(1e-12, 3e-8));
   EXPECT_LT(worst_inner, 0.01);
   EXPECT_LT(worst_outer, 0.01);
   EXPECT_LT(moved, 0.1);
