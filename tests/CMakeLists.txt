@@ -157,18 +157,18 @@ if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
   set_tests_properties(mpi.restart_on_2_ranks_into_another_folder PROPERTIES
                        FIXTURES_REQUIRED mpi_one)
   # What a split box cannot do is bad input, said once (rank 0), exit 2. (With a pass regular
-  # expression CTest ignores the exit code: the echo says it.)
+  # expression CTest ignores the exit code: the echo's rc=N:end says it.)
   add_test(NAME mpi.flux_correction_refused_exit_2
-           COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --steps 2 --set pipe.flux_correction=true --out ${mpi_out}/refused; echo exit $?")
+           COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --steps 2 --set pipe.flux_correction=true --out ${mpi_out}/refused; echo rc=$?:end")
   set_tests_properties(mpi.flux_correction_refused_exit_2 PROPERTIES
-                       PASS_REGULAR_EXPRESSION "pipe.flux_correction = true: allowed only on one rank.*exit 2")
+                       PASS_REGULAR_EXPRESSION "pipe.flux_correction = true: allowed only on one rank.*rc=2:end")
   # Rank 0's writes that fail alone (here an output folder it cannot make) stop every rank,
   # exit 1: the other ranks did not wait for it in the first step's exchange (they hung until
   # killed before).
   add_test(NAME mpi.unwritable_output_stops_every_rank_exit_1
-           COMMAND sh -c "mkdir -p ${mpi_out} && touch ${mpi_out}/a-file && ${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 20 --out ${mpi_out}/a-file/out; echo exit $?")
+           COMMAND sh -c "mkdir -p ${mpi_out} && touch ${mpi_out}/a-file && ${mpirun} -np 2 $<TARGET_FILE:rbcflow> run ${split_case} --quiet --threads 1 --steps 20 --out ${mpi_out}/a-file/out; echo rc=$?:end")
   set_tests_properties(mpi.unwritable_output_stops_every_rank_exit_1 PROPERTIES TIMEOUT 60
-                       PASS_REGULAR_EXPRESSION "cannot create output directory.*exit 1")
+                       PASS_REGULAR_EXPRESSION "cannot create output directory.*rc=1:end")
   # A sweep's runs are processes of their own, a bench times one: on more than one rank both
   # are refused, exit 2. Under mpirun -np 1 a sweep runs, its runs started without the
   # launcher's variables (with them each run failed in MPI_Init and the sweep hung).
@@ -179,14 +179,14 @@ if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
       set(args "--size 16,24,24 --steps 1")
     endif()
     add_test(NAME mpi.${cmd}_refused_on_2_ranks_exit_2
-             COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> ${cmd} ${args}; echo exit $?")
+             COMMAND sh -c "${mpirun} -np 2 $<TARGET_FILE:rbcflow> ${cmd} ${args}; echo rc=$?:end")
     set_tests_properties(mpi.${cmd}_refused_on_2_ranks_exit_2 PROPERTIES TIMEOUT 60
-                         PASS_REGULAR_EXPRESSION "${cmd} under mpirun with 2 ranks: allowed only on one rank.*exit 2")
+                         PASS_REGULAR_EXPRESSION "${cmd} under mpirun with 2 ranks: allowed only on one rank.*rc=2:end")
   endforeach()
   add_test(NAME mpi.sweep_under_mpirun_on_1_rank_runs
-           COMMAND sh -c "rm -rf ${mpi_out}/sweep1 && ${mpirun} -np 1 $<TARGET_FILE:rbcflow> sweep ${split_case} --param fluid.pressure_drop=1e-4,2e-4 --set run.steps=10 --out ${mpi_out}/sweep1; echo exit $?")
+           COMMAND sh -c "rm -rf ${mpi_out}/sweep1 && ${mpirun} -np 1 $<TARGET_FILE:rbcflow> sweep ${split_case} --param fluid.pressure_drop=1e-4,2e-4 --set run.steps=10 --out ${mpi_out}/sweep1; echo rc=$?:end")
   set_tests_properties(mpi.sweep_under_mpirun_on_1_rank_runs PROPERTIES TIMEOUT 60
-                       PASS_REGULAR_EXPRESSION "2 completed, 0 failed.*exit 0")
+                       PASS_REGULAR_EXPRESSION "2 completed, 0 failed.*rc=0:end")
   get_property(mpi_tests DIRECTORY PROPERTY TESTS)
   list(FILTER mpi_tests INCLUDE REGEX "^mpi\\.")
   set_tests_properties(${mpi_tests} PROPERTIES LABELS mpi ENVIRONMENT "${mpi_env}")

@@ -801,6 +801,7 @@ int Runner::run() {
   // Rank 0's writes can fail alone (a folder it cannot make, a full disk): the ranks agree on
   // it before the first step, so that the others do not wait for it in the steps' exchanges.
   std::string setup_error;
+  io::Checkpoint last_good;
   try {
     if (root_) {
       io::ensure_directory(opt_.out_dir);
@@ -825,6 +826,7 @@ int Runner::run() {
       if (root_) series->row(series_row(cell_states()));
       if (c_.run.snapshot_every > 0) snapshot();
     }
+    last_good = checkpoint();  // rank 0's copy of the whole box (its memory alone)
   } catch (const std::exception& e) {
     setup_error = e.what();
   }
@@ -833,7 +835,6 @@ int Runner::run() {
     return 1;
   }
 
-  io::Checkpoint last_good = checkpoint();
   Progress progress(opt_.progress && !opt_.quiet && root_, sim_.step, c_.run.steps,
                     double(box.nodes()));
   std::string failure, status = "completed";

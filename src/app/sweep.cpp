@@ -102,13 +102,14 @@ bool finished_before(const Run& r) {
 }
 
 // The environment of a sweep's run: this process's, less what an MPI launcher (mpirun, Open MPI's
-// PMIx) sets for its own ranks. A sweep started under `mpirun -np 1` passed them on, and each run
-// took itself for a rank of that job, failed in MPI_Init and left the sweep waiting; without
-// them a run starts as a process of its own, as from a shell. (The user's own OMPI_MCA_
-// settings and OMPI_ALLOW_RUN_AS_ROOT* stay.)
+// PMIx, Slurm's and MPICH's PMI) sets for its own ranks, which parallel::Session reads to start
+// MPI. A sweep started under `mpirun -np 1` passed them on, and each run took itself for a rank
+// of that job, failed in MPI_Init and left the sweep waiting; without them a run starts as a
+// process of its own, as from a shell. (The user's own OMPI_MCA_ settings and
+// OMPI_ALLOW_RUN_AS_ROOT* stay.)
 bool set_by_mpi_launcher(std::string_view var) {
   const auto starts = [&](std::string_view p) { return var.substr(0, p.size()) == p; };
-  if (starts("PMIX_")) return true;
+  if (starts("PMIX_") || starts("PMI_")) return true;  // PMI_: Slurm's srun, MPICH's Hydra
   if (starts("OMPI_ALLOW_RUN_AS_ROOT")) return false;
   if (starts("OMPI_MCA_"))
     return starts("OMPI_MCA_orte_") || starts("OMPI_MCA_ess") || starts("OMPI_MCA_pmix") ||

@@ -383,11 +383,12 @@ constexpr int kPartF = 1, kPartG = 2, kPartFaces = 4, kPartCorners = 8;
 struct StreamConstants {
   double kappa, rest_trace, pressure_drop;
   double cb[Q];  // 3 E_i c_i . body_force
-  // phi's stochastic rounding in a single build (fluid/rounding.hpp): the step's seed, and a
-  // node's global index (z ny + y) nx + x as row_key(y, z) + local x.
-  std::uint64_t seed = 0, key_y = 0, key_z = 0, key_x = 0;
+  // phi's stochastic rounding in a single build (fluid/rounding.hpp): the step's seed, and the
+  // box, whose row (y, z) gives its owned nodes' keys as row_key(y, z) + local x.
+  std::uint64_t seed = 0;
+  const Box* box = nullptr;
   std::uint64_t row_key(int y, int z) const {
-    return std::uint64_t(z) * key_z + std::uint64_t(y) * key_y + key_x;
+    return fluid::row_key(box->slab, box->nx, box->ny, y, z);
   }
 };
 
@@ -1670,11 +1671,8 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
     k.cb[i] = 3.0 * lattice::E[i] *
               (lattice::cx[i] * p.body_force[0] + lattice::cy[i] * p.body_force[1] +
                lattice::cz[i] * p.body_force[2]);
-  // The node's global index (reference::collide_and_stream's): x - halo + first for a slab.
   k.seed = rounding_seed(step);
-  k.key_y = std::uint64_t(box.slab.split() ? box.slab.period : box.nx);
-  k.key_z = k.key_y * std::uint64_t(box.ny);
-  k.key_x = std::uint64_t(box.slab.first) - std::uint64_t(box.slab.halo);
+  k.box = &box;
   const bool body = std::any_of(std::begin(k.cb), std::end(k.cb), [](double c) { return c != 0.0; });
   const Tiles tiles = collide_tiles(box);
   // Where the threads outnumber the tiles, or do not divide them, each tile's planes go in

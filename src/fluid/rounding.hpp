@@ -18,6 +18,7 @@
 #include <type_traits>
 
 #include "lattice/real.hpp"
+#include "lattice/slab.hpp"
 
 namespace fluid {
 
@@ -38,6 +39,20 @@ inline constexpr std::uint64_t kBelowFloat = (std::uint64_t(1) << 29) - 1;
 // The seed of a step's rounding (step 0 too gives bits that look random).
 inline std::uint64_t rounding_seed(std::uint64_t step) {
   return mix64(step + 0x9e3779b97f4a7c15ULL);
+}
+
+// The key of node (x, y, z) of a box of nx planes (a slab's, ghosts included, or the whole box's)
+// and ny rows: its global index (z ny + y) NX + global x, NX the whole box's nx, so that a node
+// draws the same bits on any split of the box over ranks.
+inline std::uint64_t node_key(const lattice::Slab& s, int nx, int ny, int x, int y, int z) {
+  const std::uint64_t whole_nx = std::uint64_t(s.split() ? s.period : nx);
+  return (std::uint64_t(z) * std::uint64_t(ny) + std::uint64_t(y)) * whole_nx +
+         std::uint64_t(s.global(x));
+}
+// The same for the owned nodes of a row as row_key + x: node_key of the row's first owned node
+// less its local x (modulo 2^64), what the fast kernel's vectors add their lanes' x to.
+inline std::uint64_t row_key(const lattice::Slab& s, int nx, int ny, int y, int z) {
+  return node_key(s, nx, ny, s.halo, y, z) - std::uint64_t(s.halo);
 }
 
 // v, a double (or a GCC vector of L doubles, U the vector of L uint64), rounded to the float

@@ -18,6 +18,7 @@
 #include "../precision/tolerance.hpp"
 #include "app/simulation.hpp"
 #include "fluid/phase_field.hpp"
+#include "fluid/rounding.hpp"
 #include "fluid/two_phase.hpp"
 #include "io/case.hpp"
 #include "lattice/d3q15.hpp"
@@ -248,6 +249,16 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   // (In single, 1e-7: a float's rounding.)
   EXPECT_LE(fields_difference(rb, ra), tolerance(2e-13, 5e-7));
   EXPECT_GT(relative_difference(ra.ux, fl.now.ux), 1e-6);  // the pass did change the fields
+  // In single both round phi stochastically with the same node keys and step (fluid/rounding.hpp):
+  // phi's bits agree wherever the two sums do, which a key of another node would not give (it
+  // rounds the other way at about a third of the nodes).
+  if constexpr (fluid::kStochasticPhi) {
+    std::size_t differ = 0;
+    for (std::size_t n = 0; n < box.size(); ++n)
+      differ += ra.phi[n] != rb.phi[n] && !std::isnan(rb.phi[n]);
+    std::printf("phi's bits differ at %zu of %zu nodes\n", differ, box.size());
+    EXPECT_LT(differ, box.size() / 100);
+  }
 }
 
 }  // namespace

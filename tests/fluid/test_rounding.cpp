@@ -5,9 +5,11 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <set>
 
 #include "fluid/rounding.hpp"
 #include "lattice/lanes.hpp"
+#include "lattice/slab.hpp"
 
 namespace {
 
@@ -33,6 +35,48 @@ TEST(StochasticRounding, GivesOneOfTheTwoFloatsAroundTheValueExactly) {
   }
   // A float stays itself.
   EXPECT_EQ(fluid::round_stochastic(double(0.0113f), std::uint64_t(5), 9), double(0.0113f));
+}
+
+// The carry into the exponent: the double just below 1/16 rounds to 1/16 (its low bits all but
+// full), exactly; zero keeps its sign.
+TEST(StochasticRounding, CarriesIntoTheExponentAndKeepsZeroAsItIs) {
+  const double v = std::nextafter(0.0625, 0.0);
+  for (std::uint64_t key = 0; key < 1000; ++key) {
+    const double r = fluid::round_stochastic(v, key, fluid::rounding_seed(1));
+    EXPECT_TRUE(r == 0.0625 || r == double(std::nextafter(0.0625f, 0.0f))) << key;
+  }
+  EXPECT_EQ(fluid::round_stochastic(v, std::uint64_t(3), fluid::rounding_seed(1)), 0.0625);
+  EXPECT_EQ(fluid::round_stochastic(0.0, std::uint64_t(3), 5), 0.0);
+  EXPECT_TRUE(std::signbit(fluid::round_stochastic(-0.0, std::uint64_t(3), 5)));
+}
+
+// A node's key is the whole box's on every slab of a split (2 and 3 ranks), and the fast
+// kernel's row_key + x gives it for the owned nodes: a node draws the same bits however the box
+// is split. Every node of the whole box has a key of its own.
+TEST(StochasticRounding, NodeKeysAreTheWholeBoxsOnEverySlab) {
+  constexpr int nx = 24, ny = 5, nz = 3;
+  const lattice::Slab whole;
+  std::set<std::uint64_t> keys;
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y)
+      for (int x = 0; x < nx; ++x) {
+        keys.insert(fluid::node_key(whole, nx, ny, x, y, z));
+        EXPECT_EQ(fluid::row_key(whole, nx, ny, y, z) + std::uint64_t(x),
+                  fluid::node_key(whole, nx, ny, x, y, z));
+      }
+  EXPECT_EQ(keys.size(), std::size_t(nx * ny * nz));
+  for (const int ranks : {2, 3})
+    for (int r = 0; r < ranks; ++r) {
+      const lattice::Slab s = lattice::split_x(nx, ranks, r);
+      const int local_nx = s.count + 2 * s.halo;
+      for (int z = 0; z < nz; ++z)
+        for (int y = 0; y < ny; ++y)
+          for (int x = s.halo; x < s.halo + s.count; ++x) {
+            const std::uint64_t k = fluid::node_key(s, local_nx, ny, x, y, z);
+            EXPECT_EQ(k, fluid::node_key(whole, nx, ny, s.first + x - s.halo, y, z));
+            EXPECT_EQ(fluid::row_key(s, local_nx, ny, y, z) + std::uint64_t(x), k);
+          }
+    }
 }
 
 // A value 0.3 of the way between two floats, rounded at 200 000 nodes (or steps): up at 30 % of
