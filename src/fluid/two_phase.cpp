@@ -273,10 +273,8 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
       }
       for (int x = 0; x < nx; ++x) {
         const std::size_t n = row + std::size_t(x);
-        if constexpr (kStochasticPhi) {  // fluid/rounding.hpp: the node's global index
-          const std::uint64_t key = (std::uint64_t(z) * std::uint64_t(box.ny) + std::uint64_t(y)) *
-                                        std::uint64_t(box.slab.split() ? box.slab.period : nx) +
-                                    std::uint64_t(box.slab.global(x));
+        if constexpr (kStochasticPhi) {  // fluid/rounding.hpp
+          const std::uint64_t key = node_key(box.slab, nx, box.ny, x, y, z);
           next.phi[n] = real(round_stochastic(phi[x], key, seed));
         } else {
           next.phi[n] = real(phi[x]);
