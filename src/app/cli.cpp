@@ -165,17 +165,22 @@ std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
   }
   if (c.pipe && c.pipe->constriction) {
     // The constriction carries most of the pressure drop: the flow is far below the straight
-    // pipe's U_max. Lubrication theory, Q = dp / int 128 mu / (pi D^4) dx, gives the centreline
-    // speed 2 Q / (pi R^2) of the wide section, which the cell roughly keeps there.
-    const double q = fluid::lubrication_flow_rate(io::make_pipe(sc), sc.fluid.pressure_drop,
-                                                  c.fluid.viscosity_outer);
+    // pipe's U_max. Lubrication theory with Sampson's entrance resistance (fluid/analytic.hpp)
+    // gives Q, and with it the centreline speed of the wide section, which the cell roughly
+    // keeps there (faster in the throat: the estimate errs on the long side).
+    const geometry::Pipe pipe = io::make_pipe(sc);
+    const double q =
+        fluid::constriction_flow_rate(pipe, sc.fluid.pressure_drop, c.fluid.viscosity_outer);
     const double dmax = c.pipe->diameter;
-    const double u_wide = 2 * q / (std::numbers::pi * 0.25 * dmax * dmax);
+    const double u_wide = q * (pipe.shape == geometry::PipeShape::circular
+                                   ? 2 / (std::numbers::pi * 0.25 * dmax * dmax)
+                                   : fluid::duct_centreline(1, 1, dmax, dmax) /
+                                         fluid::duct_flow_rate(1, 1, dmax, dmax));
     const io::ConstrictionSection& k = *c.pipe->constriction;
     const double end = k.start + 2 * k.half_length + sc.cells[0].diameter;
     const double steps = (end - sc.cells[0].center[0]) / u_wide;
-    s += "  passage          lubrication theory: centreline " + fmt(u_wide, 3) +
-         " in the wide section (" + fmt(u_wide / d.u_max, 3) +
+    s += "  passage          Stokes flow (lubrication and Sampson's entrance): Q = " + fmt(q, 3) +
+         ", centreline " + fmt(u_wide, 3) + " in the wide section (" + fmt(u_wide / d.u_max, 3) +
          " U_max); cell 0 from x = " + fmt(sc.cells[0].center[0]) + " to x = " + fmt(end) +
          " (one D0 past the constriction) in about " + fmt(steps, 3) +
          " steps, t* = " + fmt(steps * d.u_max / d.length, 3) + ", " +

@@ -61,15 +61,58 @@ double pipe_centreline(const geometry::Pipe& pipe, double G, double mu) {
   return duct_centreline(G, mu, d, d);
 }
 
-double lubrication_flow_rate(const geometry::Pipe& pipe, double dp, double mu, double offset) {
+double duct_flow_rate(double G, double mu, double a, double b) {
+  // Half-widths ha <= hb; Q = 4 ha^3 hb G/(3 mu) [1 - 192 ha/(pi^5 hb) sum_{odd i}
+  //   tanh(i pi hb / (2 ha)) / i^5] (the series of duct_centreline, integrated over the section).
+  const double ha = std::min(a, b) / 2, hb = std::max(a, b) / 2, pi = std::numbers::pi;
+  double sum = 0;
+  for (int i = 1; i < 10001; i += 2) {
+    const double term = std::tanh(i * pi * hb / (2 * ha)) / std::pow(double(i), 5);
+    sum += term;
+    if (term < 1e-17 * sum) break;
+  }
+  return 4 * ha * ha * ha * hb * G / (3 * mu) *
+         (1 - 192 * ha / (pi * pi * pi * pi * pi * hb) * sum);
+}
+
+namespace {
+
+// Poiseuille's resistance per unit length, dp/dx over Q, of a section of size d (the diameter,
+// or a square's side): 128 mu / (pi d^4), or mu / (q d^4) with q = Q mu / (G d^4) of the duct.
+double section_resistance(geometry::PipeShape shape, double d, double mu) {
+  if (shape == geometry::PipeShape::circular) return 128 * mu / (std::numbers::pi * d * d * d * d);
+  static const double q = duct_flow_rate(1.0, 1.0, 1.0, 1.0);
+  return mu / (q * d * d * d * d);
+}
+
+// Lubrication theory: the sections' resistances summed along the period (midpoint rule, 10
+// samples per lattice unit).
+double lubrication_resistance(const geometry::Pipe& pipe, double mu, double offset) {
   const int samples = int(std::ceil(10 * pipe.period));
   const double h = pipe.period / samples;
   double resistance = 0;
-  for (int i = 0; i < samples; ++i) {
-    const double dh = geometry::size_at(pipe, (i + 0.5) * h) - offset;
-    resistance += 128 * mu / (std::numbers::pi * dh * dh * dh * dh) * h;
-  }
-  return dp / resistance;
+  for (int i = 0; i < samples; ++i)
+    resistance +=
+        section_resistance(pipe.shape, geometry::size_at(pipe, (i + 0.5) * h) - offset, mu) * h;
+  return resistance;
+}
+
+}  // namespace
+
+double lubrication_flow_rate(const geometry::Pipe& pipe, double dp, double mu, double offset) {
+  return dp / lubrication_resistance(pipe, mu, offset);
+}
+
+double sampson_resistance(const geometry::Pipe& pipe, double mu) {
+  if (!pipe.constriction || pipe.constriction->min_size >= pipe.size) return 0;
+  const double d = pipe.constriction->min_size;
+  const double a =
+      pipe.shape == geometry::PipeShape::circular ? d / 2 : d / std::sqrt(std::numbers::pi);
+  return 3 * mu / (a * a * a);
+}
+
+double constriction_flow_rate(const geometry::Pipe& pipe, double dp, double mu) {
+  return dp / (lubrication_resistance(pipe, mu, 0.0) + sampson_resistance(pipe, mu));
 }
 
 ParabolaFit fit_parabola(const std::vector<double>& s, const std::vector<double>& u, double centre,

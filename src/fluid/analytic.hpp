@@ -31,10 +31,30 @@ double channel_width(const Box& box);
 // G R^2 / (4 mu) for a circle, the duct series (0.07367 G L^2 / mu) for a square.
 double pipe_centreline(const geometry::Pipe& pipe, double G, double mu);
 
-// Lubrication theory of a slowly varying circular pipe: Q = dp / int_0^period 128 mu /
-// (pi (D(x) - offset)^4) dx (midpoint rule, 10 samples per lattice unit), with D - offset the
-// hydraulic diameter (offset: twice the wall's hydraulic-radius shortfall; 0 for the nominal D).
+// Flow rate of steady Poiseuille flow through a rectangular duct of sides a and b: the series of
+// duct_centreline integrated over the section (a square of side L: 0.035144 G L^4 / mu).
+double duct_flow_rate(double G, double mu, double a, double b);
+
+// Lubrication theory of a slowly varying pipe: Q = dp / int_0^period r(D(x) - offset) dx with
+// Poiseuille's resistance per length r = 128 mu / (pi D^4) of a circle, mu / (0.035144 D^4) of a
+// square of side D (midpoint rule, 10 samples per lattice unit); D - offset the hydraulic size
+// (offset: twice the wall's hydraulic-radius shortfall; 0 for the nominal D).
 double lubrication_flow_rate(const geometry::Pipe& pipe, double dp, double mu, double offset = 0.0);
+
+// Sampson's (1891) resistance of a circular hole of radius a in a plane wall, 3 mu / a^3: the
+// pressure lost where the flow converges into the throat and spreads out after it, which
+// lubrication theory leaves out when the pipe narrows over a length comparable with the throat
+// (a = Dmin / 2; a square throat of side Ld as the circle of its area, a = Ld / sqrt(pi)). 0 for
+// a pipe without a constriction.
+double sampson_resistance(const geometry::Pipe& pipe, double mu);
+
+// Steady Stokes flow through the pipe, lubrication theory's resistance (nominal D) plus
+// Sampson's: Q = dp / (R_lub + 3 mu / a^3), the estimate Dagan, Weinbaum & Pfeffer (1982, J.
+// Fluid Mech. 115) found close for a pore of any length. Against the simulated flow through
+// the throat (docs/validation.md, "Flow through a constriction, estimated"): within 15 % from
+// the gentle constriction to the paper's steep one, where lubrication theory alone gives 1.2-3
+// times the flow.
+double constriction_flow_rate(const geometry::Pipe& pipe, double dp, double mu);
 
 // Least-squares fit u = u0 + k (s - centre)^2 to the samples with |s - centre| <= half_width;
 // radius is where the parabola reaches zero, sqrt(-u0 / k).

@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <numbers>
+
 #include "fluid/analytic.hpp"
+#include "geometry/pipe.hpp"
 
 using namespace fluid;
 
@@ -33,4 +37,55 @@ TEST(Analytic, TwoLayerProfileIsContinuousWithContinuousStress) {
 TEST(Analytic, L2Error) {
   EXPECT_DOUBLE_EQ(l2_error({1.0, 2.0}, {1.0, 2.0}), 0.0);
   EXPECT_NEAR(l2_error({1.1, 0.0}, {1.0, 0.0}), 0.1, 1e-12);
+}
+
+TEST(Analytic, DuctFlowRateMatchesTheSeriesConstants) {
+  // A square of side L: Q = 0.0351443 G L^4 / mu (Shah & London 1978: 0.5623 with the half-side).
+  EXPECT_NEAR(duct_flow_rate(1.0, 1.0, 1.0, 1.0), 0.0351443, 1e-7);
+  EXPECT_NEAR(duct_flow_rate(3.0, 0.5, 2.0, 2.0), 0.5623081 * 3.0 / 0.5, 1e-6);
+  // A wide duct: plane Poiseuille G h^3 w / (12 mu) less the side walls' share, 192 / pi^5 x
+  // (31/32) zeta(5) h / w = 0.630248 h / w.
+  const double side_walls = 192 / std::pow(std::numbers::pi, 5) * 31 / 32 * 1.0369277551433699;
+  EXPECT_NEAR(duct_flow_rate(1.0, 1.0, 100.0, 1.0) / (100.0 / 12), 1 - side_walls / 100, 1e-12);
+}
+
+namespace {
+
+geometry::Pipe pipe_of(geometry::PipeShape shape, double size, double period, double min_size) {
+  geometry::Pipe p;
+  p.shape = shape;
+  p.size = size;
+  p.period = period;
+  if (min_size > 0) p.constriction = geometry::Constriction{20.0, 5.0, min_size};
+  return p;
+}
+
+}  // namespace
+
+TEST(Analytic, StraightPipesGivePoiseuillesFlowRate) {
+  const double dp = 1e-3, mu = 0.2, L = 52;
+  const geometry::Pipe circle = pipe_of(geometry::PipeShape::circular, 24.8, L, 0);
+  const double hagen = std::numbers::pi * std::pow(24.8, 4) * dp / (128 * mu * L);
+  EXPECT_NEAR(lubrication_flow_rate(circle, dp, mu) / hagen, 1.0, 1e-12);
+  EXPECT_NEAR(lubrication_flow_rate(circle, dp, mu, 1.0) / hagen, std::pow(23.8 / 24.8, 4), 1e-12);
+  const geometry::Pipe square = pipe_of(geometry::PipeShape::square, 24.8, L, 0);
+  EXPECT_NEAR(lubrication_flow_rate(square, dp, mu) / duct_flow_rate(dp / L, mu, 24.8, 24.8), 1.0,
+              1e-12);
+  // Nothing narrows: no entrance loss.
+  EXPECT_EQ(sampson_resistance(circle, mu), 0.0);
+  EXPECT_DOUBLE_EQ(constriction_flow_rate(circle, dp, mu), lubrication_flow_rate(circle, dp, mu));
+}
+
+TEST(Analytic, AConstrictionAddsSampsonsResistanceOfItsThroat) {
+  const double dp = 1e-3, mu = 0.2;
+  const geometry::Pipe circle = pipe_of(geometry::PipeShape::circular, 24.8, 52, 9.6);
+  EXPECT_NEAR(sampson_resistance(circle, mu), 3 * mu / std::pow(4.8, 3), 1e-15);
+  EXPECT_NEAR(dp / constriction_flow_rate(circle, dp, mu),
+              dp / lubrication_flow_rate(circle, dp, mu) + 3 * mu / std::pow(4.8, 3), 1e-12);
+  // A square throat of side Ld counts as the circle of its area.
+  const geometry::Pipe square = pipe_of(geometry::PipeShape::square, 24.8, 52, 9.6);
+  EXPECT_NEAR(sampson_resistance(square, mu),
+              3 * mu / std::pow(9.6 / std::sqrt(std::numbers::pi), 3), 1e-15);
+  // The steep throat takes most of the drop: lubrication alone gives 2.3 times the flow here.
+  EXPECT_GT(lubrication_flow_rate(circle, dp, mu) / constriction_flow_rate(circle, dp, mu), 2.0);
 }

@@ -172,6 +172,31 @@ TEST(PipeFlow, FluxCorrectionMakesTheFluxTheSameThroughEverySection) {
   EXPECT_LT(f.asymmetry, kAsymmetry);
 }
 
+// The steep constriction of the built-in default case (the paper's at half resolution: Dmax =
+// 24.8, Dmin = 9.6, Lp = 20, Ls = 5), without the cell: lubrication theory gives 2.7 times the
+// flow through the throat, and with Sampson's entrance resistance the estimate `rbcflow check`
+// prints its passage time from is close (docs/validation.md, "Flow through a constriction,
+// estimated"). The flux of u in the wide part is larger by the wall force's share, as in the
+// gentle constriction (the paper's method; not asserted here).
+TEST(PipeFlow, SteepConstrictionFollowsLubricationWithSampsonsEntrance) {
+  const double mu = 0.1572, dp = 1.7432e-3;
+  PipeRun r = steady_pipe("nx = 52\nny = 32\nnz = 32",
+                          "diameter = 24.8\n[pipe.constriction]\nstart = 20.0\nhalf_length = 5.0\n"
+                          "min_diameter = 9.6",
+                          mu, dp, 1e-3, 6000, 250);
+  const fluid::Fluid& fl = r.sim.fluid;
+  const geometry::Pipe pipe = io::make_pipe(r.c);
+  const double throat = fluid::flow_rate(fl, 26), wide = fluid::flow_rate(fl, 0);
+  const double estimate = fluid::constriction_flow_rate(pipe, dp, mu);
+  const double lubrication = fluid::lubrication_flow_rate(pipe, dp, mu);
+  std::printf(
+      "steep constriction: Q %.6e at the throat, %.6e in the wide part; estimate %.6e (%.1f %% of "
+      "the throat's), lubrication alone %.6e (%.2f times)\n",
+      throat, wide, estimate, 100 * estimate / throat, lubrication, lubrication / throat);
+  EXPECT_NEAR(estimate / throat, 1.0, 0.15);
+  EXPECT_GT(lubrication / throat, 2.0);
+}
+
 TEST(PipeFlow, PapersSteepConstrictionRunsStably) {
   const io::Case c = io::parse_case(
       "[lattice]\nnx = 105\nny = 56\nnz = 56\n[fluid]\npressure_drop = 5.5e-4\n"
