@@ -18,7 +18,9 @@ summary.json) under docs/figures/data/STUDY/:
     scripts/reproduce.py bending  # control of Fig. 8: the drives again with a bending modulus
     scripts/reproduce.py length-flow  # control of Fig. 12: the flow rate held, not the drop
                                       # (after length)
-    scripts/reproduce.py all
+    scripts/reproduce.py all      # every study above
+    scripts/reproduce.py paper --jobs 1  # the circular case at the paper's resolution against
+                                         # half of it (after pipes; 3-4 h, not in all)
 
 The runs use cases/half-constricted-circular.toml (the paper's pipe at half resolution, its
 dimensionless groups, similarity factor 20; docs/reproduction.md says why this is safe).
@@ -595,21 +597,25 @@ def length_flow(args, figures):
 
 
 def run_variants(args, variants):
-    """Runs each (folder, case, sets), --jobs at once: a run without summary.json from the start,
-    one that stopped short of the run.steps in sets (a shorter study, an interrupted run)
-    continued from its checkpoint."""
-    threads = str(max(1, (args.threads or 2) // args.jobs))
+    """Runs each (folder, case, sets), --jobs at once: a run without summary.json or checkpoint
+    from the start, one that stopped short of the run.steps in sets (a shorter study, an
+    interrupted run) or was killed before its summary continued from its checkpoint."""
+    threads = str(max(1, (args.threads or 2) // max(1, min(args.jobs, len(variants)))))
     pending = []
     for folder, case, sets in variants:
         if args.plot_only:
             continue
         steps = [int(q.split("=", 1)[1]) for q in sets if q.startswith("run.steps=")]
+        restart = [args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"),
+                   "--out", str(folder), "--quiet", "--threads", threads] + \
+            (["--steps", str(steps[-1])] if steps else [])
         if (folder / "summary.json").exists():
             done = json.loads((folder / "summary.json").read_text())["steps_done"]
             if steps and done < steps[-1]:
-                pending.append([args.rbcflow, "run", "--restart", str(folder / "checkpoint.bin"),
-                                "--steps", str(steps[-1]), "--out", str(folder), "--quiet",
-                                "--threads", threads])
+                pending.append(restart)
+            continue
+        if (folder / "checkpoint.bin").exists():  # killed without a summary: its last checkpoint
+            pending.append(restart)
             continue
         cmd = [args.rbcflow, "run", str(case), "--out", str(folder), "--quiet", "--threads",
                threads]
@@ -751,6 +757,28 @@ def similarity(args, figures):
                  % SIMILARITY_S)
 
 
+# The paper's circular case at its own resolution, as cases/paper-constricted-circular.toml gives
+# it (105 x 56 x 56, D0 = 22, s = 1, neither bending nor flux correction), against the
+# half-resolution run of `pipes` (s = 20, with both): its 1.76e6 steps take 3-4 h on two threads
+# here (docs/reproduction.md), so `all` leaves it out; run it with --jobs 1 (after `pipes`), or
+# stop it and continue it (the same command continues from its checkpoint).
+PAPER_CASE = ROOT / "cases" / "paper-constricted-circular.toml"
+
+
+def paper(args, figures):
+    """Gamma(t*) and u/U_max(t*) of the paper's case at its resolution against the half
+    resolution's, up to the paper run's last row."""
+    ref = Run(Path(args.out) / "pipes" / "pipe.shape=circular", "half resolution, s = 20")
+    folder = Path(args.out) / "paper" / "circular"
+    steps = tomllib.loads(PAPER_CASE.read_text())["run"]["steps"]
+    run_variants(args, [(folder, PAPER_CASE, ["run.steps=%d" % steps, "run.snapshot_every=20000",
+                                              "run.checkpoint_every=20000"])])
+    compare_runs("paper", [("circular", ref, Run(folder, "the paper's resolution, s = 1"))],
+                 Path(args.figures) / "data" / "paper", figures / "paper-resolution.png",
+                 "The circular constricted pipe at the paper's resolution (s = 1, the paper's "
+                 "moduli) and at half of it (s = 20, bending, flux correction)")
+
+
 def report(study, runs):
     print("%s: value, status (through the constriction), first passage: max Gamma (t*), max u/U_max (t*), "
           "final Gamma, Re of the case, volume drift, last t*, largest volume correction / U_max"
@@ -766,7 +794,8 @@ def report(study, runs):
 # Studies that are not sweeps, in the order "all" runs them (grid, similarity, bending and
 # length-flow read the runs of the others).
 EXTRA = {"straight": straight, "terminal": terminal, "grid": grid, "similarity": similarity,
-         "bending": bending, "length-flow": length_flow}
+         "bending": bending, "length-flow": length_flow, "paper": paper}
+NOT_IN_ALL = {"paper"}  # hours on the whole machine: run on its own
 
 
 def main():
@@ -781,7 +810,8 @@ def main():
     args = p.parse_args()
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
-    for study in (list(STUDIES) + list(EXTRA) if args.study == "all" else [args.study]):
+    every = list(STUDIES) + [e for e in EXTRA if e not in NOT_IN_ALL]
+    for study in (every if args.study == "all" else [args.study]):
         if study in EXTRA:
             EXTRA[study](args, figures)
             continue

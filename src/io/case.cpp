@@ -925,8 +925,8 @@ std::string_view builtin_case_text() {
   // the paper's 2.05e-4, the paper's Re at half the D0, before the 4 x viscosity), the unscaled
   // moduli keep the paper's capillary number Ca = mu_A U_max D0^2 / K = 171 (U_max of the inlet
   // section as if the pipe were straight; the constriction holds most of the pressure drop and the
-  // cell moves at about 0.15 U_max in the wide part). The similarity factor 20 then runs it 20 x
-  // faster at the same Ca: U_max = 8.2e-3, the cell at 1.2e-3 in the wide part, Re from the cell's
+  // cell moves at about 0.11 U_max in the wide part). The similarity factor 20 then runs it 20 x
+  // faster at the same Ca: U_max = 8.2e-3, the cell at 9.2e-4 in the wide part, Re from the cell's
   // velocity 0.28 (about 2.5 in the throat). Two choices beyond the paper keep the cell's volume
   // within the 5 % limit through the passage at this coarse resolution: a bending modulus equal
   // to the others (the 258-vertex mesh of a D0 = 11 cell folds at the poles of its thin axis

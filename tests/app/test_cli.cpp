@@ -5,12 +5,16 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numbers>
+#include <regex>
 #include <sstream>
 
 #include "app/cli.hpp"
 #include "app/simulation.hpp"
 #include "app/sweep.hpp"
 #include "cli_run.hpp"
+#include "fluid/analytic.hpp"
+#include "geometry/pipe.hpp"
 #include "io/case.hpp"
 #include "io/files.hpp"
 
@@ -112,6 +116,40 @@ TEST(Cli, CheckPrintsTheDerivedNumbers) {
   EXPECT_NE(r.out.find("nodes"), std::string::npos);
   EXPECT_NE(r.out.find("MiB"), std::string::npos);
   EXPECT_NE(r.out.find("steps"), std::string::npos);
+}
+
+// The passage line of a constricted case: Q from lubrication theory and Sampson's entrance
+// (fluid::constriction_flow_rate, tested in tests/fluid), the wide section's Poiseuille
+// centreline for that Q (u_max / mean = 2 in a circle, 2.0963 in a square: Shah & London 1978),
+// and the steps to one D0 past the constriction at that speed.
+TEST(Cli, CheckEstimatesTheCellsPassageThroughTheConstriction) {
+  for (const char* shape : {"circular", "square"}) {
+    const Result r = cli({"check", RBCFLOW_SOURCE_DIR "/cases/half-constricted-circular.toml",
+                          "--set", std::string("pipe.shape=") + shape});
+    ASSERT_EQ(r.code, 0) << r.err;
+    std::smatch m;
+    const std::regex passage(
+        "Q = ([0-9.e+-]+), centreline ([0-9.e+-]+) in the wide section .* from x = ([0-9.]+) to "
+        "x = ([0-9.]+) \\(one D0 past the constriction\\) in about ([0-9.e+-]+) steps");
+    ASSERT_TRUE(std::regex_search(r.out, m, passage)) << r.out;
+    const double q = std::stod(m[1]), u = std::stod(m[2]), from = std::stod(m[3]),
+                 to = std::stod(m[4]), steps = std::stod(m[5]);
+    const io::Case c =
+        io::scaled(io::load_case(RBCFLOW_SOURCE_DIR "/cases/half-constricted-circular.toml"));
+    io::Case sc = c;
+    sc.pipe->shape = std::string(shape) == "square" ? geometry::PipeShape::square
+                                                    : geometry::PipeShape::circular;
+    const double expected_q = fluid::constriction_flow_rate(
+        io::make_pipe(sc), sc.fluid.pressure_drop, sc.fluid.viscosity_outer);
+    EXPECT_NEAR(q / expected_q, 1.0, 5e-3) << shape;  // printed to 3 digits
+    const double area =
+        std::string(shape) == "square" ? 24.8 * 24.8 : std::numbers::pi * 12.4 * 12.4;
+    const double peak_over_mean = std::string(shape) == "square" ? 2.0963 : 2.0;
+    EXPECT_NEAR(u / (peak_over_mean * q / area), 1.0, 1e-2) << shape;
+    EXPECT_DOUBLE_EQ(from, 5.25);
+    EXPECT_DOUBLE_EQ(to, 20 + 2 * 5 + 11);
+    EXPECT_NEAR(steps / ((to - from) / u), 1.0, 1e-2) << shape;
+  }
 }
 
 TEST(Cli, RunWritesEveryOutputFile) {

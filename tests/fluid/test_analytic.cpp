@@ -86,6 +86,6 @@ TEST(Analytic, AConstrictionAddsSampsonsResistanceOfItsThroat) {
   const geometry::Pipe square = pipe_of(geometry::PipeShape::square, 24.8, 52, 9.6);
   EXPECT_NEAR(sampson_resistance(square, mu),
               3 * mu / std::pow(9.6 / std::sqrt(std::numbers::pi), 3), 1e-15);
-  // The steep throat takes most of the drop: lubrication alone gives 2.3 times the flow here.
+  // The steep throat takes most of the drop: lubrication alone gives 2.56 times the flow here.
   EXPECT_GT(lubrication_flow_rate(circle, dp, mu) / constriction_flow_rate(circle, dp, mu), 2.0);
 }

@@ -173,7 +173,7 @@ TEST(PipeFlow, FluxCorrectionMakesTheFluxTheSameThroughEverySection) {
 }
 
 // The steep constriction of the built-in default case (the paper's at half resolution: Dmax =
-// 24.8, Dmin = 9.6, Lp = 20, Ls = 5), without the cell: lubrication theory gives 2.7 times the
+// 24.8, Dmin = 9.6, Lp = 20, Ls = 5), without the cell: lubrication theory gives 2.56 times the
 // flow through the throat, and with Sampson's entrance resistance the estimate `rbcflow check`
 // prints its passage time from is close (docs/validation.md, "Flow through a constriction,
 // estimated"). The flux of u in the wide part is larger by the wall force's share, as in the
@@ -186,7 +186,7 @@ TEST(PipeFlow, SteepConstrictionFollowsLubricationWithSampsonsEntrance) {
                           mu, dp, 1e-3, 6000, 250);
   const fluid::Fluid& fl = r.sim.fluid;
   const geometry::Pipe pipe = io::make_pipe(r.c);
-  const double throat = fluid::flow_rate(fl, 26), wide = fluid::flow_rate(fl, 0);
+  const double throat = fluid::flow_rate(fl, 25), wide = fluid::flow_rate(fl, 0);  // Lp + Ls
   const double estimate = fluid::constriction_flow_rate(pipe, dp, mu);
   const double lubrication = fluid::lubrication_flow_rate(pipe, dp, mu);
   std::printf(
