@@ -370,11 +370,14 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     ro.out_dir = c.output.directory;
     ro.quiet = o.quiet;
     ro.progress = stderr_is_terminal();
-    ro.case_label = o.case_file.empty()
-                        ? "no case given: running the built-in default case, the paper's "
-                          "constricted circular pipe with one cell at half resolution, "
-                          "similarity factor 20 (README: The default case)"
-                        : "case " + o.case_file;
+    if (!o.case_file.empty())
+      ro.case_label = "case " + o.case_file;
+    else if (ro.restart)
+      ro.case_label = "no case given: the case saved in the checkpoint " + o.restart;
+    else
+      ro.case_label =
+          "no case given: running the built-in default case, the paper's constricted circular "
+          "pipe with one cell at half resolution, similarity factor 20 (README: The default case)";
     return run(c, ro, out, err);
   } catch (const io::InputError& e) {
     err << "rbcflow: " << e.what() << "\n";

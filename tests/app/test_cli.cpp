@@ -186,6 +186,25 @@ TEST(Cli, RunWritesEveryOutputFile) {
   EXPECT_EQ(header, "y,ux,uy,uz,p,phi");
 }
 
+// The log's first line names the case run: a file, the checkpoint's own case (--restart without
+// CASE), or the built-in default case.
+TEST(Cli, TheLogNamesTheCaseARestartContinues) {
+  const auto first_line = [](const std::string& s) { return s.substr(0, s.find('\n')); };
+  const fs::path out = scratch("tiny-label");
+  const fs::path c = write_case("tiny-label", tiny);
+  const Result first = cli({"run", c.string(), "--out", out.string()});
+  ASSERT_EQ(first.code, 0) << first.err;
+  EXPECT_EQ(first_line(first.out).find("rbcflow "), 0u) << first.out;
+  EXPECT_NE(first_line(first.out).find("case " + c.string()), std::string::npos) << first.out;
+  const std::string ckpt = (out / "checkpoint.bin").string();
+  const Result more = cli({"run", "--restart", ckpt, "--steps", "50"});
+  ASSERT_EQ(more.code, 0) << more.err;
+  EXPECT_NE(first_line(more.out).find("no case given: the case saved in the checkpoint " + ckpt),
+            std::string::npos)
+      << more.out;
+  EXPECT_EQ(more.out.find("built-in default"), std::string::npos) << more.out;
+}
+
 TEST(Cli, BlowUpStopsWithExitCode1AndAClearMessage) {
   const fs::path out = scratch("blowup");
   const Result r = cli({"run", RBCFLOW_SOURCE_DIR "/cases/channel.toml", "--out", out.string(),
