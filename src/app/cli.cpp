@@ -4,11 +4,9 @@
 
 #include <CLI/CLI.hpp>
 #include <charconv>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numbers>
 #include <ostream>
 
 #include "app/bench.hpp"
@@ -23,6 +21,7 @@
 #include "io/files.hpp"
 #include "membrane/mesh.hpp"
 #include "membrane/shape.hpp"
+#include "perf/machine.hpp"
 
 namespace app {
 
@@ -114,15 +113,12 @@ std::string fmt(double v, int digits = 6) {
   return buf;
 }
 
-// MLUPS of the whole time step (fluid and walls) of this case, timed over a few steps.
+// MLUPS of the whole time step (fluid, walls and cells) of this case: the median step of 5 to 50,
+// about half a second of them, after one to warm the caches.
 double calibrate_mlups(Simulation& sim) {
   time_step(sim);
-  const auto t0 = std::chrono::steady_clock::now();
-  const int steps = 3;
-  for (int i = 0; i < steps; ++i)
-    time_step(sim);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return double(sim.fluid.box.nodes()) * steps / s / 1e6;
+  const double s = perf::median_seconds([&] { time_step(sim); }, 5, 50, 0.5);
+  return double(sim.fluid.box.nodes()) / s / 1e6;
 }
 
 std::string pipe_lines(const io::Case& c, const Derived& d) {
@@ -171,11 +167,10 @@ std::string cell_lines(const io::Case& c, const Derived& d, double mlups) {
     const geometry::Pipe pipe = io::make_pipe(sc);
     const double q =
         fluid::constriction_flow_rate(pipe, sc.fluid.pressure_drop, c.fluid.viscosity_outer);
-    const double dmax = c.pipe->diameter;
-    const double u_wide = q * (pipe.shape == geometry::PipeShape::circular
-                                   ? 2 / (std::numbers::pi * 0.25 * dmax * dmax)
-                                   : fluid::duct_centreline(1, 1, dmax, dmax) /
-                                         fluid::duct_flow_rate(1, 1, dmax, dmax));
+    geometry::Pipe wide = pipe;  // the section without the constriction
+    wide.constriction.reset();
+    const double u_wide =
+        q * fluid::pipe_centreline(wide, 1, 1) / fluid::pipe_flow_rate(wide, 1, 1);
     const io::ConstrictionSection& k = *c.pipe->constriction;
     const double end = k.start + 2 * k.half_length + sc.cells[0].diameter;
     const double steps = (end - sc.cells[0].center[0]) / u_wide;

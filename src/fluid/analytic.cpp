@@ -77,12 +77,18 @@ double duct_flow_rate(double G, double mu, double a, double b) {
 
 namespace {
 
-// Poiseuille's resistance per unit length, dp/dx over Q, of a section of size d (the diameter,
-// or a square's side): 128 mu / (pi d^4), or mu / (q d^4) with q = Q mu / (G d^4) of the duct.
-double section_resistance(geometry::PipeShape shape, double d, double mu) {
-  if (shape == geometry::PipeShape::circular) return 128 * mu / (std::numbers::pi * d * d * d * d);
+// Poiseuille's flow rate through a section of size d (the diameter, or a square's side):
+// pi G d^4 / (128 mu), or q G d^4 / mu with q = Q mu / (G d^4) of the square duct.
+double section_flow_rate(geometry::PipeShape shape, double d, double G, double mu) {
+  const double d4 = d * d * d * d;
+  if (shape == geometry::PipeShape::circular) return std::numbers::pi * G * d4 / (128 * mu);
   static const double q = duct_flow_rate(1.0, 1.0, 1.0, 1.0);
-  return mu / (q * d * d * d * d);
+  return q * G * d4 / mu;
+}
+
+// Poiseuille's resistance per unit length, dp/dx over Q.
+double section_resistance(geometry::PipeShape shape, double d, double mu) {
+  return 1 / section_flow_rate(shape, d, 1.0, mu);
 }
 
 // Lubrication theory: the sections' resistances summed along the period (midpoint rule, 10
@@ -98,6 +104,10 @@ double lubrication_resistance(const geometry::Pipe& pipe, double mu, double offs
 }
 
 }  // namespace
+
+double pipe_flow_rate(const geometry::Pipe& pipe, double G, double mu) {
+  return section_flow_rate(pipe.shape, geometry::size_at(pipe, 0.0), G, mu);
+}
 
 double lubrication_flow_rate(const geometry::Pipe& pipe, double dp, double mu, double offset) {
   return dp / lubrication_resistance(pipe, mu, offset);

@@ -35,6 +35,11 @@ double pipe_centreline(const geometry::Pipe& pipe, double G, double mu);
 // duct_centreline integrated over the section (a square of side L: 0.035144 G L^4 / mu).
 double duct_flow_rate(double G, double mu, double a, double b);
 
+// Flow rate of Poiseuille flow through the pipe's inlet section (x = 0), as pipe_centreline:
+// pi G D^4 / (128 mu) for a circle, duct_flow_rate for a square. Its ratio to pipe_centreline
+// turns a flow rate into the centreline speed of that section.
+double pipe_flow_rate(const geometry::Pipe& pipe, double G, double mu);
+
 // Lubrication theory of a slowly varying pipe: Q = dp / int_0^period r(D(x) - offset) dx with
 // Poiseuille's resistance per length r = 128 mu / (pi D^4) of a circle, mu / (0.035144 D^4) of a
 // square of side D (midpoint rule, 10 samples per lattice unit); D - offset the hydraulic size

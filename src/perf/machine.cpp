@@ -258,4 +258,16 @@ double median(std::vector<double> v) {
   return 0.5 * (*std::max_element(v.begin(), v.begin() + std::ptrdiff_t(h)) + upper);
 }
 
+double median_seconds(const std::function<void()>& f, int min_calls, int max_calls, double budget) {
+  std::vector<double> t;
+  double total = 0;
+  while (int(t.size()) < max_calls && (int(t.size()) < min_calls || total < budget)) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    total += t.back();
+  }
+  return median(std::move(t));
+}
+
 }  // namespace perf

@@ -2,6 +2,7 @@
 // What this machine can do: memory bandwidth (STREAM-like copy and triad) and the double-precision
 // FMA peak, measured on the spot, so that a kernel's speed can be set against its bound.
 #include <cstddef>
+#include <functional>
 #include <vector>
 
 namespace perf {
@@ -45,5 +46,11 @@ double stream_fields(const std::vector<const float*>& in, const std::vector<floa
 // steps are slowed by other work (here the steps of one run spread by 20-40 %, a few by more),
 // and the median is less moved by the slowest of them than the mean.
 double median(std::vector<double> v);
+
+// The median of the seconds calls of f take, each timed on its own: min_calls of them, then more
+// until `budget` seconds have passed in all or max_calls are made. rbcflow check times a case's
+// steps so: a few steps slowed by another process on the cores (by up to a hundred times here,
+// two OpenMP threads sharing two cores with a third process) do not set its time estimate.
+double median_seconds(const std::function<void()>& f, int min_calls, int max_calls, double budget);
 
 }  // namespace perf

@@ -71,6 +71,15 @@ TEST(Analytic, StraightPipesGivePoiseuillesFlowRate) {
   const geometry::Pipe square = pipe_of(geometry::PipeShape::square, 24.8, L, 0);
   EXPECT_NEAR(lubrication_flow_rate(square, dp, mu) / duct_flow_rate(dp / L, mu, 24.8, 24.8), 1.0,
               1e-12);
+  // pipe_flow_rate is the same Q at G = dp / L, and its ratio to pipe_centreline is the
+  // centreline over the mean: 2 for a circle, 2.0963 for a square (Shah & London 1978).
+  EXPECT_NEAR(pipe_flow_rate(circle, dp / L, mu) / hagen, 1.0, 1e-12);
+  const double area = std::numbers::pi * 24.8 * 24.8 / 4;
+  EXPECT_NEAR(pipe_centreline(circle, 1, 1) * area / pipe_flow_rate(circle, 1, 1), 2.0, 1e-12);
+  EXPECT_NEAR(pipe_flow_rate(square, dp / L, mu) / duct_flow_rate(dp / L, mu, 24.8, 24.8), 1.0,
+              1e-12);
+  EXPECT_NEAR(pipe_centreline(square, 1, 1) * 24.8 * 24.8 / pipe_flow_rate(square, 1, 1), 2.0963,
+              1e-4);
   // Nothing narrows: no entrance loss.
   EXPECT_EQ(sampson_resistance(circle, mu), 0.0);
   EXPECT_DOUBLE_EQ(constriction_flow_rate(circle, dp, mu), lubrication_flow_rate(circle, dp, mu));

@@ -3,6 +3,8 @@
 
 #include <omp.h>
 
+#include <chrono>
+#include <thread>
 #include <vector>
 
 #include "perf/machine.hpp"
@@ -27,6 +29,34 @@ TEST(Median, IgnoresAFewSlowSteps) {
 }
 
 TEST(Median, OfNothingIsZero) { EXPECT_EQ(perf::median({}), 0.0); }
+
+// rbcflow check's step time: two steps of five slowed thirty times (another process on the
+// cores) leave the median at the fast steps' time, where the mean of them would be 13 times it.
+TEST(MedianSeconds, IsTheFastStepsTimeWhenAFewAreSlowed) {
+  int calls = 0;
+  const auto step = [&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(calls == 1 || calls == 3 ? 60 : 2));
+    ++calls;
+  };
+  const double s = perf::median_seconds(step, 5, 50, 0.0);
+  EXPECT_EQ(calls, 5);
+  EXPECT_GE(s, 2e-3);
+  EXPECT_LT(s, 20e-3);
+}
+
+TEST(MedianSeconds, TimesMoreCallsUntilTheBudgetIsSpent) {
+  int calls = 0;
+  const auto step = [&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    ++calls;
+  };
+  perf::median_seconds(step, 3, 1000, 0.05);
+  EXPECT_GE(calls, 3);
+  EXPECT_LE(calls, 11);  // 0.05 s of calls of at least 5 ms
+  calls = 0;
+  perf::median_seconds(step, 3, 4, 10.0);
+  EXPECT_EQ(calls, 4);
+}
 
 // The load probe's loads are really issued: more than 4 a cycle at 4 GHz on each thread would
 // mean that some were dropped. (Not a speed test: a loaded machine is slower.)
