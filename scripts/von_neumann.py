@@ -10,7 +10,13 @@ with D the finite difference of Eq. 15. For a Fourier mode exp(i k.x) this is a 
 M(k); the scheme is stable when its spectral radius is at most 1 for every k. This script
 finds the largest mu for which that holds (bisection) and prints it.
 
+With --rest-trace t the rest population also takes t tr S = 2 t D.u away (gc_1 -= t tr S; the
+flux correction's exact pressure moment is t = 1/4, FluidParams::exact_pressure_moment), and
+the script finds the smallest stable mu as well: with t = 1/4 long sound waves grow below
+mu = 1/12 (fluid/stability.hpp).
+
 Usage: /usr/bin/python3 scripts/von_neumann.py [--n 24] [--expect 0.7285]
+       /usr/bin/python3 scripts/von_neumann.py --rest-trace 0.25 [--expect-lower 0.083333]
 """
 import argparse
 import numpy as np
@@ -22,7 +28,7 @@ C = np.array([
 E = np.array([2 / 9] + [1 / 9] * 6 + [1 / 72] * 8)
 
 
-def radii(mu, k):
+def radii(mu, k, rest_trace=0.0):
     """Spectral radius of M(k) for each wave vector k (K, 3)."""
     phase = k @ C.T  # (K, 15): k.c_i
     D = 1j / 10 * (np.sin(phase) @ C)  # (K, 3): Eq. 15 symbol
@@ -37,6 +43,7 @@ def radii(mu, k):
     cD = D @ C.T  # (K, 15)
     for a in range(3):
         coef[:, :, 1 + a] += E * 0.75 * 2 * cD * C[:, a]
+        coef[:, 0, 1 + a] -= rest_trace * 2 * D[:, a]  # gc_1 -= t tr S, tr S = 2 D.u
     # V_a = mu sum_b D_b (D_b u_a + D_a u_b) = mu (|D|^2 u_a + D_a (D.u)), D^2 real negative
     DD = np.sum(D * D, axis=1)  # (K,)
     for a in range(3):  # 3 E_i c_ia V_a
@@ -52,19 +59,19 @@ def radii(mu, k):
     return np.abs(np.linalg.eigvals(M)).max(axis=1)
 
 
-def spectral_radius(mu, n):
+def spectral_radius(mu, n, rest_trace=0.0):
     """Largest spectral radius over an n^3 grid of wave vectors, refined around its maximum."""
     ks = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n * 0.5
     kx, ky, kz = np.meshgrid(ks, ks, ks, indexing="ij")
     k = np.stack([kx.ravel(), ky.ravel(), kz.ravel()], axis=1)
-    r = radii(mu, k)
+    r = radii(mu, k, rest_trace)
     best = k[np.argmax(r)]
     rmax = r.max()
     h = 2 * np.pi / n
     offsets = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij")).reshape(3, -1).T
     while h > 1e-7:  # pattern search around the best grid point
         cand = best + h * offsets
-        rc = radii(mu, cand)
+        rc = radii(mu, cand, rest_trace)
         if rc.max() > rmax:
             rmax, best = rc.max(), cand[np.argmax(rc)]
         else:
@@ -72,23 +79,52 @@ def spectral_radius(mu, n):
     return rmax
 
 
+def bisect(stable, lo, hi):
+    """The boundary between lo and hi, where stable(lo) != stable(hi)."""
+    below = stable(lo)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if stable(mid) == below:
+            lo = mid
+        else:
+            hi = mid
+    return lo if below else hi
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=24, help="wave numbers per axis")
     ap.add_argument("--expect", type=float, help="exit 1 unless the bound is within 1e-3 of this")
+    ap.add_argument("--rest-trace", type=float, default=0.0,
+                    help="gc_1 -= t tr S (0.25: the flux correction's exact pressure moment)")
+    ap.add_argument("--expect-lower", type=float,
+                    help="exit 1 unless the smallest stable viscosity is within 1e-4 of this")
     args = ap.parse_args()
+    t = args.rest_trace
+
+    def stable(mu):
+        return spectral_radius(mu, args.n, t) <= 1 + 1e-12
+
     for mu in (0.01, 0.1, 0.5, 1.0):
-        print(f"mu = {mu:5.2f}: spectral radius {spectral_radius(mu, args.n):.12f}")
-    lo, hi = 0.01, 5.0
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        if spectral_radius(mid, args.n) <= 1 + 1e-12:
-            lo = mid
+        print(f"mu = {mu:5.2f}: spectral radius {spectral_radius(mu, args.n, t):.12f}")
+    failed = False
+    if args.expect is not None or args.expect_lower is None:
+        upper = bisect(stable, 0.5, 5.0)
+        print(f"largest stable viscosity: {upper:.6f}")
+        if args.expect is not None and abs(upper - args.expect) > 1e-3:
+            print(f"expected {args.expect}: mismatch")
+            failed = True
+    if t != 0.0:
+        if stable(0.01):
+            print("stable at 0.01: no lower bound above it")
+            lower = 0.01
         else:
-            hi = mid
-    print(f"largest stable viscosity: {lo:.6f}")
-    if args.expect is not None and abs(lo - args.expect) > 1e-3:
-        print(f"expected {args.expect}: mismatch")
+            lower = bisect(stable, 0.01, 0.5)
+            print(f"smallest stable viscosity: {lower:.6f}")
+        if args.expect_lower is not None and abs(lower - args.expect_lower) > 1e-4:
+            print(f"expected {args.expect_lower}: mismatch")
+            failed = True
+    if failed:
         raise SystemExit(1)
 
 

@@ -570,6 +570,14 @@ void check_pipe(const Case& c) {
            "must be > 0 and <= pipe.diameter = " + format_double(ps.diameter));
     }
   }
+  if (ps.flux_correction && c.fluid.viscosity_outer < fluid::min_viscosity_flux_correction) {
+    fail("pipe.flux_correction", "true",
+         "needs fluid.viscosity_outer >= 1/12 = " +
+             four_digits(fluid::min_viscosity_flux_correction) + ", not " +
+             format_double(c.fluid.viscosity_outer) +
+             ": below it the correction's exact pressure moment lets long sound waves grow "
+             "(docs/validation.md, \"Viscosity bound\"); use false, the paper's method");
+  }
   if (ps.points_per_ring > 0) {
     // The widest section, Dmax, has the widest spacing.
     const double widest =

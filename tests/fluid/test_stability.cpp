@@ -11,10 +11,12 @@ using namespace fluid;
 namespace {
 
 // Largest |u| after `steps` from random noise of amplitude 1e-6 in a periodic 16^3 box.
-double grown(double mu, int steps) {
+// With exact_pressure_moment, the flux correction's rest population g^c_1 -= tr S / 4.
+double grown(double mu, int steps, bool exact_pressure_moment = false) {
   const Box box(16, 16, 16, Face::periodic, Face::periodic);
   FluidParams p;
   p.mu_outer = p.mu_inner = mu;
+  p.exact_pressure_moment = exact_pressure_moment;
   p.coexistence = maxwell_construction(p.phase);
   Fluid fl(box, p);
   std::mt19937 rng(7);
@@ -39,4 +41,21 @@ TEST(Stability, BoundSeparatesDecayFromGrowth) {
   std::printf("noise 1e-6 after 300 steps: %.2e at mu = 0.70, %.2e at mu = 0.80\n", below, above);
   EXPECT_LT(below, 1e-6);
   EXPECT_GT(above, 1e-4);
+}
+
+// The exact pressure moment takes the bulk damping of long sound waves away below a viscosity of
+// 1/12 (scripts/von_neumann.py --rest-trace 0.25; in this box the analysis gives the mode
+// (0, 2 pi / 8, 0) a growth of 1.5 % a step at 0.03, so 1e-6 reaches about 1e-3 in 460 steps).
+// Above the bound, and without the moment at any viscosity, the noise does not grow.
+TEST(Stability, ExactPressureMomentNeedsTheLowerBound) {
+  ASSERT_NEAR(min_viscosity_flux_correction, 1.0 / 12, 1e-15);
+  const double low = grown(0.03, 600, true), above = grown(0.1, 600, true),
+               paper = grown(0.03, 600, false);
+  std::printf(
+      "noise 1e-6 after 600 steps: %.2e at mu = 0.03 with the exact pressure moment, %.2e at "
+      "0.1 with it, %.2e at 0.03 without\n",
+      low, above, paper);
+  EXPECT_GT(low, 1e-4);
+  EXPECT_LT(above, 2e-6);
+  EXPECT_LT(paper, 2e-6);
 }

@@ -77,10 +77,29 @@ TEST(Case, RoundTripIsExactForEveryField) {
   EXPECT_EQ(io::to_toml(back), text);
 }
 
+// The flux correction's exact pressure moment lets long sound waves grow below a viscosity of
+// 1/12 (fluid/stability.hpp; the paper's own 0.0393 blew up in 2000 steps): refused there, with
+// the bound in the message, and allowed at it.
+TEST(Case, FluxCorrectionNeedsTheViscosityItIsStableAt) {
+  const std::string pipe =
+      "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\nflux_correction = true\n";
+  const std::string message = error_of(pipe + "[fluid]\nviscosity_outer = 0.0393\n");
+  EXPECT_NE(message.find("key 'pipe.flux_correction' = true: needs fluid.viscosity_outer >= 1/12 = "
+                         "0.08333, not 0.0393"),
+            std::string::npos)
+      << message;
+  EXPECT_NO_THROW(io::parse_case(pipe + "[fluid]\nviscosity_outer = 0.08334\n", "test"));
+  EXPECT_NO_THROW(
+      io::parse_case("[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\n[fluid]\n"
+                     "viscosity_outer = 0.0393\n",
+                     "the paper's method"));
+}
+
 TEST(Case, RoundTripOfPipes) {
   for (const char* text :
        {"[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\n",
-        "[lattice]\nnx = 105\nny = 56\nnz = 56\n[pipe]\nshape = \"square\"\ndiameter = 49.6\n"
+        "[lattice]\nnx = 105\nny = 56\nnz = 56\n[fluid]\nviscosity_outer = 0.1\n"
+        "[pipe]\nshape = \"square\"\ndiameter = 49.6\n"
         "center = [28.0, 27.5]\npoints_per_ring = 160\nforcing_iterations = 12\n"
         "flux_correction = true\n"
         "[pipe.constriction]\nstart = 40.0\nhalf_length = 10.0\nmin_diameter = 19.2\n"}) {
