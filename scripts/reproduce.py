@@ -759,7 +759,7 @@ def similarity(args, figures):
 
 # The paper's circular case at its own resolution, as cases/paper-constricted-circular.toml gives
 # it (105 x 56 x 56, D0 = 22, s = 1, neither bending nor flux correction), against the
-# half-resolution run of `pipes` (s = 20, with both): its 1.76e6 steps take 3-4 h on two threads
+# half-resolution run of `pipes` (s = 20, with both): its 1.4e6 steps take 2.3-3 h on two threads
 # here (docs/reproduction.md), so `all` leaves it out; run it with --jobs 1 (after `pipes`), or
 # stop it and continue it (the same command continues from its checkpoint).
 PAPER_CASE = ROOT / "cases" / "paper-constricted-circular.toml"

@@ -543,7 +543,8 @@ Case read_case(const toml::table& root) {
 }
 
 // The pipe fits in the box with the kernel's reach, its constriction lies in the box and
-// narrows it, and its wall points are close enough together.
+// narrows it, its wall points are close enough together, and its flux correction has the
+// viscosity it is stable at.
 void check_pipe(const Case& c) {
   const PipeSection& ps = *c.pipe;
   const double half = 0.5 * ps.diameter;
@@ -570,13 +571,23 @@ void check_pipe(const Case& c) {
            "must be > 0 and <= pipe.diameter = " + format_double(ps.diameter));
     }
   }
-  if (ps.flux_correction && c.fluid.viscosity_outer < fluid::min_viscosity_flux_correction) {
-    fail("pipe.flux_correction", "true",
-         "needs fluid.viscosity_outer >= 1/12 = " +
-             four_digits(fluid::min_viscosity_flux_correction) + ", not " +
-             format_double(c.fluid.viscosity_outer) +
-             ": below it the correction's exact pressure moment lets long sound waves grow "
-             "(docs/validation.md, \"Viscosity bound\"); use false, the paper's method");
+  if (ps.flux_correction) {
+    // The fluid that fills the pipe at the start: the plasma, the inner fluid, or both in layers
+    // (a cell's inside may be less viscous: the long sound waves live in the fluid around it).
+    const bool outer = c.phase_field.initial != InitialPhase::inner;
+    const bool inner = c.phase_field.initial != InitialPhase::outer;
+    const bool inner_lower = inner && (!outer || c.fluid.viscosity_inner < c.fluid.viscosity_outer);
+    const double mu = inner_lower ? c.fluid.viscosity_inner : c.fluid.viscosity_outer;
+    if (mu < fluid::min_viscosity_flux_correction) {
+      fail("pipe.flux_correction", "true",
+           std::string("needs fluid.") + (inner_lower ? "viscosity_inner" : "viscosity_outer") +
+               " >= 1/12 (0.08334 or more), not " + format_double(mu) +
+               (inner_lower ? " (phase_field.initial = \"" +
+                                  std::string(to_string(c.phase_field.initial)) + "\")"
+                            : std::string()) +
+               ": below it the correction's exact pressure moment lets long sound waves grow "
+               "(docs/validation.md, \"Viscosity bound\"); use false, the paper's method");
+    }
   }
   if (ps.points_per_ring > 0) {
     // The widest section, Dmax, has the widest spacing.

@@ -49,7 +49,7 @@ double median(std::vector<double> v);
 
 // The median of the seconds calls of f take, each timed on its own: min_calls of them, then more
 // until `budget` seconds have passed in all or max_calls are made. rbcflow check times a case's
-// steps so: a few steps slowed by another process on the cores (by up to a hundred times here,
+// steps so: a few steps slowed by another process on the cores (by up to 140 times here,
 // two OpenMP threads sharing two cores with a third process) do not set its time estimate.
 double median_seconds(const std::function<void()>& f, int min_calls, int max_calls, double budget);
 

@@ -45,8 +45,8 @@ TEST(Stability, BoundSeparatesDecayFromGrowth) {
 
 // The exact pressure moment takes the bulk damping of long sound waves away below a viscosity of
 // 1/12 (scripts/von_neumann.py --rest-trace 0.25; in this box the analysis gives the mode
-// (0, 2 pi / 8, 0) a growth of 1.5 % a step at 0.03, so 1e-6 reaches about 1e-3 in 460 steps).
-// Above the bound, and without the moment at any viscosity, the noise does not grow.
+// (0, 2 pi / 8, 0) a growth of 1.5 % a step at 0.03, 7500 times in 600 steps; from its share
+// of the noise max |u| reaches 5.0e-4). Above the bound, and without the moment, it decays.
 TEST(Stability, ExactPressureMomentNeedsTheLowerBound) {
   ASSERT_NEAR(min_viscosity_flux_correction, 1.0 / 12, 1e-15);
   const double low = grown(0.03, 600, true), above = grown(0.1, 600, true),
@@ -56,6 +56,6 @@ TEST(Stability, ExactPressureMomentNeedsTheLowerBound) {
       "0.1 with it, %.2e at 0.03 without\n",
       low, above, paper);
   EXPECT_GT(low, 1e-4);
-  EXPECT_LT(above, 2e-6);
-  EXPECT_LT(paper, 2e-6);
+  EXPECT_LT(above, 1e-6);
+  EXPECT_LT(paper, 1e-6);
 }

@@ -50,11 +50,13 @@ TEST(MedianSeconds, TimesMoreCallsUntilTheBudgetIsSpent) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
     ++calls;
   };
+  const auto t0 = std::chrono::steady_clock::now();
   perf::median_seconds(step, 3, 1000, 0.05);
-  EXPECT_GE(calls, 3);
-  EXPECT_LE(calls, 11);  // 0.05 s of calls of at least 5 ms
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(wall, 0.05);  // it went on past its 3 calls until the budget was spent
+  EXPECT_LE(calls, 10);   // and stopped then: calls of at least 5 ms
   calls = 0;
-  perf::median_seconds(step, 3, 4, 10.0);
+  perf::median_seconds(step, 3, 4, 10.0);  // max_calls first
   EXPECT_EQ(calls, 4);
 }
 
