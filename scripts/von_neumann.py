@@ -13,10 +13,12 @@ finds the largest mu for which that holds (bisection) and prints it.
 With --rest-trace t the rest population also takes t tr S = 2 t D.u away (gc_1 -= t tr S; the
 flux correction's exact pressure moment is t = 1/4, FluidParams::exact_pressure_moment), and
 the script finds the smallest stable mu as well: with t = 1/4 long sound waves grow below
-mu = 1/12 (fluid/stability.hpp).
+mu = 1/12 (fluid/stability.hpp). With --bulk-rule V also gets zeta grad(div u), zeta = 3 (t/3 -
+mu) below t/3, as the flux correction adds it (fluid::flux_correction_bulk_viscosity): then
+nothing grows down to mu = 0.001, where the search starts.
 
 Usage: /usr/bin/python3 scripts/von_neumann.py [--n 24] [--expect 0.7285]
-       /usr/bin/python3 scripts/von_neumann.py --rest-trace 0.25 [--expect-lower 0.083333]
+       /usr/bin/python3 scripts/von_neumann.py --rest-trace 0.25 [--bulk-rule] [--expect-lower 0.083333]
 """
 import argparse
 import numpy as np
@@ -28,8 +30,8 @@ C = np.array([
 E = np.array([2 / 9] + [1 / 9] * 6 + [1 / 72] * 8)
 
 
-def radii(mu, k, rest_trace=0.0):
-    """Spectral radius of M(k) for each wave vector k (K, 3)."""
+def radii(mu, k, rest_trace=0.0, bulk=0.0):
+    """Spectral radius of M(k) for each wave vector k (K, 3); bulk: zeta of zeta grad(div u) in V."""
     phase = k @ C.T  # (K, 15): k.c_i
     D = 1j / 10 * (np.sin(phase) @ C)  # (K, 3): Eq. 15 symbol
     shift = np.exp(-1j * phase)  # value at x - c_i
@@ -48,7 +50,7 @@ def radii(mu, k, rest_trace=0.0):
     DD = np.sum(D * D, axis=1)  # (K,)
     for a in range(3):  # 3 E_i c_ia V_a
         for b in range(3):
-            vab = mu * ((DD if a == b else 0) + D[:, a] * D[:, b])  # dV_a/du_b
+            vab = mu * ((DD if a == b else 0) + D[:, a] * D[:, b]) + bulk * D[:, a] * D[:, b]
             coef[:, :, 1 + b] += 3 * E * C[:, a] * vab[:, None]
     coef *= shift[:, :, None]
     M = np.zeros((K, 4, 4), dtype=complex)
@@ -59,19 +61,19 @@ def radii(mu, k, rest_trace=0.0):
     return np.abs(np.linalg.eigvals(M)).max(axis=1)
 
 
-def spectral_radius(mu, n, rest_trace=0.0):
+def spectral_radius(mu, n, rest_trace=0.0, bulk=0.0):
     """Largest spectral radius over an n^3 grid of wave vectors, refined around its maximum."""
     ks = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n * 0.5
     kx, ky, kz = np.meshgrid(ks, ks, ks, indexing="ij")
     k = np.stack([kx.ravel(), ky.ravel(), kz.ravel()], axis=1)
-    r = radii(mu, k, rest_trace)
+    r = radii(mu, k, rest_trace, bulk)
     best = k[np.argmax(r)]
     rmax = r.max()
     h = 2 * np.pi / n
     offsets = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij")).reshape(3, -1).T
     while h > 1e-7:  # pattern search around the best grid point
         cand = best + h * offsets
-        rc = radii(mu, cand, rest_trace)
+        rc = radii(mu, cand, rest_trace, bulk)
         if rc.max() > rmax:
             rmax, best = rc.max(), cand[np.argmax(rc)]
         else:
@@ -97,16 +99,22 @@ def main():
     ap.add_argument("--expect", type=float, help="exit 1 unless the bound is within 1e-3 of this")
     ap.add_argument("--rest-trace", type=float, default=0.0,
                     help="gc_1 -= t tr S (0.25: the flux correction's exact pressure moment)")
+    ap.add_argument("--bulk-rule", action="store_true",
+                    help="add the bulk viscosity zeta = 3 (t/3 - mu) below t/3 "
+                         "(fluid::flux_correction_bulk_viscosity)")
     ap.add_argument("--expect-lower", type=float,
                     help="exit 1 unless the smallest stable viscosity is within 1e-4 of this")
     args = ap.parse_args()
     t = args.rest_trace
 
-    def stable(mu):
-        return spectral_radius(mu, args.n, t) <= 1 + 1e-12
+    def bulk(mu):
+        return 3 * max(0.0, t / 3 - mu) if args.bulk_rule else 0.0
 
-    for mu in (0.01, 0.1, 0.5, 1.0):
-        print(f"mu = {mu:5.2f}: spectral radius {spectral_radius(mu, args.n, t):.12f}")
+    def stable(mu):
+        return spectral_radius(mu, args.n, t, bulk(mu)) <= 1 + 1e-12
+
+    for mu in (0.001, 0.01, 0.1, 0.5, 1.0):
+        print(f"mu = {mu:5.3f}: spectral radius {spectral_radius(mu, args.n, t, bulk(mu)):.12f}")
     failed = False
     if args.expect is not None or args.expect_lower is None:
         upper = bisect(stable, 0.5, 5.0)
@@ -115,11 +123,11 @@ def main():
             print(f"expected {args.expect}: mismatch")
             failed = True
     if t != 0.0:
-        if stable(0.01):
-            print("stable at 0.01: no lower bound above it")
-            lower = 0.01
+        if stable(0.001):
+            print("stable at 0.001: no lower bound above it")
+            lower = 0.001
         else:
-            lower = bisect(stable, 0.01, 0.5)
+            lower = bisect(stable, 0.001, 0.5)
             print(f"smallest stable viscosity: {lower:.6f}")
         if args.expect_lower is not None and abs(lower - args.expect_lower) > 1e-4:
             print(f"expected {args.expect_lower}: mismatch")

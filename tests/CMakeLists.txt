@@ -91,8 +91,10 @@ if(DEBIAN_PYTHON)
            COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/von_neumann.py --n 12 --expect 0.7285)
   add_test(NAME fluid.flux_correction_bound_von_neumann
            COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/von_neumann.py --n 12 --rest-trace 0.25 --expect-lower 0.083333)
+  add_test(NAME fluid.flux_correction_bulk_viscosity_von_neumann
+           COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/von_neumann.py --n 12 --rest-trace 0.25 --bulk-rule --expect-lower 0.001)
   set_tests_properties(fluid.viscosity_bound_von_neumann fluid.flux_correction_bound_von_neumann
-                       PROPERTIES LABELS numerics)
+                       fluid.flux_correction_bulk_viscosity_von_neumann PROPERTIES LABELS numerics)
   # The .vtp of `rbcflow mesh` read back independently (Python) and rendered, as for the docs.
   add_test(NAME membrane.plot_mesh_script
            COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/plot_mesh.py --rbcflow

@@ -135,7 +135,14 @@ std::string pipe_lines(const io::Case& c, const Derived& d) {
   s += "\n  wall             " + std::to_string(d.wall.x.size()) + " points on " +
        std::to_string(d.wall.rings) + " rings, spacing " + fmt(d.wall.contour_spacing, 3) +
        " along the contour and " + fmt(d.wall.ring_spacing, 3) + " between rings, " +
-       std::to_string(p.forcing_iterations) + " forcing iterations\n";
+       std::to_string(p.forcing_iterations) + " forcing iterations";
+  if (p.flux_correction) {
+    const double zeta = fluid::flux_correction_bulk_viscosity(io::filling_viscosity(c));
+    s += ", flux correction" +
+         (zeta > 0 ? " with bulk viscosity " + fmt(zeta, 4) + " (the viscosity is below 1/12)"
+                   : std::string());
+  }
+  s += "\n";
   return s;
 }
 

@@ -16,6 +16,7 @@
 #include "app/progress.hpp"
 #include "app/version.hpp"
 #include "fluid/analytic.hpp"
+#include "fluid/stability.hpp"
 #include "geometry/pipe.hpp"
 #include "io/csv.hpp"
 #include "io/files.hpp"
@@ -121,6 +122,8 @@ fluid::Fluid make_fluid(const io::Case& c, fluid::Exchange* ex) {
   p.phase = phase_params(c);
   p.coexistence = fluid::maxwell_construction(p.phase);
   p.exact_pressure_moment = c.pipe && c.pipe->flux_correction;
+  if (p.exact_pressure_moment)  // its sound's damping made up below 1/12 (fluid/stability.hpp)
+    p.bulk_viscosity = fluid::flux_correction_bulk_viscosity(io::filling_viscosity(c));
   fluid::Fluid fl(box, p);
   if (box.slab.split()) fl.exchange = ex;
   initialise_phase(c, fl);

@@ -8,15 +8,20 @@ namespace fluid {
 // (scripts/von_neumann.py gives 0.728553) and checked by tests/fluid/test_stability.cpp.
 inline constexpr double max_stable_viscosity = 0.7285;
 
-// Smallest viscosity for which the same analysis finds no growing mode with the exact pressure
-// moment of the flux correction (FluidParams::exact_pressure_moment: g^c_1 -= tr S / 4): 1/12,
-// where long sound waves along any axis stop being damped (scripts/von_neumann.py --rest-trace
-// 0.25 gives 0.083333). Without it the scheme is stable down to 0.01 at least (the analysis's
-// smallest). In pipes the wall's friction damps the waves a little more (measured: growth at
-// 0.045, none at 0.06 in the paper's pipe and at half its size), but a wider pipe would be
-// closer to the bound. The case parser holds the fluid that fills the pipe at the start to it;
-// a cell's inside may be less viscous (the default case's 0.0377 runs steadily): the waves live
-// in the fluid around it.
+// The flux correction's exact pressure moment (FluidParams::exact_pressure_moment: g^c_1 -= tr S
+// / 4) takes from sound the damping the trace term of Eq. 11 gives it: by the same analysis
+// (scripts/von_neumann.py --rest-trace 0.25) a long wave along an axis goes as
+// 1 + (1/12 - mu - zeta/2) k^2 a step, with zeta a bulk viscosity (grad(div u) in V), so that
+// without one it grows below mu = 1/12. Measured in pipes: growth at 0.045, none at 0.06 (the
+// paper's mu_A = 0.0393 blew up in 2000 steps).
 inline constexpr double min_viscosity_flux_correction = 1.0 / 12.0;
+
+// The bulk viscosity the flux correction adds below 1/12: 3 (1/12 - mu), which damps the long
+// waves at (1/12 - mu) / 2 k^2 a step (the paper's scheme: mu k^2) and is 0 from 1/12 up, so
+// that runs there are the same as before it. The analysis finds no growing mode with it from
+// mu = 0.001 to 1/12 (--bulk-rule). mu: the plasma's (io::filling_viscosity).
+inline double flux_correction_bulk_viscosity(double mu) {
+  return mu < min_viscosity_flux_correction ? 3.0 * (min_viscosity_flux_correction - mu) : 0.0;
+}
 
 }  // namespace fluid

@@ -296,6 +296,49 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 
 }  // namespace reference
 
+void add_bulk_viscous_force(const Box& box, double zeta, Derived& d) {
+  const int nx = box.nx;
+  const double h = zeta / 20.0;  // zeta / 2 of tr S, and Eq. 15's 1/10
+#pragma omp parallel for collapse(2) schedule(static)
+  for (int z = 0; z < box.nz; ++z) {
+    for (int y = 0; y < box.ny; ++y) {
+      const std::size_t row = box.index(0, y, z);
+      double* const tx = row_sums(3, nx);
+      double* const ty = tx + nx;
+      double* const tz = ty + nx;
+      auto add = [&](int x, std::size_t m, int i) {
+        const double trace = double(d.sxx[m]) + double(d.syy[m]) + double(d.szz[m]);
+        tx[x] += cx[i] * trace;
+        ty[x] += cy[i] * trace;
+        tz[x] += cz[i] * trace;
+      };
+      const Row& r = box.row(y, z);
+      for (const auto& [a, b] : r.runs) {
+        for (int i = 1; i < Q; ++i) {
+          const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
+          along_run(a, b, nx, nb, cx[i], [&](int x, std::size_t m, double) { add(x, m, i); });
+        }
+      }
+      for (int x : r.edge) {
+        for (int i = 1; i < Q; ++i)
+          add(x, fd_neighbour(box, x, y, z, i).m, i);
+      }
+      auto live = [&](auto&& fn) {
+        for (const auto& [a, b] : r.runs)
+          for (int x = a; x < b; ++x)
+            fn(x);
+        for (int x : r.edge)
+          fn(x);
+      };
+      live([&](int x) {
+        d.vx[row + x] = real(double(d.vx[row + x]) + h * tx[x]);
+        d.vy[row + x] = real(double(d.vy[row + x]) + h * ty[x]);
+        d.vz[row + x] = real(double(d.vz[row + x]) + h * tz[x]);
+      });
+    }
+  }
+}
+
 namespace {
 
 // The ghost planes of `fields` from the neighbouring slabs (nothing to do in a whole box).
@@ -339,6 +382,8 @@ void step(Fluid& fluid) {
                           d.syy.data(), d.szz.data(), d.sxy.data(), d.sxz.data(), d.syz.data(),
                           d.mu.data()});
   (fast ? fast::compute_viscous_force : reference::compute_viscous_force)(fluid.box, d);
+  if (fluid.params.bulk_viscosity > 0)
+    add_bulk_viscous_force(fluid.box, fluid.params.bulk_viscosity, d);
   for (std::size_t k = 0; k < m.nodes.size(); ++k) {
     d.vx[m.nodes[k]] += m.fx[k];
     d.vy[m.nodes[k]] += m.fy[k];

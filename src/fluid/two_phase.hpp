@@ -24,6 +24,10 @@ struct FluidParams {
   // On: the rest population g^c_1 takes that back, so that sum_i g^c_i = 3p exactly (part of the
   // optional flux correction of a pipe, see fluid::WallForcing; docs/validation.md).
   bool exact_pressure_moment = false;
+  // zeta of a bulk viscous force zeta grad(div u) added to V (add_bulk_viscous_force; 0: none,
+  // the paper's scheme). The flux correction sets it below a viscosity of 1/12, where its exact
+  // pressure moment would let long sound waves grow (fluid/stability.hpp).
+  double bulk_viscosity = 0.0;
 };
 
 // Forces on some nodes and the viscosity of others, from the membranes (model.md §5): the
@@ -99,6 +103,12 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 // same for any number of threads.
 Tiles collide_tiles(const Box& box);
 }  // namespace fast
+
+// V_a += zeta d_a (div u) = zeta / 2 d_a (S_xx + S_yy + S_zz) by Eq. 15, S at a dead neighbour or
+// beyond a wall the mirror node's, as compute_viscous_force takes it; one pass of its own, for
+// both kernels, only when zeta > 0 (FluidParams::bulk_viscosity). It damps compression waves and
+// adds nothing where the flow is divergence-free.
+void add_bulk_viscous_force(const Box& box, double zeta, Derived& d);
 
 // At every dead node: u = 0 in f, and next gets f's state (phi, p, u = 0), the state that the
 // reference collide writes there each step and keeps.

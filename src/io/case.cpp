@@ -543,8 +543,7 @@ Case read_case(const toml::table& root) {
 }
 
 // The pipe fits in the box with the kernel's reach, its constriction lies in the box and
-// narrows it, its wall points are close enough together, and its flux correction has the
-// viscosity it is stable at.
+// narrows it, and its wall points are close enough together.
 void check_pipe(const Case& c) {
   const PipeSection& ps = *c.pipe;
   const double half = 0.5 * ps.diameter;
@@ -569,24 +568,6 @@ void check_pipe(const Case& c) {
     if (k.min_diameter > ps.diameter) {
       fail("pipe.constriction.min_diameter", format_double(k.min_diameter),
            "must be > 0 and <= pipe.diameter = " + format_double(ps.diameter));
-    }
-  }
-  if (ps.flux_correction) {
-    // The fluid that fills the pipe at the start: the plasma, the inner fluid, or both in layers
-    // (a cell's inside may be less viscous: the long sound waves live in the fluid around it).
-    const bool outer = c.phase_field.initial != InitialPhase::inner;
-    const bool inner = c.phase_field.initial != InitialPhase::outer;
-    const bool inner_lower = inner && (!outer || c.fluid.viscosity_inner < c.fluid.viscosity_outer);
-    const double mu = inner_lower ? c.fluid.viscosity_inner : c.fluid.viscosity_outer;
-    if (mu < fluid::min_viscosity_flux_correction) {
-      fail("pipe.flux_correction", "true",
-           std::string("needs fluid.") + (inner_lower ? "viscosity_inner" : "viscosity_outer") +
-               " >= 1/12 (0.08334 or more), not " + format_double(mu) +
-               (inner_lower ? " (phase_field.initial = \"" +
-                                  std::string(to_string(c.phase_field.initial)) + "\")"
-                            : std::string()) +
-               ": below it the correction's exact pressure moment lets long sound waves grow "
-               "(docs/validation.md, \"Viscosity bound\"); use false, the paper's method");
     }
   }
   if (ps.points_per_ring > 0) {
@@ -1073,6 +1054,14 @@ std::string_view to_string(geometry::PipeShape shape) {
     if (value == shape) return name;
   }
   return "?";
+}
+
+double filling_viscosity(const Case& c) {
+  const bool outer = c.phase_field.initial != InitialPhase::inner;
+  const bool inner = c.phase_field.initial != InitialPhase::outer;
+  if (!inner) return c.fluid.viscosity_outer;
+  if (!outer) return c.fluid.viscosity_inner;
+  return std::min(c.fluid.viscosity_outer, c.fluid.viscosity_inner);
 }
 
 Case scaled(const Case& c) {

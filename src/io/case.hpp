@@ -193,6 +193,10 @@ std::string to_toml(const Case& c);
 std::string_view to_string(BoxFace f);
 std::string_view to_string(VertexVelocity v);
 std::string_view to_string(geometry::PipeShape s);
+// The viscosity of the fluid that fills the box at the start (phase_field.initial): the outer
+// one, the inner one, or the smaller of the two layers'. A cell's inside does not count: the
+// long sound waves that the flux correction's bulk viscosity is set against live around it.
+double filling_viscosity(const Case& c);
 // The case with the similarity factor applied (factor 1 afterwards): what the solver runs.
 Case scaled(const Case& c);
 // The vertices of a cell of the case at its start (membrane::make_shape).

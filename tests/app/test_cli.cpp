@@ -152,6 +152,19 @@ TEST(Cli, CheckEstimatesTheCellsPassageThroughTheConstriction) {
   }
 }
 
+// check says when the flux correction adds its bulk viscosity (below a viscosity of 1/12).
+TEST(Cli, CheckNamesTheFluxCorrectionsBulkViscosity) {
+  const std::string half = RBCFLOW_SOURCE_DIR "/cases/half-constricted-circular.toml";
+  const Result r = cli({"check", half});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("forcing iterations, flux correction\n"), std::string::npos) << r.out;
+  const Result low = cli({"check", half, "--set", "fluid.viscosity_outer=0.0393"});
+  ASSERT_EQ(low.code, 0) << low.err;
+  EXPECT_NE(low.out.find("flux correction with bulk viscosity 0.1321 (the viscosity is below 1/12)"),
+            std::string::npos)
+      << low.out;
+}
+
 TEST(Cli, RunWritesEveryOutputFile) {
   const fs::path out = scratch("tiny");
   const fs::path c = write_case("tiny", tiny);

@@ -197,6 +197,40 @@ TEST(PipeFlow, SteepConstrictionFollowsLubricationWithSampsonsEntrance) {
   EXPECT_GT(lubrication / throat, 2.0);
 }
 
+// The flux correction below a viscosity of 1/12 (0.03 here; the paper's own mu_A is 0.0393), in
+// the default case's pipe without the cell: without the bulk viscosity it adds there
+// (fluid/stability.hpp) this pipe's axial sound waves grew until |u| passed 0.1 at step 1900;
+// with it the flow is steady and its flux the same through every section within 3 % (1.9 %
+// measured; 2.0 % at mu = 0.09, where none is added), where the paper's method varies by 15 %.
+TEST(PipeFlow, FluxCorrectionBelowTheBoundIsSteadyWithItsBulkViscosity) {
+  const double mu = 0.03, dp = 8.716e-5;
+  const std::string lattice = "nx = 52\nny = 32\nnz = 32";
+  const std::string constriction =
+      "\n[pipe.constriction]\nstart = 20.0\nhalf_length = 5.0\nmin_diameter = 9.6";
+  const auto spread = [](const fluid::Fluid& fl) {
+    double q_min = 1e300, q_max = -1e300;
+    for (int x = 0; x < fl.box.nx; ++x) {
+      q_min = std::min(q_min, fluid::flow_rate(fl, x));
+      q_max = std::max(q_max, fluid::flow_rate(fl, x));
+    }
+    return (q_max - q_min) / fluid::flow_rate(fl, 25);
+  };
+  PipeRun on = steady_pipe(lattice, "diameter = 24.8\nflux_correction = true" + constriction, mu,
+                           dp, 1e-6, 4000, 250);
+  const fluid::Fluid& fl = on.sim.fluid;
+  EXPECT_NEAR(fl.params.bulk_viscosity, 3 * (1.0 / 12 - mu), 1e-15);
+  const double umax = fluid::max_speed(fl);
+  PipeRun off = steady_pipe(lattice, "diameter = 24.8" + constriction, mu, dp, 1e-6, 4000, 250);
+  std::printf(
+      "steep constriction at mu = %.2f, flux correction with bulk viscosity %.3f: max |u| %.3e, "
+      "flux spread %.3e; the paper's method: %.3e\n",
+      mu, fl.params.bulk_viscosity, umax, spread(fl), spread(off.sim.fluid));
+  EXPECT_TRUE(std::isfinite(umax));
+  EXPECT_LT(umax, 0.01);
+  EXPECT_LT(spread(fl), 0.03);
+  EXPECT_GT(spread(off.sim.fluid), 0.10);
+}
+
 TEST(PipeFlow, PapersSteepConstrictionRunsStably) {
   const io::Case c = io::parse_case(
       "[lattice]\nnx = 105\nny = 56\nnz = 56\n[fluid]\npressure_drop = 5.5e-4\n"

@@ -11,12 +11,14 @@ using namespace fluid;
 namespace {
 
 // Largest |u| after `steps` from random noise of amplitude 1e-6 in a periodic 16^3 box.
-// With exact_pressure_moment, the flux correction's rest population g^c_1 -= tr S / 4.
-double grown(double mu, int steps, bool exact_pressure_moment = false) {
+// With exact_pressure_moment, the flux correction's rest population g^c_1 -= tr S / 4; bulk: the
+// bulk viscosity zeta of zeta grad(div u) in V.
+double grown(double mu, int steps, bool exact_pressure_moment = false, double bulk = 0.0) {
   const Box box(16, 16, 16, Face::periodic, Face::periodic);
   FluidParams p;
   p.mu_outer = p.mu_inner = mu;
   p.exact_pressure_moment = exact_pressure_moment;
+  p.bulk_viscosity = bulk;
   p.coexistence = maxwell_construction(p.phase);
   Fluid fl(box, p);
   std::mt19937 rng(7);
@@ -46,16 +48,28 @@ TEST(Stability, BoundSeparatesDecayFromGrowth) {
 // The exact pressure moment takes the bulk damping of long sound waves away below a viscosity of
 // 1/12 (scripts/von_neumann.py --rest-trace 0.25; in this box the analysis gives the mode
 // (0, 2 pi / 8, 0) a growth of 1.5 % a step at 0.03, 7500 times in 600 steps; from its share
-// of the noise max |u| reaches 5.0e-4). Above the bound, and without the moment, it decays.
-TEST(Stability, ExactPressureMomentNeedsTheLowerBound) {
+// of the noise max |u| reaches 5.0e-4). Above the bound, and without the moment, it decays; and
+// with the bulk viscosity the flux correction adds below the bound, 3 (1/12 - mu), it decays
+// too, while a third of it (the long waves then 1 + (1/12 - mu) k^2 / 2) still grows (15 times
+// in 600 steps by the analysis, 900 in 1500).
+TEST(Stability, ExactPressureMomentNeedsTheBulkViscosityBelowTheBound) {
   ASSERT_NEAR(min_viscosity_flux_correction, 1.0 / 12, 1e-15);
+  const double zeta = flux_correction_bulk_viscosity(0.03);
+  ASSERT_NEAR(zeta, 3 * (1.0 / 12 - 0.03), 1e-15);
+  EXPECT_EQ(flux_correction_bulk_viscosity(1.0 / 12), 0.0);
+  EXPECT_EQ(flux_correction_bulk_viscosity(0.1572), 0.0);  // the default case: unchanged
   const double low = grown(0.03, 600, true), above = grown(0.1, 600, true),
-               paper = grown(0.03, 600, false);
+               paper = grown(0.03, 600, false), bulk = grown(0.03, 600, true, zeta),
+               third = grown(0.03, 1500, true, zeta / 3);
   std::printf(
-      "noise 1e-6 after 600 steps: %.2e at mu = 0.03 with the exact pressure moment, %.2e at "
-      "0.1 with it, %.2e at 0.03 without\n",
-      low, above, paper);
+      "noise 1e-6 after 600 steps at mu = 0.03: %.2e with the exact pressure moment, %.2e with "
+      "it and zeta = %.3f, %.2e with a third of that (1500 steps), %.2e without the moment; %.2e "
+      "at mu = "
+      "0.1 with it\n",
+      low, bulk, zeta, third, paper, above);
   EXPECT_GT(low, 1e-4);
+  EXPECT_LT(bulk, 1e-6);
+  EXPECT_GT(third, 2e-6);
   EXPECT_LT(above, 1e-6);
   EXPECT_LT(paper, 1e-6);
 }

@@ -77,43 +77,25 @@ TEST(Case, RoundTripIsExactForEveryField) {
   EXPECT_EQ(io::to_toml(back), text);
 }
 
-// The flux correction's exact pressure moment lets long sound waves grow below a viscosity of
-// 1/12 (fluid/stability.hpp; the paper's own 0.0393 blew up in 2000 steps): refused there, with
-// the bound in the message, for the fluid that fills the pipe at the start; the value the
-// message suggests is accepted.
-TEST(Case, FluxCorrectionNeedsTheViscosityItIsStableAt) {
+// The viscosity that sets the flux correction's bulk viscosity (fluid/stability.hpp): the fluid
+// that fills the pipe at the start, the plasma unless phase_field.initial puts the inner fluid
+// there too; a cell's less viscous inside does not count. The paper's own 0.0393, which blew up
+// in 2000 steps before the bulk viscosity, is accepted with the flux correction.
+TEST(Case, FillingViscosityIsTheFluidAtTheStart) {
   const std::string pipe =
-      "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\nflux_correction = true\n";
-  const std::string message = error_of(pipe + "[fluid]\nviscosity_outer = 0.0393\n");
-  EXPECT_NE(message.find("key 'pipe.flux_correction' = true: needs fluid.viscosity_outer >= 1/12 "
-                         "(0.08334 or more), not 0.0393: "),
-            std::string::npos)
-      << message;
-  EXPECT_NO_THROW(io::parse_case(pipe + "[fluid]\nviscosity_outer = 0.08334\n", "test"));
-  EXPECT_NO_THROW(
-      io::parse_case("[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\n[fluid]\n"
-                     "viscosity_outer = 0.0393\n",
-                     "the paper's method"));
-  // A pipe filled with the inner fluid, or layered, runs at the inner viscosity too; a cell's
-  // less viscous inside (the default case's 0.0377) does not count.
-  const std::string layered =
-      error_of(pipe +
-               "[fluid]\nviscosity_outer = 0.1\nviscosity_inner = 0.05\n[phase_field]\n"
-               "initial = \"two_layer_y\"\n");
-  EXPECT_NE(layered.find("needs fluid.viscosity_inner >= 1/12 (0.08334 or more), not 0.05 "
-                         "(phase_field.initial = \"two_layer_y\")"),
-            std::string::npos)
-      << layered;
-  EXPECT_NE(error_of(pipe + "[fluid]\nviscosity_outer = 0.1\nviscosity_inner = 0.05\n"
-                            "[phase_field]\ninitial = \"inner\"\n")
-                .find("viscosity_inner"),
-            std::string::npos);
+      "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\nflux_correction = true\n"
+      "[fluid]\nviscosity_outer = 0.1\nviscosity_inner = 0.05\n";
+  EXPECT_EQ(io::filling_viscosity(io::parse_case(pipe, "outer")), 0.1);
+  EXPECT_EQ(io::filling_viscosity(
+                io::parse_case(pipe + "[phase_field]\ninitial = \"two_layer_y\"\n", "layers")),
+            0.05);
+  EXPECT_EQ(
+      io::filling_viscosity(io::parse_case(pipe + "[phase_field]\ninitial = \"inner\"\n", "inner")),
+      0.05);
   EXPECT_NO_THROW(io::parse_case(
-      pipe + "[fluid]\nviscosity_outer = 0.05\nviscosity_inner = 0.1\n[phase_field]\n"
-             "initial = \"inner\"\n",
-      "inner fluid only"));
-  EXPECT_NO_THROW(io::parse_case(pipe + "[fluid]\nviscosity_outer = 0.1\nviscosity_inner = 0.03\n",
-                                 "a cell's inside"));
+      "[lattice]\nnx = 40\nny = 30\nnz = 30\n[pipe]\ndiameter = 20.4\nflux_correction = true\n"
+      "[fluid]\nviscosity_outer = 0.0393\n",
+      "the paper's viscosity"));
 }
 
 TEST(Case, RoundTripOfPipes) {
