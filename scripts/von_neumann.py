@@ -122,6 +122,11 @@ def main():
         if args.expect is not None and abs(upper - args.expect) > 1e-3:
             print(f"expected {args.expect}: mismatch")
             failed = True
+    if args.bulk_rule:  # every viscosity where the rule adds a bulk viscosity, not only the search's start
+        for mu in (0.001, 0.003, 0.01, 0.02, 0.03, 0.0393, 0.05, 0.06, 0.07, 0.08, t / 3 - 1e-6):
+            if not stable(mu):
+                print(f"grows at mu = {mu} with the bulk viscosity {bulk(mu):.6f}")
+                failed = True
     if t != 0.0:
         if stable(0.001):
             print("stable at 0.001: no lower bound above it")

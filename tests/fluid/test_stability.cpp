@@ -1,10 +1,16 @@
 // The viscosity bound of the explicit viscous term (fluid/stability.hpp), checked on the solver.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
+#include <type_traits>
+#include <vector>
 
 #include "fluid/stability.hpp"
 #include "fluid/two_phase.hpp"
+#include "fluid/walls.hpp"
+#include "geometry/pipe.hpp"
 
 using namespace fluid;
 
@@ -72,4 +78,64 @@ TEST(Stability, ExactPressureMomentNeedsTheBulkViscosityBelowTheBound) {
   EXPECT_GT(third, 2e-6);
   EXPECT_LT(above, 1e-6);
   EXPECT_LT(paper, 1e-6);
+}
+
+// add_bulk_viscous_force against the Eq. 15 sum taken directly, neighbour by neighbour as
+// fd_neighbour gives them (a dead neighbour: the node itself; beyond a box wall: the mirror
+// node), in a pipe with dead nodes: V_a += zeta / 20 sum_i c_ia (S_xx + S_yy + S_zz)(x + c_i) at
+// every live node, the dead nodes' V left as it was.
+TEST(BulkViscousForce, IsEquation15OfTheTraceAtEveryLiveNode) {
+  geometry::Pipe pipe;
+  pipe.size = 11;
+  pipe.cy = pipe.cz = 8.5;
+  pipe.period = 12;
+  Box box(12, 18, 18, Face::wall, Face::wall);
+  box.set_dead(dead_nodes(box, pipe));
+  Derived d(box.size());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    d.sxx[n] = real(value(rng));
+    d.syy[n] = real(value(rng));
+    d.szz[n] = real(value(rng));
+    d.vx[n] = real(value(rng));
+    d.vy[n] = real(value(rng));
+    d.vz[n] = real(value(rng));
+  }
+  std::vector<double> trace(box.size()), vx(box.size()), vy(box.size()), vz(box.size());
+  for (std::size_t n = 0; n < box.size(); ++n) {
+    trace[n] = double(d.sxx[n]) + double(d.syy[n]) + double(d.szz[n]);
+    vx[n] = d.vx[n];
+    vy[n] = d.vy[n];
+    vz[n] = d.vz[n];
+  }
+  const double zeta = 0.16;
+  add_bulk_viscous_force(box, zeta, d);
+  double worst = 0;
+  std::size_t live = 0, dead_changed = 0;
+  for (int z = 0; z < box.nz; ++z)
+    for (int y = 0; y < box.ny; ++y)
+      for (int x = 0; x < box.nx; ++x) {
+        const std::size_t n = box.index(x, y, z);
+        if (box.is_dead(n)) {
+          dead_changed += d.vx[n] != vx[n] || d.vy[n] != vy[n] || d.vz[n] != vz[n];
+          continue;
+        }
+        ++live;
+        double t[3] = {0, 0, 0};
+        for (int i = 1; i < lattice::Q; ++i) {
+          const std::size_t m = fd_neighbour(box, x, y, z, i).m;
+          t[0] += lattice::cx[i] * trace[m];
+          t[1] += lattice::cy[i] * trace[m];
+          t[2] += lattice::cz[i] * trace[m];
+        }
+        worst = std::max({worst, std::abs(d.vx[n] - (vx[n] + zeta / 20 * t[0])),
+                          std::abs(d.vy[n] - (vy[n] + zeta / 20 * t[1])),
+                          std::abs(d.vz[n] - (vz[n] + zeta / 20 * t[2]))});
+      }
+  EXPECT_GT(live, box.nodes() / 2);
+  EXPECT_LT(live, box.nodes());  // the pipe has dead nodes
+  EXPECT_EQ(dead_changed, 0u);
+  const double tolerance = std::is_same_v<real, float> ? 1e-6 : 1e-15;
+  EXPECT_LT(worst, tolerance);
 }
