@@ -53,6 +53,25 @@ double* row_sums(int count, int nx) {
   return sums.data();
 }
 
+// Calls add(x, m, i) for every live node x of row (y, z) and every direction i = 1 .. Q - 1,
+// with m the node Eq. 15 reads there: along the row's runs the neighbour (the mirror node beyond
+// a box wall), at its edge nodes fd_neighbour's (a dead neighbour: the node itself). The viscous
+// force and the bulk viscous force read mu S and tr S so.
+template <class Add>
+void for_each_fd_neighbour(const Box& box, int y, int z, Add&& add) {
+  const Row& r = box.row(y, z);
+  for (const auto& [a, b] : r.runs) {
+    for (int i = 1; i < Q; ++i) {
+      const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
+      along_run(a, b, box.nx, nb, cx[i], [&](int x, std::size_t m, double) { add(x, m, i); });
+    }
+  }
+  for (int x : r.edge) {
+    for (int i = 1; i < Q; ++i)
+      add(x, fd_neighbour(box, x, y, z, i).m, i);
+  }
+}
+
 }  // namespace
 
 namespace reference {
@@ -144,17 +163,7 @@ void compute_viscous_force(const Box& box, Derived& d) {
         vy[x] += mu * (ex * d.sxy[m] + ey * d.syy[m] + ez * d.syz[m]);
         vz[x] += mu * (ex * d.sxz[m] + ey * d.syz[m] + ez * d.szz[m]);
       };
-      const Row& r = box.row(y, z);
-      for (const auto& [a, b] : r.runs) {
-        for (int i = 1; i < Q; ++i) {
-          const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
-          along_run(a, b, nx, nb, cx[i], [&](int x, std::size_t m, double) { add(x, m, i); });
-        }
-      }
-      for (int x : r.edge) {
-        for (int i = 1; i < Q; ++i)
-          add(x, fd_neighbour(box, x, y, z, i).m, i);
-      }
+      for_each_fd_neighbour(box, y, z, add);
       for (int x = 0; x < nx; ++x) {
         d.vx[row + x] = real(vx[x] / 10.0);
         d.vy[row + x] = real(vy[x] / 10.0);
@@ -312,29 +321,18 @@ void add_bulk_viscous_force(const Box& box, double zeta, Derived& d) {
         ty[x] += cy[i] * trace;
         tz[x] += cz[i] * trace;
       };
+      for_each_fd_neighbour(box, y, z, add);
       const Row& r = box.row(y, z);
-      for (const auto& [a, b] : r.runs) {
-        for (int i = 1; i < Q; ++i) {
-          const std::size_t nb = box.index(0, box.y.neighbour(y, cy[i]), box.z.neighbour(z, cz[i]));
-          along_run(a, b, nx, nb, cx[i], [&](int x, std::size_t m, double) { add(x, m, i); });
-        }
-      }
-      for (int x : r.edge) {
-        for (int i = 1; i < Q; ++i)
-          add(x, fd_neighbour(box, x, y, z, i).m, i);
-      }
-      auto live = [&](auto&& fn) {
-        for (const auto& [a, b] : r.runs)
-          for (int x = a; x < b; ++x)
-            fn(x);
-        for (int x : r.edge)
-          fn(x);
-      };
-      live([&](int x) {
+      const auto update = [&](int x) {
         d.vx[row + x] = real(double(d.vx[row + x]) + h * tx[x]);
         d.vy[row + x] = real(double(d.vy[row + x]) + h * ty[x]);
         d.vz[row + x] = real(double(d.vz[row + x]) + h * tz[x]);
-      });
+      };
+      for (const auto& [a, b] : r.runs)  // the live nodes only: the dead keep their V
+        for (int x = a; x < b; ++x)
+          update(x);
+      for (int x : r.edge)
+        update(x);
     }
   }
 }
