@@ -328,7 +328,8 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     return exit_bad_input;
   }
 
-  if (mesh_cmd->parsed()) return run_mesh_command(mesh_options, out, err);
+  if (mesh_cmd->parsed())
+    return run_mesh_command(mesh_options, out, err, !exchange || exchange->rank() == 0);
   // Under mpirun every rank runs the command: a sweep's runs are processes of their own (each
   // rank ran the whole sweep into the same folders, its runs failed to start MPI, and the ranks
   // hung), and a bench times one process.

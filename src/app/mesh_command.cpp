@@ -80,7 +80,8 @@ CLI::App* add_mesh_command(CLI::App& cli, MeshOptions& o) {
   return cmd;
 }
 
-int run_mesh_command(const MeshOptions& o, std::ostream& out, std::ostream& err) {
+int run_mesh_command(const MeshOptions& o, std::ostream& out, std::ostream& err,
+                     bool writes_files) {
   if (const auto why = invalid(o)) {
     err << "rbcflow: " << *why << "\n";
     return exit_bad_input;
@@ -92,7 +93,7 @@ int run_mesh_command(const MeshOptions& o, std::ostream& out, std::ostream& err)
   const double volume = membrane::volume(mesh, x);
   const double area = membrane::area(mesh, x);
 
-  if (!o.out.empty()) {
+  if (!o.out.empty() && writes_files) {
     try {
       io::write_file_atomic(
           o.out, io::poly_data_vtp(as_arrays(x), mesh.triangles,

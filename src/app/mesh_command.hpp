@@ -23,6 +23,10 @@ struct MeshOptions {
 CLI::App* add_mesh_command(CLI::App& cli, MeshOptions& o);
 
 // Exit 0, or 2 with one line on err that names the bad option, its value and what is allowed.
-int run_mesh_command(const MeshOptions& o, std::ostream& out, std::ostream& err);
+// writes_files: whether this process writes o.out. Under mpirun every rank runs the command and
+// rank 0 alone writes (every rank writing the one file through the same temporary file made
+// the others' renames fail, exit 2, about one run in two on 4 ranks).
+int run_mesh_command(const MeshOptions& o, std::ostream& out, std::ostream& err,
+                     bool writes_files = true);
 
 }  // namespace app

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "app/cli.hpp"
+#include "app/mesh_command.hpp"
 #include "cli_run.hpp"
 #include "io/files.hpp"
 
@@ -59,6 +60,26 @@ TEST(MeshCli, WritesThePolyDataFile) {
   EXPECT_NE(doc.find("NumberOfPolys=\"512\""), std::string::npos);
   EXPECT_NE(doc.find("Name=\"normal\""), std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "cell.vtp.tmp"));
+  fs::remove_all(dir);
+}
+
+// Under mpirun the ranks other than 0 print (to nowhere) and write no file: every rank writing
+// the one file through the same temporary made the others' renames fail (tests/CMakeLists.txt,
+// mpi.mesh_on_4_ranks_writes_one_file_exit_0, runs it under mpirun).
+TEST(MeshCli, OnlyTheWritingRankWritesTheFile) {
+  const fs::path dir = scratch("vtp_rank");
+  fs::create_directories(dir);
+  app::MeshOptions o;
+  o.shape = "sphere";
+  o.diameter = 4;
+  o.subdivisions = 1;
+  o.out = (dir / "cell.vtp").string();
+  std::ostringstream out, err;
+  ASSERT_EQ(app::run_mesh_command(o, out, err, false), 0) << err.str();
+  EXPECT_EQ(nlohmann::json::parse(out.str())["vertices"], 18);
+  EXPECT_TRUE(fs::is_empty(dir));
+  ASSERT_EQ(app::run_mesh_command(o, out, err, true), 0) << err.str();
+  EXPECT_TRUE(fs::exists(dir / "cell.vtp"));
   fs::remove_all(dir);
 }
 
