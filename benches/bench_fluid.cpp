@@ -2,6 +2,11 @@
 // Run: build/benches/bench_fluid [--benchmark_filter=...]; OMP_NUM_THREADS sets the threads.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
+#include <optional>
+#include <vector>
+
 #include "fluid/two_phase.hpp"
 #include "fluid/walls.hpp"
 #include "geometry/pipe.hpp"
@@ -79,6 +84,48 @@ PaperPipe make_paper_pipe() {
   return c;
 }
 
+// The bulk viscous force that the flux correction adds below a viscosity of 1/12 (zeta grad(div
+// u), fluid/stability.hpp; zeta = 0.16 for mu = 0.03), a pass of its own after the viscous force:
+// on the box (Args nx, ny, nz) and, with range(0) = 0, on the paper's pipe (its dead nodes).
+void BM_BulkViscousForce(benchmark::State& state) {
+  std::optional<PaperPipe> pipe;
+  std::optional<fluid::Fluid> box;
+  if (state.range(0) == 0)
+    pipe.emplace(make_paper_pipe());
+  else
+    box.emplace(make(state));
+  fluid::Fluid& fl = pipe ? pipe->fl : *box;
+  for (auto _ : state)
+    fluid::add_bulk_viscous_force(fl.box, 0.16, fl.d);
+  report(state, fl);
+}
+
+// The paper's pipe's fluid step (no walls' forcing) without and with that bulk viscosity, in
+// turn, one step each an iteration (this VM's speed moves within seconds: only steps timed side
+// by side compare): counters the medians of each (ms) and of their ratio.
+void BM_PaperPipeBulkViscosityCost(benchmark::State& state) {
+  PaperPipe plain = make_paper_pipe(), bulk = make_paper_pipe();
+  bulk.fl.params.bulk_viscosity = 0.16;
+  std::vector<double> a, b, ratio;
+  const auto time = [](fluid::Fluid& fl) {
+    const auto t0 = std::chrono::steady_clock::now();
+    fluid::step(fl);
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  for (auto _ : state) {
+    a.push_back(time(plain.fl));
+    b.push_back(time(bulk.fl));
+    ratio.push_back(b.back() / a.back());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["plain_ms"] = median(a);
+  state.counters["bulk_ms"] = median(b);
+  state.counters["ratio"] = median(ratio);
+}
+
 // The wall forcing of one step (Eqs. 17-24), the fluid's u left as it was after each (u* again),
 // with its three parts' times as counters (ms).
 void BM_WallForcing(benchmark::State& state) {
@@ -103,6 +150,12 @@ void BM_WallForcing(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_WallForcing)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_BulkViscousForce)
+    ->Args({0, 0, 0})
+    ->Args({128, 64, 64})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_PaperPipeBulkViscosityCost)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_FluidStep)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Derivatives)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ViscousForce)->Args({64, 64, 64})->Args({128, 64, 64})->Unit(benchmark::kMillisecond)->UseRealTime();

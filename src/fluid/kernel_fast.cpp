@@ -293,9 +293,19 @@ RBCFLOW_INLINE T* viscous_field(const DerivedView<T> d, int field) {
   T* const fields[] = {d.mu, d.sxx, d.syy, d.szz, d.sxy, d.sxz, d.syz};
   return fields[field];
 }
-// A column's sums from at(k, field): the field at its node k (0: the row's own, 1 + j: corner j).
+// The bulk viscous force zeta grad(div u) that the flux correction adds below mu = 1/12
+// (fluid/stability.hpp), where Bulk: V_a = d_b sigma_ab with sigma_ab = mu S_ab + h tr(S) delta_ab,
+// h = zeta / 2 (tr S = 2 div u), so that the trace's gradient by Eq. 15 comes from the same
+// neighbours and loads as the viscous force (add_bulk_viscous_force, its pass of its own, is the
+// reference). The trace at node k from at(k, field):
 template <class T, class At>
-RBCFLOW_INLINE ViscousColumn<T> viscous_column(At&& at) {
+RBCFLOW_INLINE T strain_trace(At&& at, int k) {
+  return (at(k, Derived::kSxx) + at(k, Derived::kSyy)) + at(k, Derived::kSzz);
+}
+// A column's sums from at(k, field): the field at its node k (0: the row's own, 1 + j: corner j);
+// with Bulk, h tr(S) added to the diagonal's terms (h: zeta / 2).
+template <class T, bool Bulk = false, class At>
+RBCFLOW_INLINE ViscousColumn<T> viscous_column(At&& at, lattice::element_t<T> h = 0) {
   const T mu = at(0, Derived::kMu);
   ViscousColumn<T> c{mu * at(0, Derived::kSxx),
                      mu * at(0, Derived::kSxy),
@@ -303,6 +313,7 @@ RBCFLOW_INLINE ViscousColumn<T> viscous_column(At&& at) {
                      T{},
                      T{},
                      T{}};
+  if constexpr (Bulk) c.px = mul_add(T{} + h, strain_trace<T>(at, 0), c.px);
   unroll_impl<0>(
       [&](auto jc) __attribute__((always_inline)) {
         constexpr int J = decltype(jc)::value, cy = kCornerCy[J], cz = kCornerCz[J];
@@ -322,13 +333,20 @@ RBCFLOW_INLINE ViscousColumn<T> viscous_column(At&& at) {
           c.qy = mul_add(m, signed_sum<cy, cz>(syy, syz), c.qy);
           c.qz = mul_add(m, signed_sum<cy, cz>(syz, szz), c.qz);
         }
+        if constexpr (Bulk) {
+          const T ht = h * ((sxx + syy) + szz);
+          c.px += ht;
+          add_c<cy>(c.qy, ht);
+          add_c<cz>(c.qz, ht);
+        }
       },
       std::make_integer_sequence<int, 4>{});
   return c;
 }
-// F_a from at(k, field): the field at face k (0: +y, 1: -y, 2: +z, 3: -z).
-template <class T, class At>
-RBCFLOW_INLINE std::array<T, 3> viscous_faces(At&& at) {
+// F_a from at(k, field): the field at face k (0: +y, 1: -y, 2: +z, 3: -z); with Bulk, h tr(S)
+// added to the diagonal's terms (viscous_column).
+template <class T, bool Bulk = false, class At>
+RBCFLOW_INLINE std::array<T, 3> viscous_faces(At&& at, lattice::element_t<T> h = 0) {
   const T m0 = at(0, Derived::kMu), m1 = at(1, Derived::kMu), m2 = at(2, Derived::kMu),
           m3 = at(3, Derived::kMu);
   T fx = m0 * at(0, Derived::kSxy), fy = m0 * at(0, Derived::kSyy), fz = m0 * at(0, Derived::kSyz);
@@ -341,6 +359,10 @@ RBCFLOW_INLINE std::array<T, 3> viscous_faces(At&& at) {
   fx = mul_add(-m3, at(3, Derived::kSxz), fx);
   fy = mul_add(-m3, at(3, Derived::kSyz), fy);
   fz = mul_add(-m3, at(3, Derived::kSzz), fz);
+  if constexpr (Bulk) {
+    fy = mul_add(T{} + h, strain_trace<T>(at, 0) - strain_trace<T>(at, 1), fy);
+    fz = mul_add(T{} + h, strain_trace<T>(at, 2) - strain_trace<T>(at, 3), fz);
+  }
   return {fx, fy, fz};
 }
 // V_a (times 1, not 10) from the columns' sums at x + 1 (pp, qp) and x - 1 (pm, qm) and the
@@ -356,21 +378,27 @@ inline constexpr int kColumnDirection[5] = {Sx == 1 ? 1 : 3, Sx == 1 ? 7 : 8, Sx
                                             Sx == 1 ? 11 : 12, Sx == 1 ? 14 : 13};
 inline constexpr int kFaceDirection[4] = {2, 4, 5, 6};  // +y, -y, +z, -z
 
-// V at node n from its 14 neighbours nb(I), the bulk's grouping (above).
-template <class Nb>
-RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, Nb&& nb) {
+// V at node n from its 14 neighbours nb(I), the bulk's grouping (above); with Bulk its bulk
+// viscous force too (h: zeta / 2).
+template <bool Bulk, class Nb>
+RBCFLOW_INLINE void viscous_force_at(const DerivedView<real> d, std::size_t n, Nb&& nb,
+                                     lattice::fd_real h) {
   using T = lattice::fd_real;
   auto column = [&](auto side) __attribute__((always_inline)) {
     constexpr int Sx = decltype(side)::value;
-    return viscous_column<T>([&](int k, int field) __attribute__((always_inline)) {
-      return T(viscous_field(d, field)[nb(kColumnDirection<Sx>[k]).m]);
-    });
+    return viscous_column<T, Bulk>(
+        [&](int k, int field) __attribute__((always_inline)) {
+          return T(viscous_field(d, field)[nb(kColumnDirection<Sx>[k]).m]);
+        },
+        h);
   };
   const ViscousColumn<T> cp = column(std::integral_constant<int, 1>{});
   const ViscousColumn<T> cm = column(std::integral_constant<int, -1>{});
-  const std::array<T, 3> f = viscous_faces<T>([&](int k, int field) __attribute__((always_inline)) {
-    return T(viscous_field(d, field)[nb(kFaceDirection[k]).m]);
-  });
+  const std::array<T, 3> f = viscous_faces<T, Bulk>(
+      [&](int k, int field) __attribute__((always_inline)) {
+        return T(viscous_field(d, field)[nb(kFaceDirection[k]).m]);
+      },
+      h);
   d.vx[n] = viscous_sum(cp.px, cm.px, cp.qx, cm.qx, f[0]);
   d.vy[n] = viscous_sum(cp.py, cm.py, cp.qy, cm.qy, f[1]);
   d.vz[n] = viscous_sum(cp.pz, cm.pz, cp.qz, cm.qz, f[2]);
@@ -938,10 +966,10 @@ RBCFLOW_INLINE void velocity_block_run(const In f, const DerivedView<real> d, co
 // of its ends (viscous_column, on the nodes' own x, not x +- 1), into an array on the stack
 // (6.2 KB in double, in L1); then each node's V from the columns on either side and its 4 faces.
 constexpr int kColumnBlock = 128;
-template <std::ptrdiff_t S, class Node>
+template <std::ptrdiff_t S, bool Bulk, class Node>
 RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, real* vzp,
-                                      const FdRow& t, std::size_t row, int x0, int x1,
-                                      Node&& node) {
+                                      const FdRow& t, std::size_t row, int x0, int x1, Node&& node,
+                                      lattice::fd_real h) {
   constexpr int L = kViscousLanes;
   using V = typename Lanes<L>::F;
   using E = lattice::fd_real;
@@ -959,14 +987,15 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
       // Columns xa - 1 .. xb at j = x - xa + 1; the last L again where they do not divide.
       auto columns = [&](int j) __attribute__((always_inline)) {
         const std::size_t x = std::size_t(xa - 1 + j);
-        const ViscousColumn<V> c =
-            viscous_column<V>([&](int k, int field) __attribute__((always_inline)) {
+        const ViscousColumn<V> c = viscous_column<V, Bulk>(
+            [&](int k, int field) __attribute__((always_inline)) {
               const real* q = block + (rows[k] + x);
               asm("" : "+r"(q));
               V v;
               load<L, false>(v, q + field * S);
               return v;
-            });
+            },
+            h);
         std::memcpy(&sums[0][j], &c.px, sizeof(V));
         std::memcpy(&sums[1][j], &c.py, sizeof(V));
         std::memcpy(&sums[2][j], &c.pz, sizeof(V));
@@ -987,14 +1016,15 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
         std::memcpy(&s[a][0], &sums[a][j], sizeof(V));
         std::memcpy(&s[a][1], &sums[a][j + 2], sizeof(V));
       }
-      const std::array<V, 3> f =
-          viscous_faces<V>([&](int k, int field) __attribute__((always_inline)) {
+      const std::array<V, 3> f = viscous_faces<V, Bulk>(
+          [&](int k, int field) __attribute__((always_inline)) {
             const real* q = block + (faces[k] + std::size_t(x));
             asm("" : "+r"(q));
             V v;
             load<L, false>(v, q + field * S);
             return v;
-          });
+          },
+          h);
       const std::size_t n = row + std::size_t(x);
       store<L>(vxp + n, viscous_sum(s[0][1], s[0][0], s[3][1], s[3][0], f[0]));
       store<L>(vyp + n, viscous_sum(s[1][1], s[1][0], s[4][1], s[4][0], f[1]));
@@ -1008,9 +1038,10 @@ RBCFLOW_INLINE void viscous_block_run(const real* block, real* vxp, real* vyp, r
 // for the nodes next to dead ones, whose dead neighbours are the node itself, so that the bulk's
 // columns do not hold: each neighbour's mu and S from its own address in the block (at the
 // stride S), the same operations in the same order, so the same bits.
-template <int L, std::ptrdiff_t S, class Mask>
+template <int L, std::ptrdiff_t S, bool Bulk, class Mask>
 RBCFLOW_INLINE void viscous_lanes(const real* block, real* vxp, real* vyp, real* vzp,
-                                  const FdRow& t, std::size_t row, int x, const Mask& lanes) {
+                                  const FdRow& t, std::size_t row, int x, const Mask& lanes,
+                                  lattice::fd_real h) {
   using V = typename Lanes<L>::F;
   const std::size_t n = row + std::size_t(x);
   V own[7] = {};  // the node's mu and S: a dead neighbour's stand-in (windows only)
@@ -1030,15 +1061,16 @@ RBCFLOW_INLINE void viscous_lanes(const real* block, real* vxp, real* vyp, real*
   };
   auto column = [&](auto side) __attribute__((always_inline)) {
     constexpr int Sx = decltype(side)::value;
-    return viscous_column<V>([&](int k, int field) __attribute__((always_inline)) {
-      return at(kColumnDirection<Sx>[k], field);
-    });
+    return viscous_column<V, Bulk>(
+        [&](int k, int field)
+            __attribute__((always_inline)) { return at(kColumnDirection<Sx>[k], field); },
+        h);
   };
   const ViscousColumn<V> cp = column(std::integral_constant<int, 1>{});
   const ViscousColumn<V> cm = column(std::integral_constant<int, -1>{});
-  const std::array<V, 3> f = viscous_faces<V>([&](int k, int field) __attribute__((always_inline)) {
-    return at(kFaceDirection[k], field);
-  });
+  const std::array<V, 3> f = viscous_faces<V, Bulk>(
+      [&](int k, int field) __attribute__((always_inline)) { return at(kFaceDirection[k], field); },
+      h);
   lanes.template put<L>(vxp + n, viscous_sum(cp.px, cm.px, cp.qx, cm.qx, f[0]));
   lanes.template put<L>(vyp + n, viscous_sum(cp.py, cm.py, cp.qy, cm.qy, f[1]));
   lanes.template put<L>(vzp + n, viscous_sum(cp.pz, cm.pz, cp.qz, cm.qz, f[2]));
@@ -1096,10 +1128,14 @@ void compute_derivatives(const Box& box, const FluidParams& p, const Fields& fie
   derived.dead_derivatives = true;
 }
 
-void compute_viscous_force(const Box& box, Derived& derived) {
+namespace {
+
+// compute_viscous_force, with Bulk its bulk viscous force too (h: zeta / 2).
+template <bool Bulk>
+void viscous_force_pass(const Box& box, Derived& derived, lattice::fd_real h) {
   const DerivedView<real> d(derived);
   auto node = [&](std::size_t n, auto&& nb) __attribute__((always_inline)) {
-    viscous_force_at(d, n, nb);
+    viscous_force_at<Bulk>(d, n, nb, h);
   };
   auto dead = [&](std::size_t n) { d.vx[n] = d.vy[n] = d.vz[n] = 0.0; };
   const StencilFields in{d.mu, d.sxx, d.syy, d.szz, d.sxy, d.sxz, d.syz};
@@ -1107,29 +1143,38 @@ void compute_viscous_force(const Box& box, Derived& derived) {
     const real* block = derived.viscous_in.field(0);
     for_fd_nodes(
         box, in, node, dead, !derived.dead_viscous,
-        [&](std::size_t row, const FdRow& t, int x0, int x1, std::uint16_t pattern)
-            __attribute__((always_inline)) {
-              if (pattern == 0) {
-                viscous_block_run<kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x0, x1, node);
-                return;
-              }
-              auto lanes = [&](int x) __attribute__((always_inline)) {
-                viscous_lanes<kViscousLanes, kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x,
-                                                           AllLanes{});
-              };
-              vector_run<kViscousLanes>(t, row, x0, x1, lanes, node);
-            },
+        [&](std::size_t row, const FdRow& t, int x0, int x1,
+            std::uint16_t pattern) __attribute__((always_inline)) {
+          if (pattern == 0) {
+            viscous_block_run<kBlockStride, Bulk>(block, d.vx, d.vy, d.vz, t, row, x0, x1, node, h);
+            return;
+          }
+          auto lanes = [&](int x) __attribute__((always_inline)) {
+            viscous_lanes<kViscousLanes, kBlockStride, Bulk>(block, d.vx, d.vy, d.vz, t, row, x,
+                                                             AllLanes{}, h);
+          };
+          vector_run<kViscousLanes>(t, row, x0, x1, lanes, node);
+        },
         [&](std::size_t row, const FdRow& t, const Row::Window& w) __attribute__((always_inline)) {
           window_vectors<kViscousLanes>(
               w, [&](int x, const auto& lanes) __attribute__((always_inline)) {
-                viscous_lanes<kViscousLanes, kBlockStride>(block, d.vx, d.vy, d.vz, t, row, x,
-                                                           lanes);
+                viscous_lanes<kViscousLanes, kBlockStride, Bulk>(block, d.vx, d.vy, d.vz, t, row, x,
+                                                                 lanes, h);
               });
         });
   } else {  // the block packed (fields too large for kBlockStride, or the reservation refused)
     for_fd_nodes(box, in, node, dead, !derived.dead_viscous);
   }
   derived.dead_viscous = true;
+}
+
+}  // namespace
+
+void compute_viscous_force(const Box& box, Derived& derived, double bulk_viscosity) {
+  if (bulk_viscosity > 0)
+    viscous_force_pass<true>(box, derived, lattice::fd_real(bulk_viscosity / 2));
+  else
+    viscous_force_pass<false>(box, derived, 0);
 }
 
 namespace {

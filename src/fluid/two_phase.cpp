@@ -379,9 +379,13 @@ void step(Fluid& fluid) {
   exchange_ghosts(fluid, {d.chem.data(), d.gx.data(), d.gy.data(), d.gz.data(), d.sxx.data(),
                           d.syy.data(), d.szz.data(), d.sxy.data(), d.sxz.data(), d.syz.data(),
                           d.mu.data()});
-  (fast ? fast::compute_viscous_force : reference::compute_viscous_force)(fluid.box, d);
-  if (fluid.params.bulk_viscosity > 0)
-    add_bulk_viscous_force(fluid.box, fluid.params.bulk_viscosity, d);
+  if (fast) {
+    fast::compute_viscous_force(fluid.box, d, fluid.params.bulk_viscosity);
+  } else {
+    reference::compute_viscous_force(fluid.box, d);
+    if (fluid.params.bulk_viscosity > 0)
+      add_bulk_viscous_force(fluid.box, fluid.params.bulk_viscosity, d);
+  }
   for (std::size_t k = 0; k < m.nodes.size(); ++k) {
     d.vx[m.nodes[k]] += m.fx[k];
     d.vy[m.nodes[k]] += m.fy[k];

@@ -94,7 +94,9 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, c
 }  // namespace reference
 namespace fast {  // the same three passes, the same contracts, except that
 void compute_derivatives(const Box& box, const FluidParams& p, const Fields& f, Derived& d);
-void compute_viscous_force(const Box& box, Derived& d);
+// bulk_viscosity > 0: V holds add_bulk_viscous_force's term too, from the same neighbours'
+// loads (mu S_ab + zeta / 2 tr(S) delta_ab in place of mu S_ab), not a pass of its own.
+void compute_viscous_force(const Box& box, Derived& d, double bulk_viscosity = 0);
 // collide leaves the dead nodes of next as they are: they must hold the dead state already
 // (copy_dead_state; step() does this once, Fluid::dead_state_in_both).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
@@ -105,9 +107,11 @@ Tiles collide_tiles(const Box& box);
 }  // namespace fast
 
 // V_a += zeta d_a (div u) = zeta / 2 d_a (S_xx + S_yy + S_zz) by Eq. 15, S at a dead neighbour or
-// beyond a wall the mirror node's, as compute_viscous_force takes it; one pass of its own, for
-// both kernels, only when zeta > 0 (FluidParams::bulk_viscosity). It damps compression waves and
-// adds nothing where the flow is divergence-free.
+// beyond a wall the mirror node's, as compute_viscous_force takes it; a pass of its own, which
+// step() runs after the reference kernel's viscous force only when zeta > 0
+// (FluidParams::bulk_viscosity): the fast kernel folds the term into its viscous force, and
+// this is its reference. It damps compression waves and adds nothing where the flow is
+// divergence-free.
 void add_bulk_viscous_force(const Box& box, double zeta, Derived& d);
 
 // At every dead node: u = 0 in f, and next gets f's state (phi, p, u = 0), the state that the

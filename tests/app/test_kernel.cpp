@@ -229,6 +229,26 @@ void expect_passes_agree(const fluid::Fluid& fl) {
     EXPECT_EQ(own.vy, b.vy);
     EXPECT_EQ(own.vz, b.vz);
   }
+  // With a bulk viscosity the fast pass folds zeta grad(div u) into V; the reference adds it in
+  // a pass of its own. zeta = 100, far above the flux correction's (at most 0.25), so that the
+  // bulk term is most of V and a wrong one shows (V's own terms agree to kPass above).
+  constexpr double zeta = 100;
+  fluid::Derived ab = a, bb = b;
+  fluid::add_bulk_viscous_force(box, zeta, ab);
+  fluid::fast::compute_viscous_force(box, bb, zeta);
+  EXPECT_GT(relative_difference(ab.vx, a.vx), 0.5);  // the bulk term is most of V
+  EXPECT_LE(relative_difference(bb.vx, ab.vx), kPass);
+  EXPECT_LE(relative_difference(bb.vy, ab.vy), kPass);
+  EXPECT_LE(relative_difference(bb.vz, ab.vz), kPass);
+  if (b.viscous_in.stride() == fluid::kBlockStride) {  // field by field: the same bits
+    fluid::Derived own(box.size(), std::ptrdiff_t(box.size()) + 40);
+    for (int j = 0; j < fluid::Derived::kViscousIn; ++j)
+      std::copy(b.viscous_in.field(j), b.viscous_in.field(j) + box.size(), own.viscous_in.field(j));
+    fluid::fast::compute_viscous_force(box, own, zeta);
+    EXPECT_EQ(own.vx, bb.vx);
+    EXPECT_EQ(own.vy, bb.vy);
+    EXPECT_EQ(own.vz, bb.vz);
+  }
   // The fast collide leaves dead nodes alone: its output holds their state already, as in
   // fluid::step (copy_dead_state); every other node of it starts as NaN, which the pass must
   // replace (the rows' padding, no node, is neither pass's: zero in both).
@@ -646,6 +666,18 @@ TEST(FastKernel, PipeWithCellOver100StepsAgreesWithTheReference) {
   ASSERT_TRUE(box.is_dead(box.index(0, 0, 0)));
   EXPECT_NE(b.fluid.d.mu[box.index(0, 0, 0)], 0.0);
   // The cell moved: the comparison is of a flow, not of a fluid at rest.
+  EXPECT_GT(std::abs(a.fluid.now.ux[a.fluid.box.index(6, 10, 10)]), 1e-4);
+}
+
+// The pipe with its cell below the flux correction's viscosity bound, outer 0.05: the fast kernel
+// folds the bulk viscous force (zeta = 0.1) into its viscous force, the reference adds it in a
+// pass of its own (fluid::add_bulk_viscous_force).
+TEST(FastKernel, PipeWithBulkViscosityOver100StepsAgreesWithTheReference) {
+  io::Case c = io::parse_case(kPipeWithCell, "kernel", {"fluid.viscosity_outer=0.05"});
+  const auto [a, b] = simulate_both(c, 100);
+  ASSERT_NEAR(a.fluid.params.bulk_viscosity, 0.1, 1e-15);
+  ASSERT_EQ(b.fluid.params.bulk_viscosity, a.fluid.params.bulk_viscosity);
+  EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), steps(2e-6));
   EXPECT_GT(std::abs(a.fluid.now.ux[a.fluid.box.index(6, 10, 10)]), 1e-4);
 }
 
