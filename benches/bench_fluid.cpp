@@ -85,8 +85,9 @@ PaperPipe make_paper_pipe() {
 }
 
 // The bulk viscous force that the flux correction adds below a viscosity of 1/12 (zeta grad(div
-// u), fluid/stability.hpp; zeta = 0.16 for mu = 0.03), a pass of its own after the viscous force:
-// on the box (Args nx, ny, nz) and, with range(0) = 0, on the paper's pipe (its dead nodes).
+// u), fluid/stability.hpp; zeta = 0.16 for mu = 0.03), as the reference kernel's pass of its own
+// (the fast kernel folds it into its viscous force, BM_PaperPipeBulkViscosityCost): on the box
+// (Args nx, ny, nz) and, with range(0) = 0, on the paper's pipe (its dead nodes).
 void BM_BulkViscousForce(benchmark::State& state) {
   std::optional<PaperPipe> pipe;
   std::optional<fluid::Fluid> box;

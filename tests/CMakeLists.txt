@@ -192,9 +192,9 @@ if(RBCFLOW_HAVE_MPI AND DEBIAN_PYTHON)
   # the same temporary file about one run in two on 4 ranks ended with exit 2 (a rank's rename
   # found the temporary gone); 6 runs in a row then all pass only by chance 1 time in 64.
   add_test(NAME mpi.mesh_on_4_ranks_writes_one_file_exit_0
-           COMMAND sh -c "mkdir -p ${mpi_out} && for i in 1 2 3 4 5 6; do ${mpirun} -np 4 $<TARGET_FILE:rbcflow> mesh --shape biconcave --diameter 22 --subdivisions 6 --out ${mpi_out}/mesh.vtp > /dev/null || exit 1; done; ls ${mpi_out} | grep -c 'mesh.vtp' ; echo rc=$?:end")
+           COMMAND sh -c "mkdir -p ${mpi_out} && rm -f ${mpi_out}/mesh.vtp* && for i in 1 2 3 4 5 6; do ${mpirun} -np 4 $<TARGET_FILE:rbcflow> mesh --shape biconcave --diameter 22 --subdivisions 6 --out ${mpi_out}/mesh.vtp > /dev/null || exit 1; done; ls ${mpi_out} | grep -c 'mesh.vtp' ; echo rc=$?:end")
   set_tests_properties(mpi.mesh_on_4_ranks_writes_one_file_exit_0 PROPERTIES TIMEOUT 120
-                       PASS_REGULAR_EXPRESSION "^1\nrc=0:end")
+                       PASS_REGULAR_EXPRESSION "(^|\n)1\nrc=0:end")
   add_test(NAME mpi.sweep_under_mpirun_on_1_rank_runs
            COMMAND sh -c "rm -rf ${mpi_out}/sweep1 && ${mpirun} -np 1 $<TARGET_FILE:rbcflow> sweep ${split_case} --param fluid.pressure_drop=1e-4,2e-4 --set run.steps=10 --out ${mpi_out}/sweep1; echo rc=$?:end")
   set_tests_properties(mpi.sweep_under_mpirun_on_1_rank_runs PROPERTIES TIMEOUT 60

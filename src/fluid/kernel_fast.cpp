@@ -333,11 +333,11 @@ RBCFLOW_INLINE ViscousColumn<T> viscous_column(At&& at, lattice::element_t<T> h 
           c.qy = mul_add(m, signed_sum<cy, cz>(syy, syz), c.qy);
           c.qz = mul_add(m, signed_sum<cy, cz>(syz, szz), c.qz);
         }
-        if constexpr (Bulk) {
-          const T ht = h * ((sxx + syy) + szz);
-          c.px += ht;
-          add_c<cy>(c.qy, ht);
-          add_c<cz>(c.qz, ht);
+        if constexpr (Bulk) {  // h tr S c_a, each product fused by choice (mul_add)
+          const T tr = (sxx + syy) + szz;
+          c.px = mul_add(T{} + h, tr, c.px);
+          c.qy = mul_add(T{} + lattice::element_t<T>(cy) * h, tr, c.qy);
+          c.qz = mul_add(T{} + lattice::element_t<T>(cz) * h, tr, c.qz);
         }
       },
       std::make_integer_sequence<int, 4>{});

@@ -236,11 +236,14 @@ void expect_passes_agree(const fluid::Fluid& fl) {
   fluid::Derived ab = a, bb = b;
   fluid::add_bulk_viscous_force(box, zeta, ab);
   fluid::fast::compute_viscous_force(box, bb, zeta);
-  EXPECT_GT(relative_difference(ab.vx, a.vx), 0.5);  // the bulk term is most of V
+  // The bulk term as large as V's own terms at least, in every component.
+  EXPECT_GT(relative_difference(ab.vx, a.vx), 0.5);
+  EXPECT_GT(relative_difference(ab.vy, a.vy), 0.5);
+  EXPECT_GT(relative_difference(ab.vz, a.vz), 0.5);
   EXPECT_LE(relative_difference(bb.vx, ab.vx), kPass);
   EXPECT_LE(relative_difference(bb.vy, ab.vy), kPass);
   EXPECT_LE(relative_difference(bb.vz, ab.vz), kPass);
-  if (b.viscous_in.stride() == fluid::kBlockStride) {  // field by field: the same bits
+  if (bb.viscous_in.stride() == fluid::kBlockStride) {  // field by field: the same bits
     fluid::Derived own(box.size(), std::ptrdiff_t(box.size()) + 40);
     for (int j = 0; j < fluid::Derived::kViscousIn; ++j)
       std::copy(b.viscous_in.field(j), b.viscous_in.field(j) + box.size(), own.viscous_in.field(j));
@@ -679,6 +682,13 @@ TEST(FastKernel, PipeWithBulkViscosityOver100StepsAgreesWithTheReference) {
   ASSERT_EQ(b.fluid.params.bulk_viscosity, a.fluid.params.bulk_viscosity);
   EXPECT_LE(fields_difference(b.fluid.now, a.fluid.now), steps(2e-6));
   EXPECT_GT(std::abs(a.fluid.now.ux[a.fluid.box.index(6, 10, 10)]), 1e-4);
+  // The bulk term changed the flow by far more than the two kernels differ: the fast kernel
+  // without it is 10 times the tolerance away.
+  app::Simulation none = app::make_simulation(c);
+  none.fluid.params.bulk_viscosity = 0;
+  for (int s = 0; s < 100; ++s)
+    app::time_step(none);
+  EXPECT_GT(fields_difference(none.fluid.now, b.fluid.now), 10 * steps(2e-6));
 }
 
 // The fast collide does not write dead nodes (Fluid::dead_state_in_both): both of its buffers
