@@ -510,7 +510,9 @@ class Runner {
   const fluid::Box& whole_box() const { return ex_ ? whole_box_ : sim_.fluid.box; }
   const fluid::Fields& whole_now() const { return ex_ ? whole_now_ : sim_.fluid.now; }
   void gather_whole();
-  // Rank 0's string on every rank (a decision all ranks must take together).
+  // Rank 0's string on every rank (a decision all ranks must take together). Only rank 0 makes
+  // the strings it is given (its writes, its health check of the gathered box); what every rank
+  // computes alike (cells_in_box, the kernels' refusals) each rank decides for itself.
   std::string agree(const std::string& s) const { return ex_ ? ex_->broadcast(s) : s; }
   void log_start() const;
   void write_summary(const std::string& status, const std::string& failure, double wall);
