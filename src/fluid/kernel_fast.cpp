@@ -585,10 +585,11 @@ RBCFLOW_INLINE void prefetch_row(const Box& box, const StencilFields& in, int y,
 // swept along z, each tile by one thread, so that the planes z - 1, z, z + 1 of a tile stay in the
 // core's L2 cache while the stencils read them (without tiles a plane of 64 rows of 128 nodes of
 // 22 fields already fills it); or, where 3 whole planes of the fields the stencil reads fit in a
-// quarter of it, whole planes in chunks along z, whose fields stream from memory in runs of
-// whole planes, not of a tile's rows (phi's pass 1.87 -> 1.45 ns a node at 128 x 64 x 64 on 2
-// threads, docs/performance.md, part 5 (17)). Each node is computed on its own, so neither the
-// blocks nor the order change a result.
+// quarter of it, one tile a thread of its share of the rows, whose fields stream from memory in
+// runs of many rows, not of a small tile's (phi's pass 1.87 -> 1.45 ns a node at 128 x 64 x 64
+// on 2 threads with whole planes, docs/performance.md, part 5 (17)). Each thread takes the same
+// blocks at every call (thread_share), the same rows as collide's. Each node is computed on its
+// own, so neither the blocks nor the order change a result.
 // Before each row the stencil's fields of the row that the next row reads first, which no row
 // before it has read: (y + 2, z + 1) for the next row (y + 1, z); for the tile's last row, the
 // rows y0 - 1, y0, y0 + 1 of plane z + 2 for the next plane's first row (y0, z + 1). The other
@@ -597,20 +598,24 @@ RBCFLOW_INLINE void prefetch_row(const Box& box, const StencilFields& in, int y,
 template <class Fn>
 void for_rows(const Box& box, const StencilFields& in, Fn&& fn) {
   const FdBlocks blocks(box.nx, box.ny, box.nz, in.bytes(), omp_get_max_threads());
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int b = 0; b < blocks.count(); ++b) {
-    const int t = b / blocks.chunks.count, c = b % blocks.chunks.count;
-    const int y0 = blocks.tiles.begin(t), y1 = blocks.tiles.end(t);
-    for (int z = blocks.chunks.begin(c); z < blocks.chunks.end(c); ++z) {
-      const int z1 = box.z.neighbour(z, 1), z2 = box.z.neighbour(z1, 1);
-      for (int y = y0; y < y1; ++y) {
-        if (y + 1 < y1) {
-          prefetch_row(box, in, box.y.neighbour(box.y.neighbour(y, 1), 1), z1);
-        } else if (z + 1 < blocks.chunks.end(c)) {
-          for (int d = -1; d <= 1; ++d)
-            prefetch_row(box, in, box.y.neighbour(y0, d), z2);
+#pragma omp parallel
+  {
+    const ThreadShare share =
+        thread_share(blocks.count(), omp_get_num_threads(), omp_get_thread_num());
+    for (int b = share.begin; b < share.end; ++b) {
+      const int t = b / blocks.chunks.count, c = b % blocks.chunks.count;
+      const int y0 = blocks.tiles.begin(t), y1 = blocks.tiles.end(t);
+      for (int z = blocks.chunks.begin(c); z < blocks.chunks.end(c); ++z) {
+        const int z1 = box.z.neighbour(z, 1), z2 = box.z.neighbour(z1, 1);
+        for (int y = y0; y < y1; ++y) {
+          if (y + 1 < y1) {
+            prefetch_row(box, in, box.y.neighbour(box.y.neighbour(y, 1), 1), z1);
+          } else if (z + 1 < blocks.chunks.end(c)) {
+            for (int d = -1; d <= 1; ++d)
+              prefetch_row(box, in, box.y.neighbour(y0, d), z2);
+          }
+          fn(y, z);
         }
-        fn(y, z);
       }
     }
   }
@@ -1729,8 +1734,9 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
     static thread_local Populations pop;
     pop.reset(box, tiles.largest + 2);
     pop.row_y.clear();
-#pragma omp for schedule(dynamic, 1)
-    for (int b = 0; b < tiles.count * chunks.count; ++b) {
+    const ThreadShare share =
+        thread_share(tiles.count * chunks.count, omp_get_num_threads(), omp_get_thread_num());
+    for (int b = share.begin; b < share.end; ++b) {
       const int t = b / chunks.count, c = b % chunks.count;
       const int ya = tiles.begin(t), yb = tiles.end(t);
       tile_rows(box, ya, yb, pop);

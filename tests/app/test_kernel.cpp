@@ -19,6 +19,7 @@
 #include "app/simulation.hpp"
 #include "fluid/phase_field.hpp"
 #include "fluid/rounding.hpp"
+#include "fluid/tiles.hpp"
 #include "fluid/two_phase.hpp"
 #include "io/case.hpp"
 #include "lattice/d3q15.hpp"
@@ -726,6 +727,32 @@ TEST(FastKernel, CollideTilesAtThePapersSizeAndTheBenchsHold14And16Rows) {
       fluid::fast::collide_tiles(fluid::Box(128, 64, 64, fluid::Face::wall, fluid::Face::wall));
   EXPECT_EQ(bench.count, 4);
   EXPECT_EQ(bench.largest, 16);
+}
+
+// Every pass gives each of 1 or 2 threads the same rows, floor(k ny / threads) to floor((k + 1) ny
+// / threads), at the paper's size and the bench's: phi's, u's and the viscous force's blocks
+// (FdBlocks, their stencils' 8, 24 and 56 bytes a node) and collide's, all in one chunk of the
+// planes. So the fields a thread writes in one pass are the ones it reads in the next, from its
+// own core's caches (docs/performance.md, part 5 (30)).
+TEST(FastKernel, EveryPassGivesEachThreadTheSameRows) {
+  for (const auto& [nx, ny, nz] : {std::array{105, 56, 56}, std::array{128, 64, 64}})
+    for (int threads : {1, 2}) {
+      const fluid::Tiles collide =
+          fluid::fast::collide_tiles(fluid::Box(nx, ny, nz, fluid::Face::wall, fluid::Face::wall));
+      ASSERT_EQ(fluid::plane_chunks(nz, collide.count, threads).count, 1);
+      std::vector<fluid::Tiles> passes{collide};
+      for (double bytes : {8.0, 24.0, 56.0}) {
+        const fluid::FdBlocks b(nx, ny, nz, bytes, threads);
+        ASSERT_EQ(b.chunks.count, 1) << bytes;
+        passes.push_back(b.tiles);
+      }
+      for (const fluid::Tiles& t : passes)
+        for (int k = 0; k < threads; ++k) {
+          const fluid::ThreadShare s = fluid::thread_share(t.count, threads, k);
+          EXPECT_EQ(t.begin(s.begin), k * ny / threads) << nx << ", " << t.count << " tiles";
+          EXPECT_EQ(s.end < t.count ? t.begin(s.end) : ny, (k + 1) * ny / threads);
+        }
+    }
 }
 
 // 1, 2 and 3 threads: the pipe's collide in one tile of rows cut into 1, 2 and 3 chunks of planes;

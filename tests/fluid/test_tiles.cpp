@@ -26,6 +26,26 @@ void expect_tiles(int ny, int most, int multiple, int count) {
   EXPECT_EQ(largest, t.largest);
 }
 
+// A pass's blocks among the threads: every block to one thread, in order, the shares within one
+// block of each other.
+TEST(Tiles, ThreadSharesCoverTheBlocksInOrder) {
+  for (int count : {1, 2, 4, 6, 7, 12})
+    for (int threads : {1, 2, 3, 4, 8}) {
+      int next = 0, smallest = count, largest = 0;
+      for (int k = 0; k < threads; ++k) {
+        const fluid::ThreadShare s = fluid::thread_share(count, threads, k);
+        EXPECT_EQ(s.begin, next) << count << " blocks, thread " << k << " of " << threads;
+        next = s.end;
+        smallest = std::min(smallest, s.end - s.begin);
+        largest = std::max(largest, s.end - s.begin);
+      }
+      EXPECT_EQ(next, count);
+      EXPECT_LE(largest - smallest, 1);
+    }
+  EXPECT_EQ(fluid::thread_share(6, 2, 1).begin, 3);
+  EXPECT_EQ(fluid::thread_share(7, 2, 0).end, 3);
+}
+
 TEST(Tiles, ShareThePlanesRowsEquallyAmongTheThreads) {
   expect_tiles(56, 16, 2, 4);   // the paper's box, the derivatives' tiles: 14 rows each
   expect_tiles(56, 16, 3, 6);   // 9 or 10 rows
@@ -56,18 +76,18 @@ TEST(Tiles, ChunksOfPlanesMakeTheBlocksAMultipleOfTheThreads) {
   EXPECT_LE(c.largest, 19);
 }
 
-// The finite-difference passes' blocks: phi's stencil (8 bytes a node) over whole planes, in a
-// chunk of planes a thread; u's (24) and mu and S's (56) in tiles of rows, as before, at the
-// paper's size and the bench's.
-TEST(Tiles, PhisPassTakesWholePlanesAndTheOthersTilesOfRows) {
+// The finite-difference passes' blocks: phi's stencil (8 bytes a node) over whole rows of the
+// planes, one tile a thread of its share of the rows and one chunk of all the planes; u's (24)
+// and mu and S's (56) in tiles of rows, as before, at the paper's size and the bench's.
+TEST(Tiles, PhisPassTakesATileAThreadAndTheOthersTilesOfRows) {
   for (int threads : {1, 2, 3}) {
     const fluid::FdBlocks phi(105, 56, 56, 8, threads);
-    EXPECT_EQ(phi.tiles.count, 1);
-    EXPECT_EQ(phi.tiles.largest, 56);
-    EXPECT_EQ(phi.chunks.count, threads);
-    EXPECT_EQ(phi.chunks.end(threads - 1), 56);
+    EXPECT_EQ(phi.tiles.count, threads);
+    EXPECT_EQ(phi.tiles.end(threads - 1), 56);
+    EXPECT_EQ(phi.chunks.count, 1);
+    EXPECT_EQ(phi.chunks.largest, 56);
     EXPECT_EQ(phi.count(), threads);
-    EXPECT_EQ(fluid::FdBlocks(128, 64, 64, 8, threads).chunks.count, threads);
+    EXPECT_EQ(fluid::FdBlocks(128, 64, 64, 8, threads).tiles.count, threads);
   }
   const fluid::FdBlocks u(105, 56, 56, 24, 2), viscous(105, 56, 56, 56, 2);
   EXPECT_EQ(u.tiles.count, 4);  // 14 rows each
