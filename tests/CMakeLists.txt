@@ -59,7 +59,7 @@ set_tests_properties(cli.bench_small PROPERTIES LABELS unit
 # On 2 threads it also times the fluid step on 1 and 2 threads in turn (item 5's scaling).
 add_test(NAME cli.bench_two_threads COMMAND rbcflow bench --size 32,24,24 --steps 2 --threads 2)
 set_tests_properties(cli.bench_two_threads PROPERTIES LABELS unit
-                     PASS_REGULAR_EXPRESSION "threads: the fluid step on 1 and 2 threads in turn, 2 pairs: .*\"speedup_fluid_threads\":[0-9.]*[1-9][0-9.e+-]*,.*\"threads\":2")
+                     PASS_REGULAR_EXPRESSION "threads: the fluid step on 1 and 2 threads in turn, 2 pairs: [0-9.]+x .*its passes \\(medians\\): derivatives [0-9.]+x, viscous force [0-9.]+x, collide and stream [0-9.]+x\n.*\"speedup_fluid_threads\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_collide\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_derivatives\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_viscous\":[0-9.]*[1-9][0-9.e+-]*,.*\"threads\":2")
 add_test(NAME cli.bench_bad_size_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> bench --size 32,24; test $? -eq 2")
 set_tests_properties(cli.bench_bad_size_exit_2 PROPERTIES LABELS unit)

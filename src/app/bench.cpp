@@ -301,13 +301,15 @@ PipeTimes time_pipe(const BenchOptions& o) {
   return r;
 }
 
-// Item 5's scaling: the fluid step (fluid::step) on 1 thread and on `threads` in turn, each
-// timed step after an untimed one at its thread count, the order of the two alternating, so
-// that each pair saw the same state of the machine: a VM's speed moves within minutes, and
-// runs apart gave 1.07-2.41x for the same code (docs/performance.md, part 5 (22), (23)). The
-// pairs' ratios (their median and quartiles are printed); none for 1 thread.
+// Item 5's scaling: the fluid step's three passes (as time_fluid) on 1 thread and on `threads`
+// in turn, each timed step after an untimed one (fluid::step) at its thread count, the order of
+// the two alternating, so that each pair saw the same state of the machine: a VM's speed moves
+// within minutes, and runs apart gave 1.07-2.41x for the same code (docs/performance.md, part 5
+// (22), (23)). The pairs' ratios for the step and for each pass (a pass that scales less than
+// the others showed where its threads lost their caches: part 5 (30)); none for 1 thread.
 struct Scaling {
-  std::vector<double> ratio;  // sorted
+  std::vector<double> ratio;    // the step's, sorted
+  std::vector<double> pass[3];  // derivatives, viscous force, collide; sorted
   double at(double q) const { return ratio[std::size_t(q * double(ratio.size() - 1) + 0.5)]; }
 };
 Scaling time_scaling(const BenchOptions& o, int threads) {
@@ -315,19 +317,30 @@ Scaling time_scaling(const BenchOptions& o, int threads) {
   if (threads < 2) return r;
   fluid::Fluid fl = drop_in_channel(o);
   for (long s = 0; s < o.steps; ++s) {
-    double t[2];
+    double t[2][3];
     for (int i = 0; i < 2; ++i) {
       const int k = s % 2 == 0 ? i : 1 - i;  // 0: one thread
       omp_set_num_threads(k == 0 ? 1 : threads);
       fluid::step(fl);
-      const auto t0 = clock_type::now();
-      fluid::step(fl);
-      t[k] = seconds_since(t0);
+      auto t0 = clock_type::now();
+      fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
+      t[k][0] = seconds_since(t0);
+      t0 = clock_type::now();
+      fluid::fast::compute_viscous_force(fl.box, fl.d);
+      t[k][1] = seconds_since(t0);
+      t0 = clock_type::now();
+      fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
+      t[k][2] = seconds_since(t0);
+      std::swap(fl.now, fl.next);
     }
-    r.ratio.push_back(t[0] / t[1]);
+    r.ratio.push_back((t[0][0] + t[0][1] + t[0][2]) / (t[1][0] + t[1][1] + t[1][2]));
+    for (int p = 0; p < 3; ++p)
+      r.pass[p].push_back(t[0][p] / t[1][p]);
   }
   omp_set_num_threads(threads);
   std::sort(r.ratio.begin(), r.ratio.end());
+  for (std::vector<double>& p : r.pass)
+    std::sort(p.begin(), p.end());
   return r;
 }
 
@@ -448,7 +461,10 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
     out << "\nthreads: the fluid step on 1 and " << threads << " threads in turn, "
         << scaling.ratio.size() << " pairs: " << fixed(perf::median(scaling.ratio), 2)
         << "x as fast on " << threads << " (the pairs' median; quartiles "
-        << fixed(scaling.at(0.25), 2) << "-" << fixed(scaling.at(0.75), 2) << ")\n";
+        << fixed(scaling.at(0.25), 2) << "-" << fixed(scaling.at(0.75), 2)
+        << "); its passes (medians): derivatives " << fixed(perf::median(scaling.pass[0]), 2)
+        << "x, viscous force " << fixed(perf::median(scaling.pass[1]), 2)
+        << "x, collide and stream " << fixed(perf::median(scaling.pass[2]), 2) << "x\n";
   }
 
   nlohmann::json j;
@@ -479,7 +495,12 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["fma_gflops"] = m.fma_gflops;
   j["loads_per_ns"] = m.loads_per_s / 1e9;
   j["fraction_of_bound_walls"] = walls.bound_seconds(m) / walls.seconds;
-  if (!scaling.ratio.empty()) j["speedup_fluid_threads"] = perf::median(scaling.ratio);
+  if (!scaling.ratio.empty()) {
+    j["speedup_fluid_threads"] = perf::median(scaling.ratio);
+    j["speedup_threads_derivatives"] = perf::median(scaling.pass[0]);
+    j["speedup_threads_viscous"] = perf::median(scaling.pass[1]);
+    j["speedup_threads_collide"] = perf::median(scaling.pass[2]);
+  }
   out << j.dump() << "\n";
 }
 
