@@ -1,5 +1,12 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# Debian's Python with numpy for the tests that compare runs or check an analysis in Python
+# (README). Found before its first use: a test under if(DEBIAN_PYTHON) above the search was
+# left out of every first configure, CI's included (app.similarity_factor_20_is_sound).
+find_program(DEBIAN_PYTHON /usr/bin/python3)
+if(NOT DEBIAN_PYTHON)
+  message(WARNING "/usr/bin/python3 not found: the tests that need it are left out")
+endif()
 
 # rbcflow_test(NAME LABEL SOURCES...): one GoogleTest executable, its tests labelled LABEL.
 function(rbcflow_test name label)
@@ -85,7 +92,6 @@ add_test(NAME membrane.includes_no_lattice_or_fluid_header
 set_tests_properties(membrane.includes_no_lattice_or_fluid_header PROPERTIES LABELS unit)
 
 # The viscosity bound of fluid/stability.hpp against the von Neumann analysis that found it.
-find_program(DEBIAN_PYTHON /usr/bin/python3)
 if(DEBIAN_PYTHON)
   add_test(NAME fluid.viscosity_bound_von_neumann
            COMMAND ${DEBIAN_PYTHON} ${CMAKE_SOURCE_DIR}/scripts/von_neumann.py --n 12 --expect 0.7285)
