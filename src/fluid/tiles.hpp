@@ -30,8 +30,9 @@ struct Tiles {
 // and every step, so that the fields it wrote in one pass are still in its own core's caches when
 // the next reads them. (OpenMP's dynamic schedule, which gave each tile to whichever thread came
 // first, moved them between the cores: the fluid step at 128 x 64 x 64 on 2 threads took 7.9 ms
-// that way against 6.5 ms so, 1.6 times the time on 1 thread against 1.9 times:
-// docs/performance.md, part 5 (30).)
+// that way against 6.5 ms so, 1.6 times as fast as on 1 thread against 2.0 times:
+// docs/performance.md, part 5 (30).) With 3 threads or more the shares are fixed whatever the
+// rows cost: in a pipe the middle rows hold more live nodes (not measured here).
 struct ThreadShare {
   int begin = 0, end = 0;
 };

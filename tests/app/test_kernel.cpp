@@ -741,7 +741,8 @@ TEST(FastKernel, EveryPassGivesEachThreadTheSameRows) {
           fluid::fast::collide_tiles(fluid::Box(nx, ny, nz, fluid::Face::wall, fluid::Face::wall));
       ASSERT_EQ(fluid::plane_chunks(nz, collide.count, threads).count, 1);
       std::vector<fluid::Tiles> passes{collide};
-      for (double bytes : {8.0, 24.0, 56.0}) {
+      for (int fields : {1, 3, 7}) {  // the stencils' fields: phi; u; mu and S
+        const double bytes = double(fields * sizeof(fluid::real));
         const fluid::FdBlocks b(nx, ny, nz, bytes, threads);
         ASSERT_EQ(b.chunks.count, 1) << bytes;
         passes.push_back(b.tiles);
