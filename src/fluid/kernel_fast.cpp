@@ -582,14 +582,14 @@ RBCFLOW_INLINE void prefetch_row(const Box& box, const StencilFields& in, int y,
 }
 
 // fn(y, z) for every row of the box, in the blocks of FdBlocks (tiles.hpp): tiles of rows along y
-// swept along z, each tile by one thread, so that the planes z - 1, z, z + 1 of a tile stay in the
-// core's L2 cache while the stencils read them (without tiles a plane of 64 rows of 128 nodes of
-// 22 fields already fills it); or, where 3 whole planes of the fields the stencil reads fit in a
-// quarter of it, one tile a thread of its share of the rows, whose fields stream from memory in
-// runs of many rows, not of a small tile's (phi's pass 1.87 -> 1.45 ns a node at 128 x 64 x 64
-// on 2 threads with whole planes, docs/performance.md, part 5 (17)). Each thread takes the same
-// blocks at every call (thread_share), the same rows as collide's. Each node is computed on its
-// own, so neither the blocks nor the order change a result.
+// swept along the planes of a thread's chunk, so that the planes z - 1, z, z + 1 of a tile stay
+// in the core's L2 cache while the stencils read them (without tiles a plane of 64 rows of 128
+// nodes of 22 fields already fills it); or, where 3 whole planes of the fields the stencil reads
+// fit in a quarter of it, one tile of all the rows, whose fields stream from memory in runs of
+// whole planes, not of a tile's rows (phi's pass 1.87 -> 1.45 ns a node at 128 x 64 x 64 on 2
+// threads, docs/performance.md, part 5 (17)). Each thread takes the same chunk of planes at
+// every call (thread_share), as in collide. Each node is computed on its own, so neither the
+// blocks nor the order change a result.
 // Before each row the stencil's fields of the row that the next row reads first, which no row
 // before it has read: (y + 2, z + 1) for the next row (y + 1, z); for the tile's last row, the
 // rows y0 - 1, y0, y0 + 1 of plane z + 2 for the next plane's first row (y0, z + 1). The other
@@ -603,7 +603,7 @@ void for_rows(const Box& box, const StencilFields& in, Fn&& fn) {
     const ThreadShare share =
         thread_share(blocks.count(), omp_get_num_threads(), omp_get_thread_num());
     for (int b = share.begin; b < share.end; ++b) {
-      const int t = b / blocks.chunks.count, c = b % blocks.chunks.count;
+      const int t = blocks.tile(b), c = blocks.chunk(b);
       const int y0 = blocks.tiles.begin(t), y1 = blocks.tiles.end(t);
       for (int z = blocks.chunks.begin(c); z < blocks.chunks.end(c); ++z) {
         const int z1 = box.z.neighbour(z, 1), z2 = box.z.neighbour(z1, 1);
@@ -1702,8 +1702,9 @@ void pull_windows(const Box& box, const StreamConstants& k, const Out next, std:
 // more rows at 7.
 // The tiles do not depend on the number of threads: the rows beside a tile are computed by
 // compute_row's 5-direction form, whose rounding may differ from the whole row's (FMAs
-// contracted otherwise), so that their places must not move with the threads. Where one tile
-// does not hold the plane, an even number of them shares them equally between 2 threads.
+// contracted otherwise), so that their places must not move with the threads. (An even number
+// of them where one tile does not hold the plane: from when 2 threads shared the tiles, before
+// they shared the planes, docs/performance.md, part 5 (30); kept, as the tiles set the bits.)
 Tiles collide_tiles(const Box& box) {
   constexpr double cache = 2.5e6;
   const int most =
@@ -1725,22 +1726,20 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
   k.box = &box;
   const bool body = std::any_of(std::begin(k.cb), std::end(k.cb), [](double c) { return c != 0.0; });
   const Tiles tiles = collide_tiles(box);
-  // Where the threads outnumber the tiles, or do not divide them, each tile's planes go in
-  // chunks along z, so that the threads share tiles x chunks. A chunk's planes beside it are
-  // computed by compute_plane as every plane is: the chunks change no bit.
-  const Tiles chunks = plane_chunks(box.nz, tiles.count, omp_get_max_threads());
+  // A chunk of planes a thread (Blocks), as the finite-difference passes take them.
+  const Blocks blocks(tiles, box.nz, omp_get_max_threads());
 #pragma omp parallel
   {
     static thread_local Populations pop;
     pop.reset(box, tiles.largest + 2);
     pop.row_y.clear();
     const ThreadShare share =
-        thread_share(tiles.count * chunks.count, omp_get_num_threads(), omp_get_thread_num());
+        thread_share(blocks.count(), omp_get_num_threads(), omp_get_thread_num());
     for (int b = share.begin; b < share.end; ++b) {
-      const int t = b / chunks.count, c = b % chunks.count;
+      const int t = blocks.tile(b), c = blocks.chunk(b);
       const int ya = tiles.begin(t), yb = tiles.end(t);
       tile_rows(box, ya, yb, pop);
-      for (int z = chunks.begin(c); z < chunks.end(c); ++z) {
+      for (int z = blocks.chunks.begin(c); z < blocks.chunks.end(c); ++z) {
         const std::array<int, 3> planes = ensure_planes(box, k, f, d, z, pop);
         for (int y = ya; y < yb; ++y) {
           const std::size_t row = box.index(0, y, z);

@@ -729,35 +729,37 @@ TEST(FastKernel, CollideTilesAtThePapersSizeAndTheBenchsHold14And16Rows) {
   EXPECT_EQ(bench.largest, 16);
 }
 
-// Every pass gives each of 1 or 2 threads the same rows, floor(k ny / threads) to floor((k + 1) ny
-// / threads), at the paper's size and the bench's: phi's, u's and the viscous force's blocks
-// (FdBlocks, their stencils' 8, 24 and 56 bytes a node) and collide's, all in one chunk of the
-// planes. So the fields a thread writes in one pass are the ones it reads in the next, from its
-// own core's caches (docs/performance.md, part 5 (30)).
-TEST(FastKernel, EveryPassGivesEachThreadTheSameRows) {
+// Every pass gives each of 1, 2 or 3 threads the same planes, floor(k nz / threads) to
+// floor((k + 1) nz / threads), and all the rows of them, at the paper's size and the bench's:
+// phi's, u's and the viscous force's blocks (FdBlocks, their stencils' 1, 3 and 7 fields of the
+// build's precision a node) and collide's. So the fields a thread writes in one pass are the ones
+// it reads in the next, from its own core's caches (docs/performance.md, part 5 (30)).
+TEST(FastKernel, EveryPassGivesEachThreadTheSamePlanes) {
   for (const auto& [nx, ny, nz] : {std::array{105, 56, 56}, std::array{128, 64, 64}})
-    for (int threads : {1, 2}) {
+    for (int threads : {1, 2, 3}) {
       const fluid::Tiles collide =
           fluid::fast::collide_tiles(fluid::Box(nx, ny, nz, fluid::Face::wall, fluid::Face::wall));
-      ASSERT_EQ(fluid::plane_chunks(nz, collide.count, threads).count, 1);
-      std::vector<fluid::Tiles> passes{collide};
+      std::vector<fluid::Blocks> passes{fluid::Blocks(collide, nz, threads)};
       for (int fields : {1, 3, 7}) {  // the stencils' fields: phi; u; mu and S
         const double bytes = double(fields * sizeof(fluid::real));
-        const fluid::FdBlocks b(nx, ny, nz, bytes, threads);
-        ASSERT_EQ(b.chunks.count, 1) << bytes;
-        passes.push_back(b.tiles);
+        passes.push_back(fluid::FdBlocks(nx, ny, nz, bytes, threads));
       }
-      for (const fluid::Tiles& t : passes)
+      for (const fluid::Blocks& b : passes)
         for (int k = 0; k < threads; ++k) {
-          const fluid::ThreadShare s = fluid::thread_share(t.count, threads, k);
-          EXPECT_EQ(t.begin(s.begin), k * ny / threads) << nx << ", " << t.count << " tiles";
-          EXPECT_EQ(s.end < t.count ? t.begin(s.end) : ny, (k + 1) * ny / threads);
+          const fluid::ThreadShare s = fluid::thread_share(b.count(), threads, k);
+          ASSERT_EQ(s.end - s.begin, b.tiles.count) << nx << ", thread " << k;
+          EXPECT_EQ(b.tiles.begin(b.tile(s.begin)), 0);
+          EXPECT_EQ(b.tiles.end(b.tile(s.end - 1)), ny);
+          for (int blk = s.begin; blk < s.end; ++blk) {
+            EXPECT_EQ(b.chunks.begin(b.chunk(blk)), k * nz / threads);
+            EXPECT_EQ(b.chunks.end(b.chunk(blk)), (k + 1) * nz / threads);
+          }
         }
     }
 }
 
 // 1, 2 and 3 threads: the pipe's collide in one tile of rows cut into 1, 2 and 3 chunks of planes;
-// the channel's in 4 tiles (1, 1 and 3 chunks), the threads sharing 4 or 12 blocks.
+// the channel's in 4 tiles (1, 2 and 3 chunks), the threads sharing 4, 8 or 12 blocks.
 TEST(FastKernel, ResultsAreTheSameForAnyNumberOfThreads) {
   const io::Case c = io::parse_case(kPipeWithCell, "kernel");
   const int threads = omp_get_max_threads();

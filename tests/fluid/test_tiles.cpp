@@ -59,44 +59,48 @@ TEST(Tiles, ShareThePlanesRowsEquallyAmongTheThreads) {
   expect_tiles(1, 5, 2, 1);
 }
 
-// Collide's tiles do not change with the threads; its chunks of planes make the blocks, tiles x
-// chunks, a multiple of the threads.
-TEST(Tiles, ChunksOfPlanesMakeTheBlocksAMultipleOfTheThreads) {
-  EXPECT_EQ(fluid::plane_chunks(56, 4, 1).count, 1);
-  EXPECT_EQ(fluid::plane_chunks(56, 4, 2).count, 1);
-  EXPECT_EQ(fluid::plane_chunks(56, 4, 4).count, 1);
-  EXPECT_EQ(fluid::plane_chunks(56, 4, 3).count, 3);   // 12 blocks, 4 a thread
-  EXPECT_EQ(fluid::plane_chunks(56, 4, 8).count, 2);
-  EXPECT_EQ(fluid::plane_chunks(56, 4, 6).count, 3);
-  EXPECT_EQ(fluid::plane_chunks(20, 1, 2).count, 2);
-  EXPECT_EQ(fluid::plane_chunks(3, 1, 8).count, 3);    // never more chunks than planes
-  const fluid::Tiles c = fluid::plane_chunks(56, 4, 3);
-  EXPECT_EQ(c.begin(0), 0);
-  EXPECT_EQ(c.end(2), 56);
-  EXPECT_LE(c.largest, 19);
+// A pass's blocks chunk by chunk (Blocks): with as many chunks as threads (at most the planes),
+// thread k's share of the blocks is chunk k's tiles, every one of them.
+TEST(Tiles, EachThreadTakesOneChunkOfPlanesWithAllItsTiles) {
+  for (int threads : {1, 2, 3, 4, 8})
+    for (int tiles : {1, 2, 4, 6}) {
+      const fluid::Blocks b(fluid::Tiles(56, (56 + tiles - 1) / tiles, 1), 56, threads);
+      ASSERT_EQ(b.tiles.count, tiles);
+      EXPECT_EQ(b.chunks.count, threads);
+      for (int k = 0; k < threads; ++k) {
+        const fluid::ThreadShare s = fluid::thread_share(b.count(), threads, k);
+        EXPECT_EQ(s.end - s.begin, tiles) << tiles << " tiles, thread " << k << " of " << threads;
+        for (int blk = s.begin; blk < s.end; ++blk) {
+          EXPECT_EQ(b.chunk(blk), k);
+          EXPECT_EQ(b.tile(blk), blk - s.begin);
+        }
+        EXPECT_EQ(b.chunks.begin(k), k * 56 / threads);
+      }
+    }
+  EXPECT_EQ(fluid::Blocks(fluid::Tiles(56, 14, 1), 3, 8).chunks.count, 3);  // at most the planes
 }
 
-// The finite-difference passes' blocks: phi's stencil (8 bytes a node) over whole rows of the
-// planes, one tile a thread of its share of the rows and one chunk of all the planes; u's (24)
-// and mu and S's (56) in tiles of rows, as before, at the paper's size and the bench's.
-TEST(Tiles, PhisPassTakesATileAThreadAndTheOthersTilesOfRows) {
+// The finite-difference passes' blocks: phi's stencil (8 bytes a node) over whole planes, one
+// tile of all the rows; u's (24) and mu and S's (56) in tiles of rows, at the paper's size and
+// the bench's; a chunk of planes a thread.
+TEST(Tiles, PhisPassTakesWholePlanesAndTheOthersTilesOfRows) {
   for (int threads : {1, 2, 3}) {
     const fluid::FdBlocks phi(105, 56, 56, 8, threads);
-    EXPECT_EQ(phi.tiles.count, threads);
-    EXPECT_EQ(phi.tiles.end(threads - 1), 56);
-    EXPECT_EQ(phi.chunks.count, 1);
-    EXPECT_EQ(phi.chunks.largest, 56);
+    EXPECT_EQ(phi.tiles.count, 1);
+    EXPECT_EQ(phi.tiles.largest, 56);
+    EXPECT_EQ(phi.chunks.count, threads);
+    EXPECT_EQ(phi.chunks.end(threads - 1), 56);
     EXPECT_EQ(phi.count(), threads);
-    EXPECT_EQ(fluid::FdBlocks(128, 64, 64, 8, threads).tiles.count, threads);
+    EXPECT_EQ(fluid::FdBlocks(128, 64, 64, 8, threads).chunks.count, threads);
   }
   const fluid::FdBlocks u(105, 56, 56, 24, 2), viscous(105, 56, 56, 56, 2);
   EXPECT_EQ(u.tiles.count, 4);  // 14 rows each
-  EXPECT_EQ(u.chunks.count, 1);
+  EXPECT_EQ(u.chunks.count, 2);
   EXPECT_EQ(viscous.tiles.count, 4);
   const fluid::FdBlocks bench(128, 64, 64, 24, 2);
   EXPECT_EQ(bench.tiles.count, 6);  // 10 or 11 rows
-  EXPECT_EQ(bench.chunks.count, 1);
-  EXPECT_EQ(bench.count(), 6);
+  EXPECT_EQ(bench.chunks.count, 2);
+  EXPECT_EQ(bench.count(), 12);
   // 3 planes of 8 bytes a node in a quarter of a MiB: up to 10 922 nodes a plane.
   EXPECT_TRUE(fluid::FdBlocks::whole_planes(128, 85, 8));
   EXPECT_FALSE(fluid::FdBlocks::whole_planes(128, 86, 8));
