@@ -1726,8 +1726,9 @@ void collide_and_stream(const Box& box, const FluidParams& p, const Fields& fiel
   k.box = &box;
   const bool body = std::any_of(std::begin(k.cb), std::end(k.cb), [](double c) { return c != 0.0; });
   const Tiles tiles = collide_tiles(box);
-  // A chunk of planes a thread (Blocks), as the finite-difference passes take them.
-  const Blocks blocks(tiles, box.nz, omp_get_max_threads());
+  // A chunk of planes a thread (Blocks), as the finite-difference passes take them, where the
+  // chunks are thick enough (collide_chunks).
+  const Blocks blocks(tiles, collide_chunks(box.nz, tiles.count, omp_get_max_threads()));
 #pragma omp parallel
   {
     static thread_local Populations pop;

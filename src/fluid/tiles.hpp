@@ -6,6 +6,7 @@
 // 16, 16 and 8.) The same for the planes in chunks: Tiles(nz, nz, threads), one chunk a thread.
 #include <algorithm>
 #include <cstdint>
+#include <numeric>
 
 namespace fluid {
 
@@ -42,13 +43,28 @@ inline ThreadShare thread_share(int count, int threads, int k) {
 // cost: in a pipe the middle planes hold more live nodes, equal halves on 2 threads (a pipe is
 // symmetric in z), not thirds on 3 (not measured). A chunk's planes beside it are computed as
 // every plane is (collide's compute_plane; the finite differences read them): no bit changes.
+// (Collide's chunks only where they are thick enough: collide_chunks.)
 struct Blocks {
   Tiles tiles, chunks;
   Blocks(Tiles tiles_, int nz, int threads) : tiles(tiles_), chunks(nz, nz, threads) {}
+  Blocks(Tiles tiles_, Tiles chunks_) : tiles(tiles_), chunks(chunks_) {}
   int count() const { return tiles.count * chunks.count; }
   int tile(int b) const { return b % tiles.count; }
   int chunk(int b) const { return b / tiles.count; }
 };
+
+// Collide's chunks of planes. The first plane of each chunk computes the populations of the
+// planes beside it too (its tiles' planes z - 1 and z + 1): 2 more planes a chunk, 2 of 30 for
+// 2 threads at the paper's nz = 56, but 2 of 5.5 for 16. So a chunk a thread (Blocks, as the
+// finite-difference passes) where each holds at least kMinPlanes planes; otherwise, as before
+// the threads shared the planes, the fewest chunks that make tiles x chunks a multiple of the
+// threads (each thread the same number of blocks; one chunk where the threads divide the
+// tiles), and the passes' planes no longer line up (not measured: this machine has 2 cores).
+inline constexpr int kMinPlanes = 8;
+inline Tiles collide_chunks(int nz, int tiles, int threads) {
+  if (nz >= kMinPlanes * threads) return Tiles(nz, nz, threads);
+  return Tiles(nz, nz, threads / std::gcd(tiles, threads));
+}
 
 // The blocks of a finite-difference pass (kernel_fast.cpp, for_rows). Where 3 whole planes of the
 // fields whose neighbours the pass reads (stencil_bytes a node) take at most plane_window bytes,

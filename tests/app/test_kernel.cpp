@@ -739,7 +739,8 @@ TEST(FastKernel, EveryPassGivesEachThreadTheSamePlanes) {
     for (int threads : {1, 2, 3}) {
       const fluid::Tiles collide =
           fluid::fast::collide_tiles(fluid::Box(nx, ny, nz, fluid::Face::wall, fluid::Face::wall));
-      std::vector<fluid::Blocks> passes{fluid::Blocks(collide, nz, threads)};
+      std::vector<fluid::Blocks> passes{
+          fluid::Blocks(collide, fluid::collide_chunks(nz, collide.count, threads))};
       for (int fields : {1, 3, 7}) {  // the stencils' fields: phi; u; mu and S
         const double bytes = double(fields * sizeof(fluid::real));
         passes.push_back(fluid::FdBlocks(nx, ny, nz, bytes, threads));
@@ -759,7 +760,8 @@ TEST(FastKernel, EveryPassGivesEachThreadTheSamePlanes) {
 }
 
 // 1, 2 and 3 threads: the pipe's collide in one tile of rows cut into 1, 2 and 3 chunks of planes;
-// the channel's in 4 tiles (1, 2 and 3 chunks), the threads sharing 4, 8 or 12 blocks.
+// the channel's (nz = 6, too thin for a chunk a thread) in 4 tiles (1, 1 and 3 chunks), the
+// threads sharing 4 or 12 blocks.
 TEST(FastKernel, ResultsAreTheSameForAnyNumberOfThreads) {
   const io::Case c = io::parse_case(kPipeWithCell, "kernel");
   const int threads = omp_get_max_threads();

@@ -80,6 +80,22 @@ TEST(Tiles, EachThreadTakesOneChunkOfPlanesWithAllItsTiles) {
   EXPECT_EQ(fluid::Blocks(fluid::Tiles(56, 14, 1), 3, 8).chunks.count, 3);  // at most the planes
 }
 
+// Collide's chunks: one a thread where each holds 8 planes or more; else the fewest that make
+// tiles x chunks a multiple of the threads (at most the planes).
+TEST(Tiles, CollideTakesAChunkAThreadWhereTheChunksHoldEightPlanes) {
+  EXPECT_EQ(fluid::collide_chunks(56, 4, 1).count, 1);
+  EXPECT_EQ(fluid::collide_chunks(56, 4, 2).count, 2);
+  EXPECT_EQ(fluid::collide_chunks(56, 4, 3).count, 3);
+  EXPECT_EQ(fluid::collide_chunks(56, 4, 7).count, 7);   // 8 planes each
+  EXPECT_EQ(fluid::collide_chunks(56, 4, 8).count, 2);   // 7 would be too thin: 32 blocks
+  EXPECT_EQ(fluid::collide_chunks(56, 4, 16).count, 4);  // 16 blocks, 14 planes each
+  EXPECT_EQ(fluid::collide_chunks(56, 4, 6).count, 6);   // 9 or 10 planes each
+  EXPECT_EQ(fluid::collide_chunks(40, 4, 6).count, 3);   // 6 or 7 would be too thin: 12 blocks
+  EXPECT_EQ(fluid::collide_chunks(20, 1, 2).count, 2);
+  EXPECT_EQ(fluid::collide_chunks(6, 4, 2).count, 1);  // 4 blocks, 2 a thread
+  EXPECT_EQ(fluid::collide_chunks(3, 1, 8).count, 3);  // never more chunks than planes
+}
+
 // The finite-difference passes' blocks: phi's stencil (8 bytes a node) over whole planes, one
 // tile of all the rows; u's (24) and mu and S's (56) in tiles of rows, at the paper's size and
 // the bench's; a chunk of planes a thread.
