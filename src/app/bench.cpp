@@ -126,6 +126,21 @@ std::vector<Streams> pass_streams(const fluid::Fluid& fl, std::vector<fluid::Fie
            outputs(5)}};
 }
 
+// One step of the fast kernel's three passes, each timed into seconds[0..2] (derivatives,
+// viscous force, collide); the fluid's state moves on as fluid::step's would in a box.
+void time_passes(fluid::Fluid& fl, double seconds[3]) {
+  auto t0 = clock_type::now();
+  fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
+  seconds[0] = seconds_since(t0);
+  t0 = clock_type::now();
+  fluid::fast::compute_viscous_force(fl.box, fl.d);
+  seconds[1] = seconds_since(t0);
+  t0 = clock_type::now();
+  fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
+  seconds[2] = seconds_since(t0);
+  std::swap(fl.now, fl.next);
+}
+
 struct FluidTimes {
   std::vector<Phase> passes;   // derivatives, viscous force, collide
   std::vector<Phase> streams;  // each pass's streams alone, right after the passes' steps
@@ -143,16 +158,10 @@ FluidTimes time_fluid(const BenchOptions& o) {
     fluid::step(fl);
   std::vector<double> t[3], ts[3];
   for (long s = 0; s < o.steps; ++s) {
-    auto t0 = clock_type::now();
-    fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
-    t[0].push_back(seconds_since(t0));
-    t0 = clock_type::now();
-    fluid::fast::compute_viscous_force(fl.box, fl.d);
-    t[1].push_back(seconds_since(t0));
-    t0 = clock_type::now();
-    fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
-    t[2].push_back(seconds_since(t0));
-    std::swap(fl.now, fl.next);
+    double seconds[3];
+    time_passes(fl, seconds);
+    for (int k = 0; k < 3; ++k)
+      t[k].push_back(seconds[k]);
   }
   std::vector<fluid::Field> scratch(6, fluid::Field(fl.box.size()));
   const std::vector<Streams> st = pass_streams(fl, scratch);
@@ -301,7 +310,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
   return r;
 }
 
-// Item 5's scaling: the fluid step's three passes (as time_fluid) on 1 thread and on `threads`
+// Item 5's scaling: the fluid step's three passes (time_passes) on 1 thread and on `threads`
 // in turn, each timed step after an untimed one (fluid::step) at its thread count, the order of
 // the two alternating, so that each pair saw the same state of the machine: a VM's speed moves
 // within minutes, and runs apart gave 1.07-2.41x for the same code (docs/performance.md, part 5
@@ -322,16 +331,7 @@ Scaling time_scaling(const BenchOptions& o, int threads) {
       const int k = s % 2 == 0 ? i : 1 - i;  // 0: one thread
       omp_set_num_threads(k == 0 ? 1 : threads);
       fluid::step(fl);
-      auto t0 = clock_type::now();
-      fluid::fast::compute_derivatives(fl.box, fl.params, fl.now, fl.d);
-      t[k][0] = seconds_since(t0);
-      t0 = clock_type::now();
-      fluid::fast::compute_viscous_force(fl.box, fl.d);
-      t[k][1] = seconds_since(t0);
-      t0 = clock_type::now();
-      fluid::fast::collide_and_stream(fl.box, fl.params, fl.now, fl.d, fl.next);
-      t[k][2] = seconds_since(t0);
-      std::swap(fl.now, fl.next);
+      time_passes(fl, t[k]);
     }
     r.ratio.push_back((t[0][0] + t[0][1] + t[0][2]) / (t[1][0] + t[1][1] + t[1][2]));
     for (int p = 0; p < 3; ++p)

@@ -101,7 +101,7 @@ void compute_viscous_force(const Box& box, Derived& d, double bulk_viscosity = 0
 // (copy_dead_state; step() does this once, Fluid::dead_state_in_both).
 void collide_and_stream(const Box& box, const FluidParams& p, const Fields& f, const Derived& d,
                         Fields& next, std::uint64_t step = 0);
-// The tiles of rows that collide sweeps along z (a chunk of planes a thread, Blocks): the same
+// The tiles of rows that collide sweeps along z (in chunks of planes, collide_chunks): the same
 // for any number of threads.
 Tiles collide_tiles(const Box& box);
 }  // namespace fast
