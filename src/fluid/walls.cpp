@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
+#include <utility>
 
 #include "lattice/d3q15.hpp"
 #include "lattice/lanes.hpp"
@@ -309,23 +310,30 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
   // Stage 1's bands by diagonals, a ring's in-ring block of A; identical ones held once.
   std::unordered_map<std::string, std::size_t> seen;
   std::vector<double> values;
+  std::unordered_map<std::size_t, std::uint32_t> h_at;  // by the ring's first point
+  std::size_t h_length = 0;
   for (int i = 0; i < rings; ++i) {
     if (!needs_band[std::size_t(i)]) continue;
     const std::size_t first = first_of(i), size = size_of(i);
     const int b = band[std::size_t(i)];
-    values.assign((2 * std::size_t(b) + 1) * size, 0.0);
+    const RingRows::Band placed{std::uint32_t(first), std::uint32_t(size), b, 0, h_length};
+    values.assign((2 * std::size_t(b) + 1) * placed.pitch(), 0.0);
     for (std::size_t s = 0; s < size; ++s)
       for (std::size_t e = a.begin[first + s]; e < a.begin[first + s + 1]; ++e) {
         if (ring[a.col[e]] != i) continue;
         const std::int64_t d = cyclic(std::int64_t(a.col[e]) - std::int64_t(first + s),
                                       std::int64_t(size));
-        values[std::size_t(d + b) * size + s] = a.value[e];
+        values[std::size_t(d + b) * placed.pitch() + s] = a.value[e];
       }
     std::string key(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
     const auto [at, added] = seen.emplace(std::move(key), rr.diagonal.size());
     if (added) rr.diagonal.insert(rr.diagonal.end(), values.begin(), values.end());
-    rr.bands.push_back({std::uint32_t(first), std::uint32_t(size), b, at->second});
+    rr.bands.push_back({std::uint32_t(first), std::uint32_t(size), b, at->second, h_length});
+    h_at[first] = std::uint32_t(h_length);
+    h_length += placed.pitch();
   }
+  for (RingRows::Term& t : rr.terms)  // each term's ring's H
+    t.first = h_at.at(t.first);
   for (std::size_t k = 0; k < n; ++k) {
     if (two_stage[std::size_t(ring[k])]) continue;
     rr.general.push_back(std::uint32_t(k));
@@ -333,7 +341,7 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     rr.a_chunks += w.a.pattern_begin[w.a.row_pattern[k] + 1] - w.a.pattern_begin[w.a.row_pattern[k]];
   }
   for (int c = 0; c < 3; ++c)
-    rr.h[c].assign(n, 0.0);
+    rr.h[c].assign(h_length, 0.0);
 }
 
 // The wall's points by ring: each ring's first point (ring_starts) and each point's ring.
@@ -881,48 +889,129 @@ Packed load(const double* v) {
 }
 void store(double* v, const Packed& x) { std::memcpy(v, &x, sizeof x); }
 
-// Stage 1 of RingRows on one ring: H = the ring's in-ring block of A times G, by diagonals. The
-// points whose diagonals all stay inside the ring go 8 at a time, their sums in registers; the
-// few at the ends, whose diagonals wrap round the ring, one by one. Either way a point's sum runs
-// over d in ascending order, whichever thread.
+using Octet8 = double __attribute__((vector_size(64)));
+
+// Lanes s + D .. s + D + 7 (|D| <= 8) of a row held in three vectors from s - 8, s and s + 8.
+// (Vectors by reference: by value, a build without AVX-512 warns of an ABI change.)
+template <int D>
+RBCFLOW_WALL_INLINE Octet8 shifted(const Octet8& lo, const Octet8& mid, const Octet8& hi) {
+  static_assert(D >= -8 && D <= 8);
+  if constexpr (D >= 0)
+    return __builtin_shufflevector(mid, hi, D, D + 1, D + 2, D + 3, D + 4, D + 5, D + 6, D + 7);
+  else
+    return __builtin_shufflevector(lo, mid, 8 + D, 9 + D, 10 + D, 11 + D, 12 + D, 13 + D, 14 + D,
+                                   15 + D);
+}
+
+// H at points s .. s + 7 of a ring by Band's diagonals from its weights w (B_{-B}'s lanes s on,
+// pitch apart) and its G wrapped round (ring[c] + s: G at s; ring[c] from a cache line).
+// For a band up to 8 the values of G come from three aligned loads a component, each diagonal's
+// shuffled from two of them: the loads at s + d, split across two cache lines for d not a
+// multiple of 8, held this loop to about half its speed (section 31). A wider band loads them
+// at s + d. Each lane's sum runs over d in ascending order from 0.
+template <int B>
+RBCFLOW_WALL_INLINE void band_block(const double* w, std::size_t pitch, const double* const ring[3],
+                                    std::size_t s, std::ptrdiff_t band, Octet8 (&sum)[3]) {
+  auto weights = [&](std::ptrdiff_t j) __attribute__((always_inline)) {
+    Octet8 x;
+    std::memcpy(&x, w + std::size_t(j) * pitch + s, sizeof x);
+#ifdef __AVX512F__
+    asm("" : "+v"(x));  // one load for the three components' FMAs (as load_weights)
+#endif
+    return x;
+  };
+  auto values = [&](int c, std::ptrdiff_t d) __attribute__((always_inline)) {
+    Octet8 x;
+    std::memcpy(&x, ring[c] + std::ptrdiff_t(s) + d, sizeof x);
+    return x;
+  };
+  for (int c = 0; c < 3; ++c)
+    sum[c] = Octet8{};
+  if constexpr (B < 0) {  // any band
+    for (std::ptrdiff_t d = -band; d <= band; ++d) {
+      const Octet8 x = weights(d + band);
+      for (int c = 0; c < 3; ++c)
+        sum[c] += x * values(c, d);
+    }
+  } else {
+    Octet8 lo[3], mid[3], hi[3];
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = values(c, -8);
+      mid[c] = values(c, 0);
+      hi[c] = values(c, 8);
+    }
+    [&]<int... J>(std::integer_sequence<int, J...>) __attribute__((always_inline)) {
+      (
+          [&] __attribute__((always_inline)) {
+            constexpr int D = J - B;
+            const Octet8 x = weights(J);
+            for (int c = 0; c < 3; ++c)
+              sum[c] += x * shifted<D>(lo[c], mid[c], hi[c]);
+          }(),
+          ...);
+    }
+    (std::make_integer_sequence<int, 2 * B + 1>{});
+  }
+}
+
+// Stage 1 of RingRows on one ring: H = the ring's in-ring block of A times G, by diagonals, 8
+// points at a time. The ring's G is first copied into a buffer of this thread from a cache line,
+// its ends wrapped round (G_{s mod size} at s, for s from -pad to pitch + pad), so that every
+// block of 8, the ring's ends' too, reads its diagonals' values there (band_block), and stores
+// its 8 sums at the ring's H from a cache line (the last block's beyond size into the ring's
+// padding), where stage 2 loads them aligned too. Whichever thread, each point's sum runs over d
+// in ascending order.
 void band_product(const RingRows::Band& r, const double* diagonal, const double* const g[3],
                   double* const h[3]) {
   const std::ptrdiff_t size = r.size, band = r.band;
-  const double* const b = diagonal + r.values + std::size_t(band) * r.size;  // b + d size: B_d
-  const double* const in[3] = {g[0] + r.first, g[1] + r.first, g[2] + r.first};
-  double* const out[3] = {h[0] + r.first, h[1] + r.first, h[2] + r.first};
-  auto one = [&](std::ptrdiff_t s) {
-    double sum[3] = {0.0, 0.0, 0.0};
-    for (std::ptrdiff_t d = -band; d <= band; ++d) {
-      const std::ptrdiff_t j = s + d < 0 ? s + d + size : s + d >= size ? s + d - size : s + d;
-      for (int a = 0; a < 3; ++a)
-        sum[a] += b[d * size + s] * in[a][j];
-    }
-    for (int a = 0; a < 3; ++a)
-      out[a][s] = sum[a];
-  };
-  std::ptrdiff_t s = 0;
-  for (; s < std::min(band, size); ++s)
-    one(s);
-  for (; s + 8 <= size - band; s += 8) {
-    const Packed zero = {0, 0, 0, 0};
-    Packed sum[3][2] = {{zero, zero}, {zero, zero}, {zero, zero}};
-    for (std::ptrdiff_t d = -band; d <= band; ++d) {
-      Packed w0, w1;
-      load_weights(w0, b + d * size + s);
-      load_weights(w1, b + d * size + s + 4);
-      for (int a = 0; a < 3; ++a) {
-        sum[a][0] += w0 * load(in[a] + s + d);
-        sum[a][1] += w1 * load(in[a] + s + d + 4);
-      }
-    }
-    for (int a = 0; a < 3; ++a) {
-      store(out[a] + s, sum[a][0]);
-      store(out[a] + s + 4, sum[a][1]);
-    }
+  const std::size_t pitch = r.pitch();
+  const std::ptrdiff_t pad = std::max<std::ptrdiff_t>(8, (band + 7) / 8 * 8);
+  const std::size_t length = pitch + 2 * std::size_t(pad) + 8;
+  thread_local std::vector<double, LineAligned<double>> buffer;
+  if (buffer.size() < 3 * length) buffer.resize(3 * length);  // grows once, not every step
+  const double* ring[3];
+  for (int c = 0; c < 3; ++c) {
+    double* const out = buffer.data() + std::size_t(c) * length + pad;
+    const double* const in = g[c] + r.first;
+    auto wrapped = [&](std::ptrdiff_t s) {  // G at s mod size (no division: a few a ring)
+      std::ptrdiff_t j = s;
+      while (j < 0)
+        j += size;
+      while (j >= size)
+        j -= size;
+      out[s] = in[j];
+    };
+    for (std::ptrdiff_t s = -pad; s < 0; ++s)
+      wrapped(s);
+    std::memcpy(out, in, std::size_t(size) * sizeof(double));
+    for (std::ptrdiff_t s = size; s < std::ptrdiff_t(pitch) + pad + 8; ++s)
+      wrapped(s);
+    ring[c] = out;
   }
-  for (; s < size; ++s)
-    one(s);
+  const double* const w = diagonal + r.values;
+  for (std::size_t s = 0; s < std::size_t(size); s += 8) {
+    Octet8 sum[3];
+    switch (band) {
+#define RBCFLOW_BAND(B)                          \
+  case B:                                        \
+    band_block<B>(w, pitch, ring, s, band, sum); \
+    break;
+      RBCFLOW_BAND(0)
+      RBCFLOW_BAND(1)
+      RBCFLOW_BAND(2)
+      RBCFLOW_BAND(3)
+      RBCFLOW_BAND(4)
+      RBCFLOW_BAND(5)
+      RBCFLOW_BAND(6)
+      RBCFLOW_BAND(7)
+      RBCFLOW_BAND(8)
+#undef RBCFLOW_BAND
+      default:
+        band_block<-1>(w, pitch, ring, s, band, sum);
+    }
+    for (int c = 0; c < 3; ++c)  // the last block's lanes beyond size into the ring's padding
+      std::memcpy(h[c] + r.h_at + s, &sum[c], sizeof sum[c]);
+  }
 }
 
 // Stage 2 of RingRows on one ring and the update of its points: next = G - (U_0 + A G), A G the
@@ -985,7 +1074,6 @@ void copy_octets(const PointGroups::Ring& r, const double* const g[3], double* c
   }
 }
 
-using Octet8 = double __attribute__((vector_size(64)));
 // total += the sum v of segment Q of an octet's entries permuted to the octet's lanes: lane a
 // (< 4) takes the group's value (a + Q) mod 4, lane 4 + a the value 4 + (a - Q) mod 4
 // (OctetRows). (Vectors by reference: by value, a build without AVX-512 warns of an ABI change.)
@@ -1245,16 +1333,20 @@ WallLoads wall_forcing_loads(const WallForcing& w) {
   for (const ibm::SeparableStencil::Run& r : w.separable.runs)
     l.interpolation +=
         lattice::vectors_8_4_1(r.count + 3) * 5.0 * double(r.line_end - r.line_begin) + r.count;
-  // The two stages as their loops go: 8 points at a time (the sums in registers) or, at a
-  // ring's ends, one at a time. Stage 1: per diagonal, 2 weight vectors and 6 of G for 8 points,
-  // a weight and 3 values of G for one. Stage 2: per term, its ratio and ring and 6 vectors of H
-  // for 8 points (3 values of H for one), and G and U_0 for the update.
+  // The two stages as their loops go. Stage 1 (band_product): the ring's G copied, by component
+  // a vector of 8 each 8 points and its wrapped values one by one; then per block of 8 points a
+  // weight vector a diagonal and, for a band up to 8, 3 vectors of G by component (4 loads a
+  // diagonal beyond). Stage 2, 8 points at a time (the sums in registers) or, at a ring's end,
+  // one at a time: per term, its ratio and ring and 6 vectors of H for 8 points (3 values of H
+  // for one), and G and U_0 for the update.
   const RingRows& rr = w.rings;
   double stages = 0;
   for (const RingRows::Band& b : rr.bands) {
-    const double size = b.size, band = b.band;
-    const double vector = size >= 2 * band ? 8 * std::floor((size - 2 * band) / 8) : 0;
-    stages += (2 * band + 1) * (vector + 4 * (size - vector));
+    const double size = b.size, band = b.band, pitch = double(b.pitch());
+    const double pad = std::max(8.0, 8 * std::ceil(band / 8));
+    const double copy = 3 * (std::ceil(size / 8) + pad + (pitch + pad + 8 - size));
+    const double block = band <= 8 ? 9 + (2 * band + 1) : 4 * (2 * band + 1);
+    stages += copy + pitch / 8 * block;
   }
   for (const RingRows::Ring& r : rr.rings) {
     const double size = r.size, terms = double(r.term_end - r.term_begin);

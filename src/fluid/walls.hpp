@@ -4,7 +4,9 @@
 // no flow (model.md §3).
 #include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <new>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -55,6 +57,24 @@ struct ChunkedRows {
 // v[-reach .. -1] and v[n .. n + reach - 1] = v taken modulo n, for each of the 3 components.
 void extend_cyclic(double* const v[3], std::size_t n, int reach);
 
+// An allocator whose arrays begin at a cache line (64 bytes), for arrays read in vectors of 8
+// doubles from multiples of 8: each such load one line, not two.
+template <class T>
+struct LineAligned {
+  using value_type = T;
+  LineAligned() = default;
+  template <class U>
+  LineAligned(const LineAligned<U>&) {}  // NOLINT(google-explicit-constructor): rebinding
+  T* allocate(std::size_t n) {
+    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t(64)));
+  }
+  void deallocate(T* p, std::size_t) { ::operator delete(p, std::align_val_t(64)); }
+  template <class U>
+  bool operator==(const LineAligned<U>&) const {
+    return true;
+  }
+};
+
 // The rows of A that the stretch of straight pipe around them lets be taken in two stages.
 // There each ring i is the same section at its own x_i, and the nodes that carry no flow do not
 // change with x. The sum over nodes of A_kj = sum W(x - X_k) W(x - X_j) then splits into one
@@ -75,16 +95,18 @@ void extend_cyclic(double* const v[3], std::size_t n, int reach);
 // they are taken 8 or 4 at a time (OctetRows); the rest stay rows of A.
 struct RingRows {
   // Stage 1 on one ring of `size` points from `first`: H_s = sum over d = -band .. band of
-  // B_d[s] G_{(s + d) mod size}, B_d[s] = diagonal[values + (d + band) size + s] (the ring's
-  // in-ring block of A by diagonals; rings with the same block share them).
+  // B_d[s] G_{(s + d) mod size}, B_d[s] = diagonal[values + (d + band) pitch() + s] (the ring's
+  // in-ring block of A by diagonals, each from a cache line, 0 beyond size; rings with the same
+  // block share them), H_s at h[c][h_at + s] (each ring's from a cache line, pitch() long).
   struct Band {
     std::uint32_t first, size;
     std::int32_t band;
-    std::size_t values;
+    std::size_t values, h_at;
+    std::size_t pitch() const { return (std::size_t(size) + 7) / 8 * 8; }
   };
   // Stage 2 on one ring: (A G)_{first + s} = sum over its terms of ratio H_{term.first + s}.
   struct Term {
-    std::uint32_t first;  // the near ring's first point
+    std::uint32_t first;  // the near ring's H (its Band's h_at)
     double ratio;         // r(i, i')
   };
   struct Ring {
@@ -92,13 +114,13 @@ struct RingRows {
     std::size_t term_begin, term_end;
   };
   std::vector<Band> bands;
-  std::vector<double> diagonal;
+  std::vector<double, LineAligned<double>> diagonal;
   std::vector<Ring> rings;
   std::vector<Term> terms;
   std::vector<std::uint32_t> general;  // the rows taken from A (ascending)
   std::size_t a_chunks = 0;            // the chunks of the rows of A still read
   std::size_t a_entries = 0;           // and their entries
-  std::vector<double> h[3];            // H by component
+  std::vector<double, LineAligned<double>> h[3];  // H by component
   // The rows taken in two stages, and their multiply-adds a component: the bands' weights
   // (stage 1) and every row's terms (stage 2).
   std::size_t rows() const {

@@ -232,6 +232,29 @@ TEST(WallForcing, PointSpaceIterationsEqualTheLatticeOnes) {
               difference);
 }
 
+// Stage 1's arrays as band_product reads and writes them in vectors of 8 from a cache line:
+// the diagonals and H from a line, each ring's at a multiple of 8, a diagonal's weights beyond
+// the ring's points 0; each term pointing at its ring's H.
+void expect_bands_on_cache_lines(const fluid::RingRows& r) {
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(r.diagonal.data()) % 64, 0u);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(r.h[c].data()) % 64, 0u);
+  std::vector<std::size_t> h_at;
+  for (const fluid::RingRows::Band& b : r.bands) {
+    EXPECT_EQ(b.pitch() % 8, 0u);
+    EXPECT_GE(b.pitch(), b.size);
+    EXPECT_LT(b.pitch(), b.size + 8);
+    EXPECT_EQ(b.values % 8, 0u);
+    EXPECT_EQ(b.h_at % 8, 0u);
+    h_at.push_back(b.h_at);
+    for (std::size_t d = 0; d < 2 * std::size_t(b.band) + 1; ++d)
+      for (std::size_t s = b.size; s < b.pitch(); ++s)
+        EXPECT_EQ(r.diagonal[b.values + d * b.pitch() + s], 0.0);
+  }
+  for (const fluid::RingRows::Term& t : r.terms)
+    EXPECT_NE(std::find(h_at.begin(), h_at.end(), t.first), h_at.end());
+}
+
 // A straight pipe: every ring in two stages (stage 1 by diagonals of the in-ring block, stage 2
 // over the near rings), for a circular and a square section, and the same forcing as on the
 // lattice. The ratios r(i, i') follow from the 1-D kernel, w = 1/4, 1/2, 1/4 at integer x: r = 1
@@ -286,7 +309,8 @@ TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
     const double expected[5] = {1.0 / 6.0, 2.0 / 3.0, 1.0, 2.0 / 3.0, 1.0 / 6.0};
     for (std::size_t t = 0; t < 5; ++t)
       EXPECT_NEAR(r.terms[t].ratio, expected[t], 1e-15);
-    EXPECT_EQ(r.diagonal.size(), (2 * std::size_t(r.bands[0].band) + 1) * r.bands[0].size);
+    EXPECT_EQ(r.diagonal.size(), (2 * std::size_t(r.bands[0].band) + 1) * r.bands[0].pitch());
+    expect_bands_on_cache_lines(r);
     // The rings at x = 1 .. 9 in runs (those at 0, 10 and 11 reach across the periodic x
     // boundary); the nodes at x = 2 .. 8, which only they reach, in stretches of 7 along x.
     EXPECT_EQ(w.separable.run_index.size(), w.stencil.points * 9 / 12);
@@ -296,6 +320,30 @@ TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
     double seconds = 0;
     EXPECT_LT(relative_difference(w, box, &seconds), kPointSpace);
   }
+}
+
+// Stage 1 for every band: rings of 24 points (band 3 or so) and of 80 on a ring 11 across (0.43
+// apart: band 9 and more, beyond band_block's shuffles of three vectors), each the lattice's
+// forcing.
+TEST(WallForcing, StageOneGivesTheLatticeIterationsForEveryBand) {
+  int widest = 0;
+  for (int per_ring : {24, 80}) {
+    geometry::Pipe pipe;
+    pipe.size = 11;
+    pipe.cy = pipe.cz = 8.5;
+    pipe.period = 12;
+    fluid::Box box(12, 18, 18, fluid::Face::wall, fluid::Face::wall);
+    box.set_dead(fluid::dead_nodes(box, pipe));
+    const geometry::WallPoints points = geometry::make_wall_points(pipe, per_ring, 1.0);
+    fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+    EXPECT_EQ(w.rings.rows(), w.stencil.points);
+    expect_bands_on_cache_lines(w.rings);
+    for (const fluid::RingRows::Band& b : w.rings.bands)
+      widest = std::max(widest, int(b.band));
+    double seconds = 0;
+    EXPECT_LT(relative_difference(w, box, &seconds), kPointSpace) << per_ring << " a ring";
+  }
+  EXPECT_GT(widest, 8);
 }
 
 // A constriction a thousand times too shallow to change the rings' point counts: its rings
