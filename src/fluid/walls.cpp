@@ -894,13 +894,14 @@ using Octet8 = double __attribute__((vector_size(64)));
 // Lanes s + D .. s + D + 7 (|D| <= 8) of a row held in three vectors from s - 8, s and s + 8.
 // (Vectors by reference: by value, a build without AVX-512 warns of an ABI change.)
 template <int D>
-RBCFLOW_WALL_INLINE Octet8 shifted(const Octet8& lo, const Octet8& mid, const Octet8& hi) {
+RBCFLOW_WALL_INLINE void shifted(Octet8& out, const Octet8& lo, const Octet8& mid,
+                                 const Octet8& hi) {
   static_assert(D >= -8 && D <= 8);
   if constexpr (D >= 0)
-    return __builtin_shufflevector(mid, hi, D, D + 1, D + 2, D + 3, D + 4, D + 5, D + 6, D + 7);
+    out = __builtin_shufflevector(mid, hi, D, D + 1, D + 2, D + 3, D + 4, D + 5, D + 6, D + 7);
   else
-    return __builtin_shufflevector(lo, mid, 8 + D, 9 + D, 10 + D, 11 + D, 12 + D, 13 + D, 14 + D,
-                                   15 + D);
+    out = __builtin_shufflevector(lo, mid, 8 + D, 9 + D, 10 + D, 11 + D, 12 + D, 13 + D, 14 + D,
+                                  15 + D);
 }
 
 // H at points s .. s + 7 of a ring by Band's diagonals from its weights w (B_{-B}'s lanes s on,
@@ -912,41 +913,43 @@ RBCFLOW_WALL_INLINE Octet8 shifted(const Octet8& lo, const Octet8& mid, const Oc
 template <int B>
 RBCFLOW_WALL_INLINE void band_block(const double* w, std::size_t pitch, const double* const ring[3],
                                     std::size_t s, std::ptrdiff_t band, Octet8 (&sum)[3]) {
-  auto weights = [&](std::ptrdiff_t j) __attribute__((always_inline)) {
-    Octet8 x;
+  auto weights = [&](Octet8 & x, std::ptrdiff_t j) __attribute__((always_inline)) {
     std::memcpy(&x, w + std::size_t(j) * pitch + s, sizeof x);
 #ifdef __AVX512F__
     asm("" : "+v"(x));  // one load for the three components' FMAs (as load_weights)
 #endif
-    return x;
   };
-  auto values = [&](int c, std::ptrdiff_t d) __attribute__((always_inline)) {
-    Octet8 x;
+  auto values = [&](Octet8 & x, int c, std::ptrdiff_t d) __attribute__((always_inline)) {
     std::memcpy(&x, ring[c] + std::ptrdiff_t(s) + d, sizeof x);
-    return x;
   };
   for (int c = 0; c < 3; ++c)
     sum[c] = Octet8{};
   if constexpr (B < 0) {  // any band
     for (std::ptrdiff_t d = -band; d <= band; ++d) {
-      const Octet8 x = weights(d + band);
-      for (int c = 0; c < 3; ++c)
-        sum[c] += x * values(c, d);
+      Octet8 x, v;
+      weights(x, d + band);
+      for (int c = 0; c < 3; ++c) {
+        values(v, c, d);
+        sum[c] += x * v;
+      }
     }
   } else {
     Octet8 lo[3], mid[3], hi[3];
     for (int c = 0; c < 3; ++c) {
-      lo[c] = values(c, -8);
-      mid[c] = values(c, 0);
-      hi[c] = values(c, 8);
+      values(lo[c], c, -8);
+      values(mid[c], c, 0);
+      values(hi[c], c, 8);
     }
     [&]<int... J>(std::integer_sequence<int, J...>) __attribute__((always_inline)) {
       (
           [&] __attribute__((always_inline)) {
             constexpr int D = J - B;
-            const Octet8 x = weights(J);
-            for (int c = 0; c < 3; ++c)
-              sum[c] += x * shifted<D>(lo[c], mid[c], hi[c]);
+            Octet8 x, v;
+            weights(x, J);
+            for (int c = 0; c < 3; ++c) {
+              shifted<D>(v, lo[c], mid[c], hi[c]);
+              sum[c] += x * v;
+            }
           }(),
           ...);
     }
