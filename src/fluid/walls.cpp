@@ -316,7 +316,7 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     if (!needs_band[std::size_t(i)]) continue;
     const std::size_t first = first_of(i), size = size_of(i);
     const int b = band[std::size_t(i)];
-    const RingRows::Band placed{std::uint32_t(first), std::uint32_t(size), b, 0, h_length};
+    RingRows::Band placed{std::uint32_t(first), std::uint32_t(size), b, 0, h_length};
     values.assign((2 * std::size_t(b) + 1) * placed.pitch(), 0.0);
     for (std::size_t s = 0; s < size; ++s)
       for (std::size_t e = a.begin[first + s]; e < a.begin[first + s + 1]; ++e) {
@@ -328,7 +328,8 @@ void build_ring_rows(WallForcing& w, const geometry::WallPoints& p, const Sparse
     std::string key(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
     const auto [at, added] = seen.emplace(std::move(key), rr.diagonal.size());
     if (added) rr.diagonal.insert(rr.diagonal.end(), values.begin(), values.end());
-    rr.bands.push_back({std::uint32_t(first), std::uint32_t(size), b, at->second, h_length});
+    placed.values = at->second;
+    rr.bands.push_back(placed);
     h_at[first] = std::uint32_t(h_length);
     h_length += placed.pitch();
   }
@@ -992,28 +993,31 @@ void band_product(const RingRows::Band& r, const double* diagonal, const double*
     ring[c] = out;
   }
   const double* const w = diagonal + r.values;
-  for (std::size_t s = 0; s < std::size_t(size); s += 8) {
-    Octet8 sum[3];
-    switch (band) {
-#define RBCFLOW_BAND(B)                          \
-  case B:                                        \
-    band_block<B>(w, pitch, ring, s, band, sum); \
-    break;
-      RBCFLOW_BAND(0)
-      RBCFLOW_BAND(1)
-      RBCFLOW_BAND(2)
-      RBCFLOW_BAND(3)
-      RBCFLOW_BAND(4)
-      RBCFLOW_BAND(5)
-      RBCFLOW_BAND(6)
-      RBCFLOW_BAND(7)
-      RBCFLOW_BAND(8)
-#undef RBCFLOW_BAND
-      default:
-        band_block<-1>(w, pitch, ring, s, band, sum);
+  auto blocks = [&](auto bc) __attribute__((always_inline)) {  // the band's loop, chosen once
+    for (std::size_t s = 0; s < std::size_t(size); s += 8) {
+      Octet8 sum[3];
+      band_block<decltype(bc)::value>(w, pitch, ring, s, band, sum);
+      for (int c = 0; c < 3; ++c)  // the last block's lanes beyond size into the ring's padding
+        std::memcpy(h[c] + r.h_at + s, &sum[c], sizeof sum[c]);
     }
-    for (int c = 0; c < 3; ++c)  // the last block's lanes beyond size into the ring's padding
-      std::memcpy(h[c] + r.h_at + s, &sum[c], sizeof sum[c]);
+  };
+  switch (band) {
+#define RBCFLOW_BAND(B)                       \
+  case B:                                     \
+    blocks(std::integral_constant<int, B>{}); \
+    break;
+    RBCFLOW_BAND(0)
+    RBCFLOW_BAND(1)
+    RBCFLOW_BAND(2)
+    RBCFLOW_BAND(3)
+    RBCFLOW_BAND(4)
+    RBCFLOW_BAND(5)
+    RBCFLOW_BAND(6)
+    RBCFLOW_BAND(7)
+    RBCFLOW_BAND(8)
+#undef RBCFLOW_BAND
+    default:
+      blocks(std::integral_constant<int, -1>{});
   }
 }
 

@@ -99,6 +99,20 @@ SmallPipe small_constricted_pipe() {
   return c;
 }
 
+// A straight pipe 11 across in a box of 12 x 18 x 18 nodes, centred between nodes, its rings of
+// per_ring points (0: by the spacing, 1).
+SmallPipe small_straight_pipe(geometry::PipeShape shape, int per_ring) {
+  SmallPipe c;
+  c.pipe.shape = shape;
+  c.pipe.size = 11;
+  c.pipe.cy = c.pipe.cz = 8.5;
+  c.pipe.period = 12;
+  c.box = fluid::Box(12, 18, 18, fluid::Face::wall, fluid::Face::wall);
+  c.box.set_dead(fluid::dead_nodes(c.box, c.pipe));
+  c.points = geometry::make_wall_points(c.pipe, per_ring, 1.0);
+  return c;
+}
+
 // The rows of A: each taken once, in two stages, as a row or in an octet's lane (a half octet's
 // 4 beyond not counted); lanes 1 and 5 the rows their place gives. Returns the octets of 8.
 std::size_t expect_octets_cover_their_rows_once(const fluid::WallForcing& w) {
@@ -292,15 +306,9 @@ TEST(WallForcing, FluxCorrectionKeepsTheSpreadForceAtEachNode) {
 
 TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
   for (geometry::PipeShape shape : {geometry::PipeShape::circular, geometry::PipeShape::square}) {
-    geometry::Pipe pipe;
-    pipe.shape = shape;
-    pipe.size = 11;
-    pipe.cy = pipe.cz = 8.5;
-    pipe.period = 12;
-    fluid::Box box(12, 18, 18, fluid::Face::wall, fluid::Face::wall);
-    box.set_dead(fluid::dead_nodes(box, pipe));
-    const geometry::WallPoints points = geometry::make_wall_points(pipe, 0, 1.0);
-    fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+    const SmallPipe c = small_straight_pipe(shape, 0);
+    const fluid::Box& box = c.box;
+    fluid::WallForcing w = fluid::make_wall_forcing(box, c.points, 6);
     const fluid::RingRows& r = w.rings;
     EXPECT_EQ(r.rows(), w.stencil.points);
     EXPECT_TRUE(r.general.empty());
@@ -326,24 +334,21 @@ TEST(WallForcing, StraightPipesRingsTakeTwoStagesAndGiveTheLatticeIterations) {
 // apart: band 9 and more, beyond band_block's shuffles of three vectors), each the lattice's
 // forcing.
 TEST(WallForcing, StageOneGivesTheLatticeIterationsForEveryBand) {
-  int widest = 0;
+  int narrowest = 100, widest = 0;
   for (int per_ring : {24, 80}) {
-    geometry::Pipe pipe;
-    pipe.size = 11;
-    pipe.cy = pipe.cz = 8.5;
-    pipe.period = 12;
-    fluid::Box box(12, 18, 18, fluid::Face::wall, fluid::Face::wall);
-    box.set_dead(fluid::dead_nodes(box, pipe));
-    const geometry::WallPoints points = geometry::make_wall_points(pipe, per_ring, 1.0);
-    fluid::WallForcing w = fluid::make_wall_forcing(box, points, 6);
+    SmallPipe c = small_straight_pipe(geometry::PipeShape::circular, per_ring);
+    fluid::WallForcing w = fluid::make_wall_forcing(c.box, c.points, 6);
     EXPECT_EQ(w.rings.rows(), w.stencil.points);
     expect_bands_on_cache_lines(w.rings);
-    for (const fluid::RingRows::Band& b : w.rings.bands)
+    for (const fluid::RingRows::Band& b : w.rings.bands) {
+      narrowest = std::min(narrowest, int(b.band));
       widest = std::max(widest, int(b.band));
+    }
     double seconds = 0;
-    EXPECT_LT(relative_difference(w, box, &seconds), kPointSpace) << per_ring << " a ring";
+    EXPECT_LT(relative_difference(w, c.box, &seconds), kPointSpace) << per_ring << " a ring";
   }
-  EXPECT_GT(widest, 8);
+  EXPECT_LE(narrowest, 8);  // band_block's shuffles
+  EXPECT_GT(widest, 8);     // its loads at s + d
 }
 
 // A constriction a thousand times too shallow to change the rings' point counts: its rings
