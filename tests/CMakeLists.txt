@@ -52,7 +52,8 @@ set_tests_properties(cli.version cli.bad_case_exit_2 cli.check_first_case cli.me
                      cli.mesh_bad_shape_exit_2 PROPERTIES LABELS unit)
 # rbcflow bench on a small box: the table and the JSON line last; a bad size is bad input. The
 # wall forcing runs slower than its bound (its loads at the rate of loads: a fraction of 0.x on a
-# quiet machine): a load count or a probe wrong by a large factor would put it above 2. (1.05
+# quiet machine), and so do the cell and its membrane forces (their flops or loads, of the
+# threads each part runs on): a count or a probe wrong by a large factor would put it above 2. (1.05
 # seen with a build running beside the tests, which slowed the probe by half; not checked under
 # the sanitizers, whose checks on every load slow the probe more than the kernels.)
 add_test(NAME cli.bench_small COMMAND rbcflow bench --size 32,24,24 --steps 2 --threads 1)
@@ -62,7 +63,7 @@ else()
   set(bench_walls_fraction "[01]\\.[0-9]+")
 endif()
 set_tests_properties(cli.bench_small PROPERTIES LABELS unit
-                     PASS_REGULAR_EXPRESSION "\"cell_stencil_builds\":[0-9]+,.*\"fraction_of_bound_walls\":${bench_walls_fraction},\"fraction_of_streams_fluid\":[0-9.]*[1-9][0-9.e+-]*,.*\"loads_per_ns\":[0-9.e+-]+,.*\"mlups_fluid\":[0-9.e+]+,.*\"mlups_total\":[0-9.e+]+,.*\"ms_streams_collide\":[0-9.]*[1-9][0-9.e+-]*,\"ms_streams_derivatives\":[0-9.]*[1-9][0-9.e+-]*,\"ms_streams_viscous\":[0-9.]*[1-9][0-9.e+-]*,.*\"ms_walls_correction\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_interpolation\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_iterations\":[0-9.]*[1-9][0-9.e+-]*,.*\"statistic\":\"median of the steps\".*\"threads\":1")
+                     PASS_REGULAR_EXPRESSION "\"cell_stencil_builds\":[0-9]+,.*\"fraction_of_bound_cells\":${bench_walls_fraction},\"fraction_of_bound_fluid\":[0-9.e+-]+,\"fraction_of_bound_membrane\":${bench_walls_fraction},\"fraction_of_bound_walls\":${bench_walls_fraction},\"fraction_of_streams_fluid\":[0-9.]*[1-9][0-9.e+-]*,.*\"loads_per_ns\":[0-9.e+-]+,.*\"mlups_fluid\":[0-9.e+]+,.*\"mlups_total\":[0-9.e+]+,.*\"ms_cell_forces\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_interpolation\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_move\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_spread\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_stencil\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cells\":[0-9.]*[1-9][0-9.e+-]*,.*\"ms_streams_collide\":[0-9.]*[1-9][0-9.e+-]*,\"ms_streams_derivatives\":[0-9.]*[1-9][0-9.e+-]*,\"ms_streams_viscous\":[0-9.]*[1-9][0-9.e+-]*,.*\"ms_walls_correction\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_interpolation\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_iterations\":[0-9.]*[1-9][0-9.e+-]*,.*\"statistic\":\"median of the steps\".*\"threads\":1")
 # On 2 threads it also times the fluid step on 1 and 2 threads in turn (item 5's scaling).
 add_test(NAME cli.bench_two_threads COMMAND rbcflow bench --size 32,24,24 --steps 2 --threads 2)
 set_tests_properties(cli.bench_two_threads PROPERTIES LABELS unit

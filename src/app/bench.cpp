@@ -68,12 +68,15 @@ struct Phase {
   double bytes = 0;    // per step (0: not modelled)
   double flops = 0;    // per step
   double loads = 0;    // per step: load instructions, for a phase bounded by its loads
+  double share = 1;    // of the machine's threads it runs on (1 / threads: one thread)
+  double given_bound = 0;  // seconds: the bound of a phase of parts, from theirs
   double mlups() const { return nodes / seconds / 1e6; }
   // The bytes at the memory's bandwidth (not for a phase in cache: loads > 0), the flops at the
-  // FMA peak, the loads at the rate of loads from L1: the largest.
+  // FMA peak, the loads at the rate of loads from L1, of its share of the threads: the largest.
   double bound_seconds(const Machine& m) const {
+    if (given_bound > 0) return given_bound;
     const double memory = loads > 0 ? 0.0 : bytes / (m.bandwidth.triad_gbs * 1e9);
-    return std::max({memory, flops / (m.fma_gflops * 1e9), loads / m.loads_per_s});
+    return std::max({memory, flops / (m.fma_gflops * 1e9), loads / m.loads_per_s}) / share;
   }
 };
 
@@ -237,6 +240,8 @@ struct PipeTimes {
   double chunks = 0;           // the products' chunks of 4 (all iterations), and the spread's,
                                // an octet's entry counted as 204 / 132 of one
   fluid::WallLoads wall_loads;
+  coupling::Membranes::Times cell_parts;  // the medians of the cell's parts
+  coupling::CellWork cell_work;
   // The rows of A by how they are taken: in two stages, in octets of 8 rows and of 4, as rows.
   std::size_t rows_two_stage = 0, octets_of_8 = 0, octets_of_4 = 0, rows_general = 0;
   std::size_t spread_nodes = 0, node_octets = 0;  // the spread's nodes, and those in octets
@@ -251,7 +256,7 @@ PipeTimes time_pipe(const BenchOptions& o) {
     time_step(sim);
   PipeTimes r;
   const long builds_before = sim.membranes.stencil_builds;
-  std::vector<double> fluid, walls, cells, total, wall_parts[3];
+  std::vector<double> fluid, walls, cells, total, wall_parts[3], cell_parts[5];
   for (long s = 0; s < o.steps; ++s) {
     StepTimes t;
     const auto t0 = clock_type::now();
@@ -260,6 +265,9 @@ PipeTimes time_pipe(const BenchOptions& o) {
     fluid.push_back(t.fluid);
     walls.push_back(t.walls);
     cells.push_back(t.cells);
+    const coupling::Membranes::Times& ct = sim.membranes.last_times;
+    for (int k = 0; const double p : {ct.forces, ct.stencil, ct.spread, ct.interpolation, ct.move})
+      cell_parts[k++].push_back(p);
     if (!sim.walls) continue;
     wall_parts[0].push_back(sim.walls->last_times.interpolation);
     wall_parts[1].push_back(sim.walls->last_times.iterations);
@@ -268,6 +276,10 @@ PipeTimes time_pipe(const BenchOptions& o) {
   r.stencil_builds = sim.membranes.stencil_builds - builds_before;
   r.total = perf::median(total);
   r.t = {perf::median(fluid), perf::median(walls), perf::median(cells)};
+  r.cell_parts = {perf::median(cell_parts[0]), perf::median(cell_parts[1]),
+                  perf::median(cell_parts[2]), perf::median(cell_parts[3]),
+                  perf::median(cell_parts[4])};
+  r.cell_work = coupling::cell_work(sim.membranes);
   if (sim.walls) {
     r.walls = {perf::median(wall_parts[0]), perf::median(wall_parts[1]),
                perf::median(wall_parts[2])};
@@ -394,8 +406,38 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
        pipe.wall_loads.correction}};
   for (const Phase& p : wall_parts)
     phases.push_back(p);
-  phases.push_back({"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells,
-                    pipe.nodes, 0, 0});
+  // The cell's parts (coupling::Membranes::Times), each bounded by its flops at the FMA peak or
+  // its loads at the rate of loads (coupling::cell_work), of the threads it runs on: the forces
+  // and the stencil one each, side by side (in turn on one thread), the spread and the
+  // interpolation all (ibm::spread, ibm::interpolate), the move one. The phase's bound is theirs
+  // in that order.
+  const coupling::CellWork& cw = pipe.cell_work;
+  const coupling::Membranes::Times& ct = pipe.cell_parts;
+  const double one = 1.0 / threads;
+  const auto part = [](const char* name, double seconds, const membrane::Work& w, double share) {
+    Phase p{name, seconds, 0, 0, w.flops, w.loads};
+    p.share = share;
+    return p;
+  };
+  const Phase cell_parts[5] = {
+      part("cell, part: membrane forces (Eq. 3; one thread)", ct.forces, cw.forces, one),
+      part("cell, part: the stencil's weights (Eq. 18; one thread, beside the forces)", ct.stencil,
+           cw.stencil, one),
+      part("cell, part: spread of F to the nodes", ct.spread, cw.spread, 1),
+      part("cell, part: interpolation of u and V + F at the vertices", ct.interpolation,
+           cw.interpolation, 1),
+      part("cell, part: moving the vertices (Eq. 25; one thread)", ct.move, cw.move, one)};
+  double part_bound[5];
+  for (int k = 0; k < 5; ++k)
+    part_bound[k] = cell_parts[k].bound_seconds(m);
+  Phase cell{"pipe + cell: cell (forces, spreading, interpolation)", pipe.t.cells, pipe.nodes, 0,
+             0};
+  cell.given_bound =
+      (threads >= 2 ? std::max(part_bound[0], part_bound[1]) : part_bound[0] + part_bound[1]) +
+      part_bound[2] + part_bound[3] + part_bound[4];
+  phases.push_back(cell);
+  for (const Phase& p : cell_parts)
+    phases.push_back(p);
   phases.push_back({"pipe + cell: whole step", pipe.total, pipe.nodes, 0, 0});
 
   out << "\nms/step: the median over the steps of each phase\n"
@@ -403,11 +445,12 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
          "|---|---|---|---|---|---|---|\n";
   for (const Phase& p : phases) {
     const double b = p.bound_seconds(m);
-    out << "| " << p.name << " | " << fixed(p.seconds * 1e3, 2) << " | "
-        << (p.nodes > 0 ? fixed(p.mlups(), 1) : "-")
-        << " | " << (p.bytes > 0 ? fixed(p.bytes / p.seconds / 1e9, 1) : "-") << " | "
+    const int digits = p.seconds < 1e-4 ? 4 : 2;  // the cell's parts: tens of microseconds
+    out << "| " << p.name << " | " << fixed(p.seconds * 1e3, digits) << " | "
+        << (p.nodes > 0 ? fixed(p.mlups(), 1) : "-") << " | "
+        << (p.bytes > 0 ? fixed(p.bytes / p.seconds / 1e9, 1) : "-") << " | "
         << (p.flops > 0 ? fixed(p.flops / p.seconds / 1e9, 1) : "-") << " | "
-        << (b > 0 ? fixed(b * 1e3, 2) : "-") << " | "
+        << (b > 0 ? fixed(b * 1e3, digits) : "-") << " | "
         << (b > 0 ? fixed(100 * b / p.seconds, 0) + " %" : "-") << " |\n";
   }
   // Each pass against its own streams (perf::stream_fields): how near it runs to the time the
@@ -486,6 +529,13 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
   j["ms_walls_iterations"] = 1e3 * pipe.walls.iterations;
   j["ms_walls_correction"] = 1e3 * pipe.walls.correction;
   j["ms_cells"] = 1e3 * pipe.t.cells;
+  j["ms_cell_forces"] = 1e3 * ct.forces;
+  j["ms_cell_stencil"] = 1e3 * ct.stencil;
+  j["ms_cell_spread"] = 1e3 * ct.spread;
+  j["ms_cell_interpolation"] = 1e3 * ct.interpolation;
+  j["ms_cell_move"] = 1e3 * ct.move;
+  j["fraction_of_bound_cells"] = cell.bound_seconds(m) / cell.seconds;
+  j["fraction_of_bound_membrane"] = part_bound[0] / ct.forces;
   j["fraction_of_bound_fluid"] = fluid_total.bound_seconds(m) / fluid_total.seconds;
   j["ms_streams_derivatives"] = 1e3 * fluid_times.streams[0].seconds;
   j["ms_streams_viscous"] = 1e3 * fluid_times.streams[1].seconds;

@@ -1,6 +1,7 @@
 #include "coupling/coupling.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <exception>
 
@@ -20,6 +21,11 @@ Cell make_cell(membrane::Mesh mesh, std::vector<Vec3> x0, const membrane::Moduli
 }
 
 namespace {
+
+using clock_type = std::chrono::steady_clock;
+double seconds_since(clock_type::time_point t) {
+  return std::chrono::duration<double>(clock_type::now() - t).count();
+}
 
 // The vertices of all cells as three coordinate arrays, cell after cell.
 void gather(const Membranes& m, std::vector<double> (&xyz)[3]) {
@@ -80,7 +86,10 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   const fluid::Box& box = fluid.box;
   std::vector<double>(&xyz)[3] = m.work_x;
   std::vector<double>(&f)[3] = m.work_f;
+  Membranes::Times& times = m.last_times;
+  const auto t0 = clock_type::now();
   gather(m, xyz);
+  const double gathered = seconds_since(t0);
   // The forces (Eq. 3) and the stencil's weights side by side (19 and 16 us a step of the paper's
   // cell, one after the other). Where every vertex reaches the nodes it reached at the last
   // step, with a nonzero weight on each (it has stayed in its lattice cell), only the weights
@@ -90,6 +99,7 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   bool updated = false;
   side_by_side(
       [&] {
+        const auto t = clock_type::now();
         for (std::vector<double>& v : f)
           v.clear();
         for (Cell& c : m.cells) {
@@ -100,12 +110,20 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
             f[2].push_back(F.z);
           }
         }
+        times.forces = seconds_since(t);
       },
       [&] {
+        const auto t = clock_type::now();
         updated = ibm::update_stencil_weights(fluid::ibm_grid(box), xyz[0], xyz[1], xyz[2],
                                               ibm::Kernel::trilinear, m.stencil);
+        times.stencil = gathered + seconds_since(t);
       });
-  if (!updated) build_stencil_and_flags(m, box, xyz);
+  if (!updated) {
+    const auto t = clock_type::now();
+    build_stencil_and_flags(m, box, xyz);
+    times.stencil += seconds_since(t);
+  }
+  const auto t1 = clock_type::now();
   fluid::NodeForces& out = fluid.membrane;
   out.flagged = m.flagged;
   out.nodes = m.stencil.nodes;
@@ -115,6 +133,7 @@ void spread_membrane_forces(Membranes& m, fluid::Fluid& fluid) {
   ibm::spread(m.stencil, {{f[0].data(), f[1].data(), f[2].data()}},
               {{out.fx.data(), out.fy.data(), out.fz.data()}});
   out.viscosity = m.viscosity;
+  times.spread = seconds_since(t1);
 }
 
 void flagged_nodes(const Membranes& m, const fluid::Box& box, std::vector<std::size_t>& flagged) {
@@ -159,6 +178,7 @@ void set_velocities(Membranes& m) {
 }  // namespace
 
 void interpolate_velocity(Membranes& m, const fluid::Fields& f) {
+  const auto t = clock_type::now();
   std::vector<double>(&u)[3] = m.work_u;
   for (auto& c : u)
     c.resize(m.stencil.points);
@@ -166,11 +186,13 @@ void interpolate_velocity(Membranes& m, const fluid::Fields& f) {
                    {{u[0].data(), u[1].data(), u[2].data()}});
   sum_over_ranks(m, u);
   set_velocities(m);
+  m.last_times.interpolation = seconds_since(t);
 }
 
 void interpolate_velocity(Membranes& m, const fluid::Fields& f, const fluid::Derived& d,
                           const std::array<double, 3>& body_force, double alpha) {
   if (alpha == 0.0) return interpolate_velocity(m, f);
+  const auto t = clock_type::now();
   std::vector<double>(&u)[3] = m.work_u;
   std::vector<double>(&v)[3] = m.work_v;  // sum of (V + F) W
   for (auto& c : u)
@@ -187,6 +209,7 @@ void interpolate_velocity(Membranes& m, const fluid::Fields& f, const fluid::Der
     for (int a = 0; a < 3; ++a)
       u[a][k] += alpha * (body_force[std::size_t(a)] + v[a][k]);
   set_velocities(m);
+  m.last_times.interpolation = seconds_since(t);
 }
 
 double conserve_volume(Membranes& m) {
@@ -224,9 +247,34 @@ double conserve_volume(Membranes& m) {
 }
 
 void move_vertices(Membranes& m) {
+  const auto t = clock_type::now();
   for (Cell& c : m.cells)
     for (std::size_t j = 0; j < c.x.size(); ++j)
       c.x[j] += c.velocity[j];  // Eq. 25
+  m.last_times.move = seconds_since(t);
+}
+
+CellWork cell_work(const Membranes& m) {
+  const ibm::Stencil& s = m.stencil;
+  const double v = double(s.points), e = double(s.point_node.size()), n = double(s.nodes.size());
+  CellWork w;
+  for (const Cell& c : m.cells)
+    w.forces += membrane::force_work(c.mesh, c.elasticity);
+  w.forces.loads += 3 * v;  // the forces copied into work_f
+  // The positions gathered (3 loads a vertex), then update_stencil_weights (a trilinear kernel):
+  // per vertex its position (3), point_begin (1), 2 weights an axis (15 flops: the floor, and
+  // a difference and 1 - |r| a weight) and their products at its 8 nodes (16); per entry its
+  // node and whether it is dead, and then its node-ordered copy (node_entry, point_weight).
+  w.stencil = {31 * v, 7 * v + 4 * e};
+  // ibm::spread: per entry its point, weight and 3 forces, 3 FMAs; per node its range (2) and
+  // the two partial sums' adds (3); the nodes and the flagged nodes copied into NodeForces.
+  w.spread = {6 * e + 3 * n, 5 * e + 3 * n + double(m.flagged.size())};
+  // Two ibm::interpolate (u, then V + F): per entry its node, weight and 3 values, 3 FMAs; per
+  // vertex its range (2) each; then u + alpha (body force + V) (9 flops, 6 loads) and the
+  // vertices' velocities set (3 loads).
+  w.interpolation = {12 * e + 9 * v, 10 * e + 13 * v};
+  w.move = {3 * v, 6 * v};  // Eq. 25: X and U_j, 3 adds
+  return w;
 }
 
 namespace {

@@ -45,7 +45,21 @@ struct Membranes {
   // their storage is reused.
   std::vector<double> work_x[3], work_f[3], work_u[3], work_v[3];
   std::vector<Vec3> work_moved, work_gradient, work_change;
+  // The last step's parts in seconds, each timed on the thread that ran it (rbcflow bench):
+  // the forces (Eq. 3) and the stencil (its weights updated, or built) run side by side.
+  struct Times {
+    double forces = 0, stencil = 0, spread = 0, interpolation = 0, move = 0;
+  };
+  Times last_times;
 };
+
+// The work of a step's parts (Membranes::Times but the volume's correction) for the stencil the
+// last step built, counted from their code, for rbcflow bench's bounds. As membrane::Work:
+// flops as written, an FMA 2; load instructions, stores not counted.
+struct CellWork {
+  membrane::Work forces, stencil, spread, interpolation, move;
+};
+CellWork cell_work(const Membranes& m);
 
 // Step 1 of model.md §5: F_j(t) at X(t) for every cell, spread to the 8 corners of the lattice
 // cell holding each vertex (fluid.membrane: the force conserved exactly), and those corners

@@ -220,6 +220,40 @@ Energy compute_forces(const Mesh& mesh, const Elasticity& el, std::span<const Ve
   return evaluate(mesh, el, x, force, with_nonzero_modulus(el.moduli));
 }
 
+Work force_work(const Mesh& mesh, const Elasticity& el) {
+  const Selection on = with_nonzero_modulus(el.moduli);
+  const double v = mesh.vertex_count(), t = double(mesh.triangles.size()),
+               m = double(mesh.edges.size());
+  Work w;
+  // A centroid: 3 adds and 3 loads a vertex (and 3 divides).
+  const Work centroid{3 * v + 3, 3 * v};
+  // area(): per triangle two edges (6), their cross product (9), its norm (6) and the sum (1);
+  // 3 indices and 3 positions.
+  if (on.global_area) w += {22 * t, 12 * t};
+  // volume(): its centroid, then per triangle 3 positions less it (9), a cross and a dot
+  // product (14) and the sum (1).
+  if (on.volume) {
+    w += centroid;
+    w += {24 * t, 12 * t};
+  }
+  if (on.local_area || on.global_area || on.volume) {
+    // The triangles' pass: its centroid; per triangle n2 (15), the three positions less the
+    // centroid (9), A_e (7), n / 2 (4) and per vertex 33 (two cross products, their factors,
+    // their sum and the force's update); 3 indices, 3 positions, 3 forces; with the local area,
+    // its strain, energy and factor (9) from A_e0 (1 load).
+    w += centroid;
+    w += {134 * t, 21 * t};
+    if (on.local_area) w += {9 * t, t};
+  }
+  // Per edge, the spring (27: its vector, length, strain, energy, force and the two updates;
+  // loads: 2 indices, 2 positions, l_m0, K_m, 2 forces) and the hinge (149: two normals, the
+  // angle, its gradient at 4 vertices and the 4 updates; loads: 4 indices, 4 positions,
+  // theta0, 4 forces).
+  if (on.stretch) w += {27 * m, 16 * m};
+  if (on.bending) w += {149 * m, 29 * m};
+  return w;
+}
+
 double add_term_forces(Term t, const Mesh& mesh, const Elasticity& el, std::span<const Vec3> x,
                        std::span<Vec3> force) {
   return evaluate(mesh, el, x, force, only(t)).of(t);

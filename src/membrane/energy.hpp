@@ -60,6 +60,21 @@ Energy compute_forces(const Mesh& mesh, const Elasticity& el, std::span<const Ve
 double add_term_forces(Term t, const Mesh& mesh, const Elasticity& el, std::span<const Vec3> x,
                        std::span<Vec3> force);
 
+// The work of compute_forces for the terms el's moduli switch on, counted from its code (per
+// triangle, edge and vertex), for rbcflow bench's bound of the membrane forces: flops are the
+// adds, subtractions, multiplies, divides, square roots and negations as written (an FMA 2, a
+// cross product 9, a dot 5, a norm 6, atan2 1), loads the load instructions (a position 3, a
+// force added to 3, an index or a reference value 1; stores not counted).
+struct Work {
+  double flops = 0.0, loads = 0.0;
+  Work& operator+=(const Work& b) {
+    flops += b.flops;
+    loads += b.loads;
+    return *this;
+  }
+};
+Work force_work(const Mesh& mesh, const Elasticity& el);
+
 Energy energy(const Mesh& mesh, const Elasticity& el, std::span<const Vec3> x);
 double term_energy(Term t, const Mesh& mesh, const Elasticity& el, std::span<const Vec3> x);
 

@@ -340,6 +340,38 @@ TEST(Coupling, StencilIsBuiltAgainOnlyWhereAVertexLeavesItsCell) {
   expect_as_built(fl);
 }
 
+// A step's parts are each timed (rbcflow bench's cell parts), and cell_work counts them from the
+// stencil the step built: every vertex of the cell reaches the 8 corners of its lattice cell, the
+// forces' work is the mesh's (membrane::force_work) and the rest goes by entries and vertices.
+TEST(Coupling, EachPartOfTheCellsStepIsTimedAndCounted) {
+  OneCell c;
+  Membranes& m = c.m;
+  coupling::interpolate_velocity(m, c.fl.now, c.fl.d, {0, 0, 0}, 0.5);
+  coupling::move_vertices(m);
+  const Membranes::Times& t = m.last_times;
+  for (const double s : {t.forces, t.stencil, t.spread, t.interpolation, t.move})
+    EXPECT_GT(s, 0);
+  const double v = double(m.cells[0].x.size()), e = double(m.stencil.point_node.size()),
+               n = double(m.stencil.nodes.size());
+  ASSERT_EQ(e, 8 * v);
+  ASSERT_GT(n, v);
+  const coupling::CellWork w = coupling::cell_work(m);
+  const membrane::Work forces = membrane::force_work(m.cells[0].mesh, m.cells[0].elasticity);
+  EXPECT_EQ(w.forces.flops, forces.flops);
+  EXPECT_EQ(w.forces.loads, forces.loads + 3 * v);
+  EXPECT_EQ(w.stencil.flops, 31 * v);
+  EXPECT_EQ(w.spread.flops, 6 * e + 3 * n);
+  EXPECT_EQ(w.interpolation.flops, 12 * e + 9 * v);
+  EXPECT_EQ(w.move.loads, 6 * v);
+  // Two cells: the same parts, each twice (the second cell elsewhere, reaching other nodes).
+  m.cells.push_back(make_test_cell(Shape::biconcave, 10.0, {12.3, 9.7, 2.1}));
+  coupling::spread_membrane_forces(m, c.fl);
+  const coupling::CellWork two = coupling::cell_work(m);
+  EXPECT_EQ(two.forces.flops, 2 * w.forces.flops);
+  EXPECT_EQ(two.interpolation.flops, 2 * w.interpolation.flops);
+  EXPECT_EQ(two.move.flops, 2 * w.move.flops);
+}
+
 // phi from the meshes: the inside fraction of each node's unit cube sums to the mesh volume,
 // nodes whose cube the surface misses are phi_max (inside) or phi_min (outside) exactly.
 TEST(Coupling, InitialPhaseHoldsTheCellVolume) {

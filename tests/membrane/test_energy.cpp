@@ -219,3 +219,39 @@ INSTANTIATE_TEST_SUITE_P(
                       Deformation{"biconcave_inflated", Shape::biconcave, 1.05, 0.2},
                       Deformation{"biconcave_shrunk_rough", Shape::biconcave, 0.9, 0.5}),
     [](const ::testing::TestParamInfo<Deformation>& p) { return std::string(p.param.name); });
+
+// rbcflow bench's count of the membrane forces' work (force_work): each term's share, per edge or
+// per triangle as compute_forces takes them, only where its modulus switches it on, and the
+// total for the paper's cell (258 vertices, 512 triangles, 768 edges; the four terms of Eq. 2).
+TEST(Energy, ForceWorkCountsTheTermsSwitchedOn) {
+  const Cell c = make_cell(Shape::biconcave, 3);
+  const double v = 258, t = 512, m = 768;
+  ASSERT_EQ(c.mesh.vertex_count(), 258);
+  ASSERT_EQ(c.mesh.triangles.size(), 512U);
+  ASSERT_EQ(c.mesh.edges.size(), 768U);
+  auto work = [&](membrane::Moduli k) {
+    return membrane::force_work(c.mesh, membrane::make_elasticity(c.mesh, c.x0, k));
+  };
+  membrane::Moduli none;
+  none.stretch = none.local_area = none.global_area = none.volume = none.bending = 0;
+  EXPECT_EQ(work(none).flops, 0);
+  EXPECT_EQ(work(none).loads, 0);
+  membrane::Moduli springs = none;
+  springs.stretch = 1;
+  EXPECT_EQ(work(springs).flops, 27 * m);
+  EXPECT_EQ(work(springs).loads, 16 * m);
+  membrane::Moduli hinges = none;
+  hinges.bending = 1;
+  EXPECT_EQ(work(hinges).flops, 149 * m);
+  EXPECT_EQ(work(hinges).loads, 29 * m);
+  membrane::Moduli local = none;  // the triangles' pass alone (and its centroid)
+  local.local_area = 1;
+  EXPECT_EQ(work(local).flops, (134 + 9) * t + 3 * v + 3);
+  EXPECT_EQ(work(local).loads, (21 + 1) * t + 3 * v);
+  const membrane::Moduli paper;  // bending off
+  const membrane::Work w = work(paper);
+  EXPECT_EQ(w.flops, (22 + 24 + 134 + 9) * t + 2 * (3 * v + 3) + 27 * m);  // 119 058
+  EXPECT_EQ(w.loads, (12 + 12 + 21 + 1) * t + 2 * 3 * v + 16 * m);         // 37 388
+  // With the cell's bending on (make_cell), the hinges' work on top.
+  EXPECT_EQ(membrane::force_work(c.mesh, c.el).flops, w.flops + 149 * m);
+}
