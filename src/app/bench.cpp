@@ -242,6 +242,7 @@ struct PipeTimes {
   fluid::WallLoads wall_loads;
   coupling::Membranes::Times cell_parts;  // the medians of the cell's parts
   coupling::CellWork cell_work;
+  std::size_t cell_entries = 0, cell_nodes = 0;  // its stencil's (point, node) weights, nodes
   // The rows of A by how they are taken: in two stages, in octets of 8 rows and of 4, as rows.
   std::size_t rows_two_stage = 0, octets_of_8 = 0, octets_of_4 = 0, rows_general = 0;
   std::size_t spread_nodes = 0, node_octets = 0;  // the spread's nodes, and those in octets
@@ -280,6 +281,8 @@ PipeTimes time_pipe(const BenchOptions& o) {
                   perf::median(cell_parts[2]), perf::median(cell_parts[3]),
                   perf::median(cell_parts[4])};
   r.cell_work = coupling::cell_work(sim.membranes);
+  r.cell_entries = sim.membranes.stencil.point_node.size();
+  r.cell_nodes = sim.membranes.stencil.nodes.size();
   if (sim.walls) {
     r.walls = {perf::median(wall_parts[0]), perf::median(wall_parts[1]),
                perf::median(wall_parts[2])};
@@ -498,6 +501,13 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << "pipe skips); the cell's "
       << "stencil built in " << pipe.stencil_builds << " of " << o.steps
       << " steps (its weights updated in the others)\n";
+  out << "cell: " << std::size_t(pipe.vertices) << " vertices, " << pipe.cell_entries
+      << " weights onto " << pipe.cell_nodes << " nodes; counted a step (flops, loads):";
+  for (int k = 0; k < 5; ++k) {
+    out << (k ? "; " : " ") << cell_parts[k].name.substr(12) << " "
+        << std::size_t(cell_parts[k].flops) << ", " << std::size_t(cell_parts[k].loads);
+  }
+  out << "\n";
 
   const Scaling scaling = time_scaling(o, threads);
   if (!scaling.ratio.empty()) {
