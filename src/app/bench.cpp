@@ -501,6 +501,12 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << "pipe skips); the cell's "
       << "stencil built in " << pipe.stencil_builds << " of " << o.steps
       << " steps (its weights updated in the others)\n";
+  out << "walls: counted a step: " << std::size_t(walls.flops) << " flops, "
+      << std::size_t(walls.bytes) << " bytes through the caches (an upper bound) and "
+      << std::size_t(walls.loads) << " loads (interpolation "
+      << std::size_t(pipe.wall_loads.interpolation) << ", products with A "
+      << std::size_t(pipe.wall_loads.iterations) << ", spread "
+      << std::size_t(pipe.wall_loads.correction) << ")\n";
   out << "cell: " << std::size_t(pipe.vertices) << " vertices, " << pipe.cell_entries
       << " weights onto " << pipe.cell_nodes << " nodes; counted a step (flops, loads):";
   for (int k = 0; k < 5; ++k) {
