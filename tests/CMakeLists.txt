@@ -64,10 +64,11 @@ else()
 endif()
 set_tests_properties(cli.bench_small PROPERTIES LABELS unit
                      PASS_REGULAR_EXPRESSION "\"cell_stencil_builds\":[0-9]+,.*\"fraction_of_bound_cells\":${bench_walls_fraction},\"fraction_of_bound_fluid\":[0-9.e+-]+,\"fraction_of_bound_membrane\":${bench_walls_fraction},\"fraction_of_bound_walls\":${bench_walls_fraction},\"fraction_of_streams_fluid\":[0-9.]*[1-9][0-9.e+-]*,.*\"loads_per_ns\":[0-9.e+-]+,.*\"mlups_fluid\":[0-9.e+]+,.*\"mlups_total\":[0-9.e+]+,.*\"ms_cell_forces\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_interpolation\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_move\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_spread\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cell_stencil\":[0-9.]*[1-9][0-9.e+-]*,\"ms_cells\":[0-9.]*[1-9][0-9.e+-]*,.*\"ms_streams_collide\":[0-9.]*[1-9][0-9.e+-]*,\"ms_streams_derivatives\":[0-9.]*[1-9][0-9.e+-]*,\"ms_streams_viscous\":[0-9.]*[1-9][0-9.e+-]*,.*\"ms_walls_correction\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_interpolation\":[0-9.]*[1-9][0-9.e+-]*,\"ms_walls_iterations\":[0-9.]*[1-9][0-9.e+-]*,.*\"statistic\":\"median of the steps\".*\"threads\":1")
-# On 2 threads it also times the fluid step on 1 and 2 threads in turn (item 5's scaling).
+# On 2 threads it also times the fluid step on 1 and 2 threads in turn (item 5's scaling); the
+# cell's bound there has its forces and its stencil side by side.
 add_test(NAME cli.bench_two_threads COMMAND rbcflow bench --size 32,24,24 --steps 2 --threads 2)
 set_tests_properties(cli.bench_two_threads PROPERTIES LABELS unit
-                     PASS_REGULAR_EXPRESSION "threads: the fluid step on 1 and 2 threads in turn, 2 pairs: [0-9.]+x .*its passes \\(medians\\): derivatives [0-9.]+x, viscous force [0-9.]+x, collide and stream [0-9.]+x\n.*\"speedup_fluid_threads\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_collide\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_derivatives\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_viscous\":[0-9.]*[1-9][0-9.e+-]*,.*\"threads\":2")
+                     PASS_REGULAR_EXPRESSION "threads: the fluid step on 1 and 2 threads in turn, 2 pairs: [0-9.]+x .*its passes \\(medians\\): derivatives [0-9.]+x, viscous force [0-9.]+x, collide and stream [0-9.]+x\n.*\"fraction_of_bound_cells\":${bench_walls_fraction},.*\"speedup_fluid_threads\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_collide\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_derivatives\":[0-9.]*[1-9][0-9.e+-]*,\"speedup_threads_viscous\":[0-9.]*[1-9][0-9.e+-]*,.*\"threads\":2")
 add_test(NAME cli.bench_bad_size_exit_2
          COMMAND sh -c "$<TARGET_FILE:rbcflow> bench --size 32,24; test $? -eq 2")
 set_tests_properties(cli.bench_bad_size_exit_2 PROPERTIES LABELS unit)

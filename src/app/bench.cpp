@@ -509,9 +509,11 @@ void run_bench(const BenchOptions& o, std::ostream& out) {
       << std::size_t(pipe.wall_loads.correction) << ")\n";
   out << "cell: " << std::size_t(pipe.vertices) << " vertices, " << pipe.cell_entries
       << " weights onto " << pipe.cell_nodes << " nodes; counted a step (flops, loads):";
+  const char* short_names[5] = {"membrane forces", "stencil's weights", "spread of F",
+                                "interpolation", "move"};
   for (int k = 0; k < 5; ++k) {
-    out << (k ? "; " : " ") << cell_parts[k].name.substr(12) << " "
-        << std::size_t(cell_parts[k].flops) << ", " << std::size_t(cell_parts[k].loads);
+    out << (k ? ", " : " ") << short_names[k] << " " << std::size_t(cell_parts[k].flops) << " and "
+        << std::size_t(cell_parts[k].loads);
   }
   out << "\n";
 

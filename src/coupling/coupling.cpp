@@ -269,10 +269,13 @@ CellWork cell_work(const Membranes& m) {
   // ibm::spread: per entry its point, weight and 3 forces, 3 FMAs; per node its range (2) and
   // the two partial sums' adds (3); the nodes and the flagged nodes copied into NodeForces.
   w.spread = {6 * e + 3 * n, 5 * e + 3 * n + double(m.flagged.size())};
-  // Two ibm::interpolate (u, then V + F): per entry its node, weight and 3 values, 3 FMAs; per
-  // vertex its range (2) each; then u + alpha (body force + V) (9 flops, 6 loads) and the
-  // vertices' velocities set (3 loads).
-  w.interpolation = {12 * e + 9 * v, 10 * e + 13 * v};
+  // ibm::interpolate of u (and, for alpha != 0, of V + F): per entry its node, weight and 3
+  // values, 3 FMAs, and its node again for the prefetch 8 vertices ahead (the prefetches
+  // themselves not counted); per vertex its range and the range 8 ahead (4). Then, for alpha != 0,
+  // u + alpha (body force + V) (9 flops, 6 loads); the vertices' velocities set (3 loads).
+  const double interpolations = m.velocity_alpha == 0.0 ? 1 : 2;
+  w.interpolation = {interpolations * 6 * e, interpolations * (6 * e + 4 * v) + 3 * v};
+  if (m.velocity_alpha != 0.0) w.interpolation += {9 * v, 6 * v};
   w.move = {3 * v, 6 * v};  // Eq. 25: X and U_j, 3 adds
   return w;
 }

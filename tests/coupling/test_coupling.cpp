@@ -359,11 +359,21 @@ TEST(Coupling, EachPartOfTheCellsStepIsTimedAndCounted) {
   const membrane::Work forces = membrane::force_work(m.cells[0].mesh, m.cells[0].elasticity);
   EXPECT_EQ(w.forces.flops, forces.flops);
   EXPECT_EQ(w.forces.loads, forces.loads + 3 * v);
+  // The counts as the code reads (cell_work's comments): per vertex and per entry.
   EXPECT_EQ(w.stencil.flops, 31 * v);
+  EXPECT_EQ(w.stencil.loads, 7 * v + 4 * e);
   EXPECT_EQ(w.spread.flops, 6 * e + 3 * n);
-  EXPECT_EQ(w.interpolation.flops, 12 * e + 9 * v);
+  EXPECT_EQ(w.spread.loads, 5 * e + 3 * n + double(m.flagged.size()));
+  EXPECT_EQ(w.interpolation.flops, 12 * e + 9 * v);  // u and V + F (alpha 1/2)
+  EXPECT_EQ(w.interpolation.loads, 12 * e + 17 * v);
+  EXPECT_EQ(w.move.flops, 3 * v);
   EXPECT_EQ(w.move.loads, 6 * v);
-  // Two cells: the same parts, each twice (the second cell elsewhere, reaching other nodes).
+  m.velocity_alpha = 0;  // u alone
+  EXPECT_EQ(coupling::cell_work(m).interpolation.flops, 6 * e);
+  EXPECT_EQ(coupling::cell_work(m).interpolation.loads, 6 * e + 7 * v);
+  m.velocity_alpha = 0.5;
+  // Two cells (the second 8 lower in z, sharing some of the first's nodes): the parts counted
+  // by vertex and entry, each twice.
   m.cells.push_back(make_test_cell(Shape::biconcave, 10.0, {12.3, 9.7, 2.1}));
   coupling::spread_membrane_forces(m, c.fl);
   const coupling::CellWork two = coupling::cell_work(m);
